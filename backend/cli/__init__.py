@@ -1,0 +1,1 @@
+"""The `shocklab` command line."""

@@ -1,0 +1,188 @@
+"""Engine commands: list vehicle models, simulate a stand test, print calibration curves."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from backend.cli.output import clear_errors, fail, print_json, progress
+
+ModelOpt = Annotated[str, typer.Option("--model", help="linear or nonlinear")]
+
+
+def register(app: typer.Typer) -> None:
+    """Add the engine commands to the CLI."""
+    app.command("vehicles")(vehicles)
+    app.command("simulate")(simulate)
+    app.command("calibration")(calibration)
+    app.command("demo")(demo)
+
+
+def vehicles(
+    json_out: Annotated[bool, typer.Option("--json", help="print JSON")] = False,
+) -> None:
+    """List the vehicle models (shipped ones and those in SHOCKLAB_MODELS_DIR)."""
+    from models.linear import critical_damping_n_s_per_m, natural_frequencies_hz
+    from models.vehicle import VehicleModelError, list_vehicles
+
+    with clear_errors(VehicleModelError):
+        models = list_vehicles()
+    rows = []
+    for v in models:
+        f01, f02 = natural_frequencies_hz(v.linear)
+        rows.append(
+            {
+                "name": v.name,
+                "kind": v.kind,
+                "description": v.description,
+                "f01_hz": round(f01, 3),
+                "f02_hz": round(f02, 3),
+                "c_kr1_n_s_per_m": round(critical_damping_n_s_per_m(v.linear), 1),
+                "settings": [r.setting for r in v.damper.settings],
+                "reference_setting": v.damper.reference_setting,
+            }
+        )
+    if json_out:
+        print_json(rows)
+        return
+    for r in rows:
+        typer.echo(
+            f"{r['name']:<24} {r['kind']:<12} f01 {r['f01_hz']:.2f} Hz  f02 {r['f02_hz']:.2f} Hz"
+            f"  c_kr1 {r['c_kr1_n_s_per_m']:.0f} N s/m  {r['description']}"
+        )
+
+
+def _check_model(model: str) -> str:
+    if model not in ("linear", "nonlinear"):
+        fail(f"--model must be linear or nonlinear, got {model!r}")
+    return model
+
+
+def simulate(
+    vehicle: Annotated[str, typer.Option("--vehicle", help="vehicle model name")],
+    out: Annotated[Path, typer.Option("--out", help="output file, .csv or .json (.gz allowed)")],
+    model: ModelOpt = "nonlinear",
+    setting: Annotated[int | None, typer.Option("--setting", help="damper setting")] = None,
+    damper_scale: Annotated[
+        float | None, typer.Option("--damper-scale", help="multiplier of the reference damper")
+    ] = None,
+    theta1: Annotated[float | None, typer.Option("--theta1", help="relative damping")] = None,
+    without: Annotated[
+        list[str] | None, typer.Option("--without", help="effect to switch off (repeatable)")
+    ] = None,
+    friction_n: Annotated[
+        float | None, typer.Option("--friction-n", help="sliding friction amplitude Ats1, N")
+    ] = None,
+    noise: Annotated[bool, typer.Option("--noise/--no-noise", help="sensor noise")] = True,
+    seed: Annotated[int | None, typer.Option("--seed", help="noise seed")] = None,
+    sample_rate: Annotated[float, typer.Option("--sample-rate", help="Hz")] = 1000.0,
+    wheel: Annotated[str, typer.Option("--wheel", help="FL, FR, RL or RR")] = "RL",
+    vin: Annotated[str | None, typer.Option("--vin", help="vehicle VIN in the metadata")] = None,
+) -> None:
+    """Simulate one wheel's standard stand test and write its recording."""
+    from models.damping import choose_damper_scale
+    from models.effects import parse_effects
+    from models.quarter_car import QuarterCar, effects_for
+    from models.recording import WHEELS, write_recording
+    from models.simulate import SensorOptions, simulate_standard_test
+    from models.vehicle import VehicleModelError, load_vehicle
+
+    kind = _check_model(model)
+    if not (math.isfinite(sample_rate) and 100 <= sample_rate <= 20_000):
+        fail(f"--sample-rate must be between 100 and 20000 Hz, got {sample_rate}")
+    if wheel not in WHEELS:
+        fail(f"--wheel must be one of {', '.join(WHEELS)}, got {wheel!r}")
+    if friction_n is not None and not 0 <= friction_n <= 2000:
+        fail(f"--friction-n must be between 0 and 2000 N, got {friction_n}")
+    with clear_errors(VehicleModelError, ValueError, OSError):
+        v = load_vehicle(vehicle)
+        scale = choose_damper_scale(v, setting, damper_scale, theta1)
+        effects = effects_for(kind, parse_effects(without or []))  # type: ignore[arg-type]
+        qc = QuarterCar.from_vehicle(v, scale, effects, ats1_n=friction_n)
+        rec, truth = simulate_standard_test(
+            qc,
+            SensorOptions(noise=noise, seed=seed, wheel=wheel, vehicle_vin=vin),
+            sample_rate_hz=sample_rate,
+        )
+        write_recording(rec, str(out))
+    lost = float((~truth.in_contact).mean() * 100)
+    progress(
+        f"{v.name}: {kind} model, damper scale {scale:.3f} (theta1 {qc.theta1:.3f} from the "
+        f"{qc.theta1_source}), effects: {', '.join(sorted(qc.effects)) or 'none'}; "
+        f"{rec.duration_s:.2f} s at {rec.sample_rate_hz:.0f} Hz, tyre off the plate "
+        f"{lost:.1f} % of the time -> {out}"
+    )
+
+
+def calibration(
+    vehicle: Annotated[str, typer.Option("--vehicle", help="vehicle model name")],
+    model: ModelOpt = "nonlinear",
+    json_out: Annotated[bool, typer.Option("--json", help="print JSON")] = False,
+) -> None:
+    """Print the calibration curve Phi_min(theta1) of a vehicle model and its inversion."""
+    from models.calibration import calibration_curve
+    from models.vehicle import VehicleModelError, load_vehicle
+
+    kind = _check_model(model)
+    with clear_errors(VehicleModelError, ValueError):
+        v = load_vehicle(vehicle)
+        curve = calibration_curve(v, kind, progress=progress)  # type: ignore[arg-type]
+    doc = {
+        "vehicle": v.name,
+        "model": kind,
+        "points": [
+            {
+                "theta1": round(p.theta1, 4),
+                "damper_scale": round(p.damper_scale, 4),
+                "in_table": p.in_table,
+                "phi_min_deg": None if p.phi_min_deg is None else round(p.phi_min_deg, 3),
+                "f_at_phi_min_hz": None
+                if p.f_at_phi_min_hz is None
+                else round(p.f_at_phi_min_hz, 3),
+                "band_edge": p.band_edge,
+            }
+            for p in curve.points
+        ],
+        "theta1_at_phi_min_deg": {
+            str(k): (None if (t := curve.theta1_at(float(k))) is None else round(t, 4))
+            for k in (30, 60, 90)
+        },
+    }
+    if json_out:
+        print_json(doc)
+        return
+    typer.echo(f"{v.name}, {kind} model: Phi_min against theta1")
+    typer.echo("  theta1  scale  table  Phi_min deg  f Hz")
+    for p in doc["points"]:
+        phi = "-" if p["phi_min_deg"] is None else f"{p['phi_min_deg']:.1f}"
+        f = "-" if p["f_at_phi_min_hz"] is None else f"{p['f_at_phi_min_hz']:.2f}"
+        edge = " (band edge)" if p["band_edge"] else ""
+        typer.echo(
+            f"  {p['theta1']:.3f}  {p['damper_scale']:.3f}  {'yes' if p['in_table'] else 'ext':>5}"
+            f"  {phi:>11}  {f}{edge}"
+        )
+    for k, t in doc["theta1_at_phi_min_deg"].items():
+        typer.echo(f"  theta1 at Phi_min {k} deg: {'outside the curve' if t is None else t}")
+
+
+def demo() -> None:
+    """Run a demo: simulate both shipped vehicles at their reference setting and grade them."""
+    from models.calibration import truth_phase_minimum
+    from models.quarter_car import QuarterCar
+    from models.simulate import SensorOptions, simulate_standard_test
+    from models.vehicle import list_vehicles
+
+    for v in list_vehicles():
+        qc = QuarterCar.from_vehicle(v, 1.0)
+        _, truth = simulate_standard_test(qc, SensorOptions(noise=False))
+        m = truth_phase_minimum(truth)
+        if m is None:
+            typer.echo(f"{v.name}: no phase minimum in the band")
+            continue
+        typer.echo(
+            f"{v.name}: reference damper (theta1 {qc.theta1:.3f}): "
+            f"Phi_min {m.phi_min_deg:.1f} deg at {m.f_hz:.2f} Hz"
+        )

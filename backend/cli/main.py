@@ -1,0 +1,17 @@
+"""Entry point of the `shocklab` command: one Typer app, commands registered per area."""
+
+from __future__ import annotations
+
+import typer
+
+from backend.cli import engine_commands
+
+app = typer.Typer(
+    name="shocklab",
+    help="ShockLab: suspension diagnostics with the phase-angle method.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+
+engine_commands.register(app)

@@ -1,0 +1,40 @@
+"""Shared CLI plumbing: JSON output, progress on stderr, one-line errors."""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import Any, NoReturn
+
+import typer
+
+
+def print_json(obj: Any) -> None:
+    """Print one JSON document on stdout."""
+    sys.stdout.write(json.dumps(obj, indent=2, allow_nan=False) + "\n")
+
+
+def progress(message: str) -> None:
+    """A progress line on stderr (stdout stays machine-readable)."""
+    sys.stderr.write(f"[shocklab] {message}\n")
+    sys.stderr.flush()
+
+
+def fail(message: str, code: int = 1) -> NoReturn:
+    """One clear error line on stderr and a non-zero exit, never a traceback."""
+    sys.stderr.write(f"error: {message}\n")
+    raise typer.Exit(code)
+
+
+@contextmanager
+def clear_errors(*kinds: type[Exception]) -> Iterator[None]:
+    """Turn the expected errors of a command into one line and exit status 1."""
+    try:
+        yield
+    except kinds as exc:
+        fail(str(exc))
+
+
+ProgressFn = Callable[[str], None]

@@ -1,0 +1,1 @@
+"""Diagnostics: recordings in, graded and explained phase-angle results out."""

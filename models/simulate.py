@@ -1,0 +1,244 @@
+"""Simulated stand tests: excitation, compiled integration, sensor model and recording output."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from datetime import UTC, datetime
+
+import numpy as np
+from numpy.typing import NDArray
+
+from models import kernel
+from models.excitation import (
+    PlateMotion,
+    StandardTest,
+    replay_motion,
+    standard_test_motion,
+    stepped_sine_motion,
+)
+from models.quarter_car import QuarterCar
+from models.recording import Recording, RecordingMeta
+from models.vehicle import G
+
+MAX_STEP_S = 0.5e-3  # internal step limit; halving it changes Phi_min by < 0.01 deg (tests)
+
+# Sensor noise: accuracy (3 sigma) x full range of the reference stand (domain.md section 1).
+NOISE_SIGMA_DISPLACEMENT_M = 0.001 * 0.01 / 3
+NOISE_SIGMA_FORCE_N = 0.001 * 30_000 / 3
+NOISE_SIGMA_ACCELERATION_M_S2 = 0.005 * 10 * G / 3
+
+
+@dataclass(frozen=True)
+class Excitation:
+    """Plate motion on the integrator's half-step grid, prepared once and reused per run."""
+
+    motion: PlateMotion  # on the half-step grid
+    step_s: float
+    every: int  # integrator steps per output sample
+    sample_rate_hz: float
+
+    @property
+    def output_times_s(self) -> NDArray[np.float64]:
+        return self.motion.t_s[:: 2 * self.every]
+
+    @property
+    def n_steps(self) -> int:
+        return (self.motion.t_s.shape[0] - 1) // 2
+
+
+def _grid(
+    duration_s: float, sample_rate_hz: float, max_step_s: float
+) -> tuple[NDArray, float, int]:
+    every = max(1, math.ceil(1.0 / (sample_rate_hz * max_step_s)))
+    h = 1.0 / (sample_rate_hz * every)
+    n_out = math.floor(duration_s * sample_rate_hz + 1e-9) + 1
+    n_steps = (n_out - 1) * every
+    return np.arange(2 * n_steps + 1) * (0.5 * h), h, every
+
+
+def standard_excitation(
+    static_load_n: float,
+    test: StandardTest = StandardTest(),
+    sample_rate_hz: float = 1000.0,
+    max_step_s: float = MAX_STEP_S,
+) -> Excitation:
+    """The standard run-down test for a wheel of static load `static_load_n`, N."""
+    t, h, every = _grid(test.duration_s(static_load_n), sample_rate_hz, max_step_s)
+    return Excitation(standard_test_motion(test, static_load_n, t), h, every, sample_rate_hz)
+
+
+def stepped_sine_excitation(
+    f_hz: float,
+    duration_s: float,
+    amplitude_m: float = 0.003,
+    sample_rate_hz: float = 1000.0,
+    max_step_s: float = MAX_STEP_S,
+) -> Excitation:
+    """A constant-frequency excitation of `duration_s`, for steady-state checks."""
+    t, h, every = _grid(duration_s, sample_rate_hz, max_step_s)
+    return Excitation(stepped_sine_motion(f_hz, amplitude_m, t), h, every, sample_rate_hz)
+
+
+def replay_excitation(rec: Recording, max_step_s: float = MAX_STEP_S) -> Excitation:
+    """The recording's own plate displacement as the excitation, output on its time base."""
+    t_rec = rec.time_s - rec.time_s[0]
+    fs = rec.sample_rate_hz
+    t, h, every = _grid(float(t_rec[-1]), fs, max_step_s)
+    return Excitation(replay_motion(t_rec, rec.plate_displacement_m, t), h, every, fs)
+
+
+@dataclass(frozen=True)
+class Truth:
+    """What the model did, at the output samples: for tests, fits and the 3D view."""
+
+    t_s: NDArray[np.float64]
+    f_dz_n: NDArray[np.float64]  # dynamic tyre contact force N - N_st
+    contact_force_n: NDArray[np.float64]  # N
+    body_m: NDArray[np.float64]  # zeta1 from its static position
+    wheel_m: NDArray[np.float64]  # zeta2 from its static position
+    in_contact: NDArray[np.bool_]
+    zeta_m: NDArray[np.float64]  # true plate displacement
+    zeta_ddot_m_s2: NDArray[np.float64]  # true plate acceleration
+    f_hz: NDArray[np.float64]  # excitation frequency (nan for replay)
+
+
+def run(qc: QuarterCar, exc: Excitation) -> Truth:
+    """Integrate the quarter car over a prepared excitation from static equilibrium."""
+    m = exc.motion
+    y0 = qc.static_state(float(m.zeta_m[0]))
+    states, contact = kernel.integrate(
+        qc.kernel_params(), m.zeta_m, m.zeta_dot_m_s, exc.step_s, y0, exc.every
+    )
+    return _truth(qc, exc, states, contact, y0)
+
+
+def run_many(cars: list[QuarterCar], exc: Excitation) -> list[Truth]:
+    """`run` for several cars on one excitation, in parallel on the machine's cores."""
+    m = exc.motion
+    params = np.stack([qc.kernel_params() for qc in cars])
+    y0s = np.stack([qc.static_state(float(m.zeta_m[0])) for qc in cars])
+    states, contact = kernel.integrate_many(
+        params, m.zeta_m, m.zeta_dot_m_s, exc.step_s, y0s, exc.every
+    )
+    return [_truth(qc, exc, states[i], contact[i], y0s[i]) for i, qc in enumerate(cars)]
+
+
+def _truth(
+    qc: QuarterCar, exc: Excitation, states: NDArray, contact: NDArray, y0: NDArray
+) -> Truth:
+    m = exc.motion
+    sl = slice(None, None, 2 * exc.every)
+    return Truth(
+        t_s=m.t_s[sl],
+        f_dz_n=contact - qc.static_load_n,
+        contact_force_n=contact,
+        body_m=states[:, 0] - y0[0],
+        wheel_m=states[:, 2] - y0[2],
+        in_contact=contact > 0.0,
+        zeta_m=m.zeta_m[sl],
+        zeta_ddot_m_s2=m.zeta_ddot_m_s2[sl],
+        f_hz=m.f_hz[sl],
+    )
+
+
+def _sensor_channels(
+    t: NDArray, zeta: NDArray, f_opm: NDArray, zeta_ddot: NDArray, sensors: SensorOptions
+) -> dict[str, NDArray[np.float64]]:
+    """What the stand's sensors report of the true plate motion and force."""
+    if sensors.force_delay_s:
+        # The force channel is sampled later than the displacement: it shows F_opm(t - delay).
+        f_opm = np.interp(t - sensors.force_delay_s, t, f_opm)
+    zeta = zeta.copy()
+    acc = zeta_ddot.copy()
+    if sensors.noise:
+        rng = np.random.default_rng(sensors.seed)
+        zeta += rng.normal(0.0, NOISE_SIGMA_DISPLACEMENT_M, zeta.shape)
+        f_opm = f_opm + rng.normal(0.0, NOISE_SIGMA_FORCE_N, f_opm.shape)
+        acc += rng.normal(0.0, NOISE_SIGMA_ACCELERATION_M_S2, acc.shape)
+    channels = {"time_s": t, "plate_displacement_m": zeta, "plate_force_N": f_opm}
+    if sensors.accelerometer:
+        channels["plate_acceleration_m_s2"] = acc
+    return channels
+
+
+@dataclass(frozen=True)
+class SensorOptions:
+    """How the simulated stand's sensors report: noise, force delay, metadata."""
+
+    noise: bool = True
+    seed: int | None = None
+    force_delay_s: float = 0.0
+    accelerometer: bool = True
+    plate_mass_meta_kg: float | None = None  # what the stand believes m3 is; default the true one
+    wheel: str = "RL"
+    stand_id: str = "SIM-1"
+    vehicle_vin: str | None = None
+
+
+def to_recording(
+    qc: QuarterCar, truth: Truth, sensors: SensorOptions = SensorOptions()
+) -> Recording:
+    """The stand's view of a simulated test: F_opm, zeta and zeta'' as a stand-recording/1."""
+    m3 = qc.measured_plate_mass_kg
+    t = truth.t_s
+    f_opm = truth.contact_force_n + m3 * (truth.zeta_ddot_m_s2 + G)
+    channels = _sensor_channels(t, truth.zeta_m, f_opm, truth.zeta_ddot_m_s2, sensors)
+    meta_m3 = m3 if sensors.plate_mass_meta_kg is None else sensors.plate_mass_meta_kg
+    meta = RecordingMeta(
+        wheel=sensors.wheel,
+        plate_mass_kg=float(meta_m3),
+        static_force_n=round(qc.static_load_n + m3 * G, 3),
+        stand_id=sensors.stand_id,
+        recorded_at=datetime.now(UTC).replace(microsecond=0).isoformat().replace("+00:00", "Z"),
+        vehicle_vin=sensors.vehicle_vin,
+        excitation_amplitude_m=qc.vehicle.stand.amplitude_m,
+        force_delay_s=sensors.force_delay_s or None,
+        simulated=True,
+        extra={
+            "vehicle_model": qc.vehicle.name,
+            "damper_scale": repr(qc.damper_scale),
+            "effects": " ".join(sorted(e.value for e in qc.effects)) or "none",
+            "ats1_n": repr(qc.ats1_n),
+        },
+    )
+    return Recording(meta=meta, channels=channels)
+
+
+def simulate_standard_test(
+    qc: QuarterCar,
+    sensors: SensorOptions = SensorOptions(),
+    test: StandardTest | None = None,
+    sample_rate_hz: float = 1000.0,
+    max_step_s: float = MAX_STEP_S,
+) -> tuple[Recording, Truth]:
+    """One simulated standard test of a wheel: the stand recording and the truth."""
+    if test is None:
+        test = StandardTest(amplitude_m=qc.vehicle.stand.amplitude_m)
+    exc = standard_excitation(qc.static_load_n, test, sample_rate_hz, max_step_s)
+    truth = run(qc, exc)
+    return to_recording(qc, truth, sensors), truth
+
+
+def empty_plate_recording(
+    plate_mass_kg: float,
+    sensors: SensorOptions = SensorOptions(),
+    test: StandardTest = StandardTest(),
+    sample_rate_hz: float = 1000.0,
+) -> Recording:
+    """A stand self-test run with no wheel on the plate: F_opm = m3 (zeta'' + g)."""
+    exc = standard_excitation(0.0, test, sample_rate_hz)
+    m = exc.motion
+    sl = slice(None, None, 2 * exc.every)
+    t = m.t_s[sl]
+    f = plate_mass_kg * (m.zeta_ddot_m_s2[sl] + G)
+    channels = _sensor_channels(t, m.zeta_m[sl], f, m.zeta_ddot_m_s2[sl], sensors)
+    meta = RecordingMeta(
+        wheel=None,
+        plate_mass_kg=None,
+        stand_id=sensors.stand_id,
+        excitation_amplitude_m=test.amplitude_m,
+        simulated=True,
+        extra={"self_test": "empty_plate"},
+    )
+    return Recording(meta=meta, channels=channels)

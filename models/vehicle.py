@@ -1,0 +1,204 @@
+"""Vehicle and stand model data: validated TOML files, one per vehicle model."""
+
+from __future__ import annotations
+
+import os
+import tomllib
+from functools import cache
+from pathlib import Path
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+PACKAGE_DATA_DIR = Path(__file__).parent / "data"
+MODELS_DIR_ENV = "SHOCKLAB_MODELS_DIR"
+
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class LinearParams(_Strict):
+    """Linear 2-DOF quarter-car parameters (domain.md section 3)."""
+
+    m1_kg: Annotated[float, Field(gt=10, lt=2000, description="sprung mass per wheel, kg")]
+    m2_kg: Annotated[float, Field(gt=5, lt=300, description="unsprung mass, kg")]
+    k1_n_per_m: Annotated[float, Field(gt=1e3, lt=1e6, description="suspension stiffness, N/m")]
+    k2_n_per_m: Annotated[float, Field(gt=1e4, lt=2e6, description="tyre stiffness, N/m")]
+    c2_n_s_per_m: Annotated[float, Field(ge=0, lt=1e4, description="tyre damping, N s/m")]
+
+
+class PublishedValues(_Strict):
+    """Values published beside the linear table, kept for checks only."""
+
+    f01_hz: Positive | None = None
+    f02_hz: Positive | None = None
+    c_kr1_n_s_per_m: Positive | None = None
+
+
+class NonlinearParams(_Strict):
+    """Non-linear quarter-car parameters (domain.md section 4)."""
+
+    a1s1_n_per_m: Annotated[float, Field(gt=0, lt=1e8)]
+    a2s1_n_per_m3: Annotated[float, Field(gt=-1e10, lt=1e10)]
+    b2s1_n_per_m2: Annotated[float, Field(gt=-1e9, lt=1e9)]
+    c2s1_n_per_m: Annotated[float, Field(gt=0, lt=1e7)]
+    d2s1_n: Annotated[float, Field(gt=-1e5, lt=1e5)]
+    u1gr_m: Annotated[float, Field(gt=0, lt=0.5)]
+    om0_m: Annotated[float, Field(gt=0, lt=2.0)]
+    ats1_n: Annotated[float, Field(ge=0, lt=2000)]
+    u1gr_dot_m_per_s: Annotated[float, Field(gt=0, lt=1.0)]
+    c_u: Annotated[float, Field(gt=0, lt=1e6, description="N s^Wu / m^Wu")]
+    c_o: Annotated[float, Field(gt=0, lt=1e6, description="N s^Wo / m^Wo")]
+    w_u: Annotated[float, Field(gt=0.2, lt=3.0)]
+    w_o: Annotated[float, Field(gt=0.2, lt=3.0)]
+    i_z: Annotated[float, Field(gt=0.1, lt=2.0)]
+    as2_n_per_m3: Annotated[float, Field(gt=-1e11, lt=1e11)]
+    bs2_n_per_m2: Annotated[float, Field(gt=-1e10, lt=1e10)]
+    cs2_n_per_m: Annotated[float, Field(gt=1e3, lt=1e7)]
+    r_m: Annotated[float, Field(gt=0.1, lt=1.0, description="free tyre radius, m")]
+
+
+class DamperSetting(_Strict):
+    """One row of the damper settings table."""
+
+    setting: int
+    multiplier: Annotated[float, Field(gt=0, lt=10)]
+    theta1: Annotated[float, Field(gt=0, lt=3)]
+
+
+class DamperTable(_Strict):
+    """Damper settings: multipliers of the reference damper force and their theta1."""
+
+    reference_setting: int
+    settings: Annotated[tuple[DamperSetting, ...], Field(min_length=1)]
+
+    @model_validator(mode="after")
+    def _consistent(self) -> DamperTable:
+        mults = [s.multiplier for s in self.settings]
+        thetas = [s.theta1 for s in self.settings]
+        if sorted(mults) != mults or len(set(mults)) != len(mults):
+            raise ValueError("settings must be ordered by strictly increasing multiplier")
+        if sorted(thetas) != thetas or len(set(thetas)) != len(thetas):
+            raise ValueError("theta1 must rise strictly with the multiplier")
+        ref = [s for s in self.settings if s.setting == self.reference_setting]
+        if not ref:
+            raise ValueError(f"reference_setting {self.reference_setting} is not in settings")
+        if abs(ref[0].multiplier - 1.0) > 1e-9:
+            raise ValueError("the reference setting must have multiplier 1.0")
+        return self
+
+
+class StandParams(_Strict):
+    """The test stand the vehicle is modelled on."""
+
+    plate_mass_kg: Annotated[float, Field(ge=0, lt=200, description="plate moving mass m3, kg")]
+    amplitude_m: Annotated[float, Field(gt=0.0005, lt=0.02, description="plate amplitude, m")]
+    zeta_min_m: float = 0.0
+    zeta_max_m: float = 0.006
+
+
+class Lineage(_Strict):
+    """Where a derived model version came from (discrepancy workflow)."""
+
+    base: str
+    effects_added: tuple[str, ...] = ()
+    recordings: tuple[str, ...] = ()
+    created_at: str | None = None
+
+
+class VehicleModel(_Strict):
+    """A quarter-car vehicle model with its stand, as loaded from a TOML file."""
+
+    name: Annotated[str, Field(pattern=r"^[a-z0-9][a-z0-9._-]{0,63}$")]
+    kind: Literal["quarter-car"]
+    description: str = ""
+    source: str = ""
+    linear: LinearParams
+    published: PublishedValues = PublishedValues()
+    nonlinear: NonlinearParams
+    damper: DamperTable
+    stand: StandParams
+    lineage: Lineage | None = None
+
+    @property
+    def static_load_n(self) -> float:
+        """Static wheel load N_st = (m1 + m2) g, N."""
+        return (self.linear.m1_kg + self.linear.m2_kg) * G
+
+
+G = 9.81
+
+
+class VehicleModelError(ValueError):
+    """A vehicle file that cannot be used, with the file and field named."""
+
+
+def _format_validation(path: Path, err: ValidationError) -> str:
+    parts = []
+    for e in err.errors():
+        loc = ".".join(str(x) for x in e["loc"]) or "(file)"
+        parts.append(f"{loc}: {e['msg']} (found {e.get('input')!r})")
+    return f"{path}: invalid vehicle model: " + "; ".join(parts)
+
+
+def load_vehicle_file(path: Path) -> VehicleModel:
+    """Read and validate one vehicle file; raise VehicleModelError naming file and field."""
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise VehicleModelError(f"{path}: cannot read vehicle model: {exc}") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise VehicleModelError(f"{path}: not valid TOML: {exc}") from exc
+    try:
+        model = VehicleModel.model_validate(raw)
+    except ValidationError as exc:
+        raise VehicleModelError(_format_validation(path, exc)) from exc
+    if model.name != path.stem:
+        raise VehicleModelError(
+            f"{path}: name: {model.name!r} must equal the file name {path.stem!r}"
+        )
+    return model
+
+
+def model_dirs() -> list[Path]:
+    """Directories searched for vehicle files: the shipped data, then SHOCKLAB_MODELS_DIR."""
+    dirs = [PACKAGE_DATA_DIR]
+    extra = os.environ.get(MODELS_DIR_ENV)
+    if extra:
+        dirs.append(Path(extra))
+    return dirs
+
+
+def vehicle_files() -> dict[str, Path]:
+    """Map of model name to file; a user directory may add models but not shadow shipped ones."""
+    found: dict[str, Path] = {}
+    for d in model_dirs():
+        if not d.is_dir():
+            continue
+        for p in sorted(d.glob("*.toml")):
+            found.setdefault(p.stem, p)
+    return found
+
+
+@cache
+def _load_cached(path: Path, mtime_ns: int) -> VehicleModel:
+    return load_vehicle_file(path)
+
+
+def load_vehicle(name: str) -> VehicleModel:
+    """Load a vehicle model by name from the model directories."""
+    files = vehicle_files()
+    if name not in files:
+        known = ", ".join(sorted(files)) or "none"
+        raise VehicleModelError(f"unknown vehicle model {name!r} (known: {known})")
+    path = files[name]
+    return _load_cached(path, path.stat().st_mtime_ns)
+
+
+def list_vehicles() -> list[VehicleModel]:
+    """All loadable vehicle models, by name."""
+    return [load_vehicle(n) for n in sorted(vehicle_files())]
