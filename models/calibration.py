@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 
 from models.damping import theta1_for_scale
 from models.effects import Effect
+from models.excitation import StandardTest
 from models.harmonics import rundown_fit
 from models.linear import critical_damping_n_s_per_m, phase_curve
 from models.phase import DEFAULT_BAND_HZ, PhaseMinimum, find_phi_min, phase_angle_deg
@@ -44,10 +45,19 @@ class CalibrationCurve:
     model: ModelKind
     points: tuple[CalibrationPoint, ...]
 
-    def theta1_at(self, phi_min_deg: float) -> float | None:
-        """theta1 for a Phi_min, interpolated on the curve; None outside it, never extrapolated."""
+    def theta1_at(self, phi_min_deg: float, top_tolerance_deg: float = 0.0) -> float | None:
+        """theta1 for a Phi_min, interpolated on the curve; None outside it, never extrapolated.
+
+        A Phi_min above the curve's highest point by at most `top_tolerance_deg` (its own
+        measurement uncertainty) maps to that point: no damping gives a higher Phi_min,
+        so the top is the closest the model comes to the measurement.
+        """
         th, phi = self.invertible_part()
-        if phi.size < 2 or not phi[0] <= phi_min_deg <= phi[-1]:
+        if phi.size < 2:
+            return None
+        if phi[-1] < phi_min_deg <= phi[-1] + top_tolerance_deg:
+            return float(th[-1])
+        if not phi[0] <= phi_min_deg <= phi[-1]:
             return None
         return float(np.interp(phi_min_deg, phi, th))
 
@@ -99,12 +109,15 @@ def nonlinear_curve(
     band_hz: tuple[float, float] = DEFAULT_BAND_HZ,
     effects: frozenset[Effect] | None = None,
     progress: Callable[[str], None] | None = None,
+    test: StandardTest | None = None,
 ) -> CalibrationCurve:
     """Simulated standard tests over the damper scales, Phi_min from each run-down."""
     eff = effects_for("nonlinear") if effects is None else effects
     scales = calibration_scales(vehicle)
     cars = [QuarterCar.from_vehicle(vehicle, s, eff) for s, _ in scales]
-    exc = standard_excitation(cars[0].static_load_n)
+    if test is None:
+        test = StandardTest(amplitude_m=vehicle.stand.amplitude_m)
+    exc = standard_excitation(cars[0].static_load_n, test)
     if progress:
         progress(f"simulating {len(cars)} standard tests of {vehicle.name}")
     truths = run_many(cars, exc)

@@ -40,30 +40,32 @@ def tyre_spring_force(p: NDArray, u2: float) -> float:
 
 
 @nb.njit(cache=True, inline="always")
-def _forces(p: NDArray, y: NDArray, z: float, zd: float) -> tuple[float, float]:
+def _forces(
+    p: NDArray, z1: float, v1: float, z2: float, v2: float, z: float, zd: float
+) -> tuple[float, float]:
     """Suspension force (spring + friction + damper) and contact force N, N."""
-    u1 = y[2] - y[0] + p[P_OM0]
-    v1 = y[3] - y[1]
+    u1 = z2 - z1 + p[P_OM0]
+    du1 = v2 - v1
     f_susp = spring_force(p, u1)
     ats = p[P_ATS1]
     if ats > 0.0:
         vg = p[P_U1GR_DOT]
-        if v1 > vg:
+        if du1 > vg:
             f_susp += ats
-        elif v1 < -vg:
+        elif du1 < -vg:
             f_susp -= ats
         else:
-            f_susp += ats * v1 / vg
+            f_susp += ats * du1 / vg
     if p[P_DAMPER_POWER] == 0.0:
-        f_susp += p[P_C1] * v1
+        f_susp += p[P_C1] * du1
     else:
         iz = p[P_IZ]
-        if v1 < 0.0:
-            f_susp -= iz * p[P_CO] * (-v1 * iz) ** p[P_WO]
-        elif v1 > 0.0:
-            f_susp += iz * p[P_CU] * (v1 * iz) ** p[P_WU]
-    d = z - y[2] + p[P_R]
-    dd = zd - y[3]
+        if du1 < 0.0:
+            f_susp -= iz * p[P_CO] * (-du1 * iz) ** p[P_WO]
+        elif du1 > 0.0:
+            f_susp += iz * p[P_CU] * (du1 * iz) ** p[P_WU]
+    d = z - z2 + p[P_R]
+    dd = zd - v2
     if p[P_WHEEL_HOP] != 0.0:
         if d < 0.0:
             return f_susp, 0.0
@@ -73,12 +75,12 @@ def _forces(p: NDArray, y: NDArray, z: float, zd: float) -> tuple[float, float]:
 
 
 @nb.njit(cache=True, inline="always")
-def _deriv(p: NDArray, y: NDArray, z: float, zd: float, out: NDArray) -> None:
-    f_susp, n = _forces(p, y, z, zd)
-    out[0] = y[1]
-    out[1] = f_susp / p[P_M1] - p[P_G]
-    out[2] = y[3]
-    out[3] = (n - f_susp) / p[P_M2] - p[P_G]
+def _accel(
+    p: NDArray, z1: float, v1: float, z2: float, v2: float, z: float, zd: float
+) -> tuple[float, float]:
+    """Body and wheel accelerations, m/s^2."""
+    f_susp, n = _forces(p, z1, v1, z2, v2, z, zd)
+    return f_susp / p[P_M1] - p[P_G], (n - f_susp) / p[P_M2] - p[P_G]
 
 
 @nb.njit(cache=True)
@@ -93,35 +95,37 @@ def integrate(
     n_out = n_steps // every + 1
     states = np.empty((n_out, 4))
     contact = np.empty(n_out)
-    y = y0.copy()
-    k1 = np.empty(4)
-    k2 = np.empty(4)
-    k3 = np.empty(4)
-    k4 = np.empty(4)
-    tmp = np.empty(4)
+    # Scalars rather than small arrays: the stages then live in registers.
+    z1, v1, z2, v2 = y0[0], y0[1], y0[2], y0[3]
+    hh = 0.5 * h
     j = 0
     for i in range(n_steps + 1):
         if i % every == 0:
-            states[j, :] = y
-            contact[j] = _forces(p, y, zeta_half[2 * i], zeta_dot_half[2 * i])[1]
+            states[j, 0], states[j, 1], states[j, 2], states[j, 3] = z1, v1, z2, v2
+            contact[j] = _forces(p, z1, v1, z2, v2, zeta_half[2 * i], zeta_dot_half[2 * i])[1]
             j += 1
         if i == n_steps:
             break
-        z0, zd0 = zeta_half[2 * i], zeta_dot_half[2 * i]
         zm, zdm = zeta_half[2 * i + 1], zeta_dot_half[2 * i + 1]
-        z1, zd1 = zeta_half[2 * i + 2], zeta_dot_half[2 * i + 2]
-        _deriv(p, y, z0, zd0, k1)
-        for a in range(4):
-            tmp[a] = y[a] + 0.5 * h * k1[a]
-        _deriv(p, tmp, zm, zdm, k2)
-        for a in range(4):
-            tmp[a] = y[a] + 0.5 * h * k2[a]
-        _deriv(p, tmp, zm, zdm, k3)
-        for a in range(4):
-            tmp[a] = y[a] + h * k3[a]
-        _deriv(p, tmp, z1, zd1, k4)
-        for a in range(4):
-            y[a] += h / 6.0 * (k1[a] + 2.0 * k2[a] + 2.0 * k3[a] + k4[a])
+        a1, b1 = _accel(p, z1, v1, z2, v2, zeta_half[2 * i], zeta_dot_half[2 * i])
+        a2, b2 = _accel(p, z1 + hh * v1, v1 + hh * a1, z2 + hh * v2, v2 + hh * b1, zm, zdm)
+        v1_2, v2_2 = v1 + hh * a1, v2 + hh * b1
+        a3, b3 = _accel(p, z1 + hh * v1_2, v1 + hh * a2, z2 + hh * v2_2, v2 + hh * b2, zm, zdm)
+        v1_3, v2_3 = v1 + hh * a2, v2 + hh * b2
+        v1_4, v2_4 = v1 + h * a3, v2 + h * b3
+        a4, b4 = _accel(
+            p,
+            z1 + h * v1_3,
+            v1_4,
+            z2 + h * v2_3,
+            v2_4,
+            zeta_half[2 * i + 2],
+            zeta_dot_half[2 * i + 2],
+        )
+        z1 += h / 6.0 * (v1 + 2.0 * v1_2 + 2.0 * v1_3 + v1_4)
+        z2 += h / 6.0 * (v2 + 2.0 * v2_2 + 2.0 * v2_3 + v2_4)
+        v1 += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        v2 += h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
     return states, contact
 
 
@@ -144,6 +148,5 @@ def integrate_many(
 
 def rhs_python(p: NDArray, y: NDArray, z: float, zd: float) -> NDArray:
     """The same right-hand side as the kernel, callable from Python (reference solvers)."""
-    out = np.empty(4)
-    _deriv(p, np.asarray(y, dtype=np.float64), z, zd, out)
-    return out
+    a1, a2 = _accel(p, float(y[0]), float(y[1]), float(y[2]), float(y[3]), z, zd)
+    return np.array([y[1], a1, y[3], a2])

@@ -9,6 +9,7 @@ from numpy.typing import ArrayLike, NDArray
 
 DEFAULT_BAND_HZ = (4.0, 18.0)
 EGEA_BAND_HZ = (6.0, 18.0)
+REFINE_DEPTH_DEG = 1.5
 
 
 def phase_angle_deg(f_hz: ArrayLike, ratio_dz: ArrayLike) -> NDArray[np.float64]:
@@ -54,6 +55,7 @@ class PhaseMinimum:
     f_hz: float
     band_edge: bool
     band_hz: tuple[float, float]
+    uncertainty_deg: float | None = None  # standard error of a refined minimum
 
 
 def find_phi_min(
@@ -88,15 +90,35 @@ def find_phi_min(
     fi, pi = f[inside], p[inside]
     k = int(np.argmin(pi))
     f_min, p_min = float(fi[k]), float(pi[k])
-    span = fi.max() - fi.min()
-    edge_tol = max(0.02 * span, 0.05)
-    band_edge = bool(f_min - lo <= edge_tol or hi - f_min <= edge_tol)
+    # On the edge: the lowest point is the band's first or last one (or next to it on a
+    # sparse per-cycle curve), so the curve may still be falling beyond the band.
+    rank = np.argsort(np.argsort(fi))[k]
+    band_edge = bool(rank <= 1 or rank >= fi.size - 2) if fi.size > 4 else True
+    uncertainty = None
     if refine_halfwidth_hz > 0 and not band_edge:
-        near = np.abs(fi - f_min) <= refine_halfwidth_hz
+        # A broad minimum gets a wider window: all points within REFINE_DEPTH_DEG of the
+        # lowest one, so a flat bottom is averaged over more cycles.
+        halfwidth = refine_halfwidth_hz
+        low = np.nonzero(pi <= p_min + REFINE_DEPTH_DEG)[0]
+        if low.size:
+            halfwidth = max(halfwidth, float(np.max(np.abs(fi[low] - f_min))))
+        near = np.abs(fi - f_min) <= halfwidth
         if near.sum() >= 5:
             x = fi[near] - f_min
-            a, b, c = np.polyfit(x, pi[near], 2)
+            coef, cov = np.polyfit(x, pi[near], 2, cov="unscaled")
+            a, b = coef[0], coef[1]
             if a > 0:
                 x0 = float(np.clip(-b / (2 * a), x.min(), x.max()))
-                f_min, p_min = f_min + x0, float(np.polyval([a, b, c], x0))
-    return PhaseMinimum(phi_min_deg=p_min, f_hz=f_min, band_edge=band_edge, band_hz=(lo, hi))
+                f_min, p_min = f_min + x0, float(np.polyval(coef, x0))
+                resid = pi[near] - np.polyval(coef, x)
+                dof = max(int(near.sum()) - 3, 1)
+                s2 = float(resid @ resid) / dof
+                g = np.array([x0 * x0, x0, 1.0])
+                uncertainty = float(np.sqrt(max(s2 * (g @ cov @ g), 0.0)))
+    return PhaseMinimum(
+        phi_min_deg=p_min,
+        f_hz=f_min,
+        band_edge=band_edge,
+        band_hz=(lo, hi),
+        uncertainty_deg=uncertainty,
+    )

@@ -8,7 +8,6 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import brentq
 
 from models import kernel
 from models.damping import theta1_for_scale
@@ -166,6 +165,9 @@ def progressive_spring_static_deflection_m(qc: QuarterCar) -> float:
 
 def _solve_monotone(fn: Callable[[float], float], limit_m: float) -> float:
     """Smallest positive root of a force-deflection residual, searched up to `limit_m`."""
+    # Imported here: scipy.optimize costs a quarter second of every engine start.
+    from scipy.optimize import brentq
+
     if fn(0.0) >= 0:
         raise ValueError("the static load is carried at zero deflection: check the model data")
     lo, hi = 0.0, 1e-4

@@ -78,7 +78,8 @@ class RecordingMeta:
 
 def _text(v: object) -> str:
     if isinstance(v, float):
-        return repr(v)
+        # float(): a numpy float64 (e.g. from round(np.float64, 3)) reprs as "np.float64(...)".
+        return repr(float(v))
     return str(v)
 
 

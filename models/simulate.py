@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from datetime import UTC, datetime
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -57,15 +58,23 @@ def _grid(
     return np.arange(2 * n_steps + 1) * (0.5 * h), h, every
 
 
+@lru_cache(maxsize=32)
 def standard_excitation(
     static_load_n: float,
     test: StandardTest = StandardTest(),
     sample_rate_hz: float = 1000.0,
     max_step_s: float = MAX_STEP_S,
 ) -> Excitation:
-    """The standard run-down test for a wheel of static load `static_load_n`, N."""
+    """The standard run-down test for a wheel of static load `static_load_n`, N.
+
+    Cached: fits and calibrations simulate many cars on the same excitation; its arrays
+    are read-only so that no caller can change a shared one.
+    """
     t, h, every = _grid(test.duration_s(static_load_n), sample_rate_hz, max_step_s)
-    return Excitation(standard_test_motion(test, static_load_n, t), h, every, sample_rate_hz)
+    motion = standard_test_motion(test, static_load_n, t)
+    for a in (motion.t_s, motion.zeta_m, motion.zeta_dot_m_s, motion.zeta_ddot_m_s2, motion.f_hz):
+        a.flags.writeable = False
+    return Excitation(motion, h, every, sample_rate_hz)
 
 
 def stepped_sine_excitation(

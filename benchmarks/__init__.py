@@ -1,0 +1,1 @@
+"""Performance benchmarks of the engine and the CLI; run them all with `make bench`."""
