@@ -5,12 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from backend.diagnostics.recording_io import read_recording
 from models.calibration import truth_phase_minimum
 from models.effects import ALL_EFFECTS, NO_EFFECTS, Effect
 from models.excitation import StandardTest
 from models.harmonics import cycle_edges_s, fit_cycles
 from models.linear import h_fdz
 from models.quarter_car import QuarterCar, effects_for
+from models.recording import to_csv
 from models.simulate import (
     SensorOptions,
     run,
@@ -120,12 +122,15 @@ def test_plate_inertia_off_removes_the_plate_from_the_measured_force() -> None:
     rec, truth = simulate_standard_test(qc, SensorOptions(noise=False))
     np.testing.assert_allclose(rec.plate_force_n, truth.contact_force_n, atol=1e-3)
     assert rec.meta.plate_mass_kg == 0.0
+    # Such a recording is valid: its force sensor sees no plate inertia.
+    back, _ = read_recording(to_csv(rec).encode())
+    assert back.meta.plate_mass_kg == 0.0
 
 
 def test_noise_is_reproducible_by_seed_and_has_the_sensor_sigma() -> None:
     v = load_vehicle("opel-agila-rear")
     qc = QuarterCar.from_vehicle(v, 1.0)
-    a, truth = simulate_standard_test(qc, SensorOptions(seed=7))
+    a, _truth = simulate_standard_test(qc, SensorOptions(seed=7))
     b, _ = simulate_standard_test(qc, SensorOptions(seed=7))
     c, _ = simulate_standard_test(qc, SensorOptions(seed=8))
     np.testing.assert_array_equal(a.plate_force_n, b.plate_force_n)

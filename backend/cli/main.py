@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from backend.cli import engine_commands
+from backend.cli import analysis_commands, engine_commands
 
 app = typer.Typer(
     name="shocklab",
@@ -15,3 +15,4 @@ app = typer.Typer(
 )
 
 engine_commands.register(app)
+analysis_commands.register(app)

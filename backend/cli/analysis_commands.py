@@ -1,0 +1,145 @@
+"""Diagnostics commands: analyse one wheel's recording, or the two wheels of an axle."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from backend.cli.output import fail, print_json, progress
+
+JsonOpt = Annotated[bool, typer.Option("--json", help="print JSON")]
+VehicleOpt = Annotated[
+    str | None, typer.Option("--vehicle", help="vehicle model name (default: identify one)")
+]
+NoFrictionOpt = Annotated[
+    bool, typer.Option("--no-friction", help="skip the friction separation (faster)")
+]
+
+INVALID_RECORDING_EXIT = 2
+
+
+def register(app: typer.Typer) -> None:
+    """Add the diagnostics commands to the CLI."""
+    app.command("analyze")(analyze)
+    app.command("analyze-axle")(analyze_axle)
+
+
+def _analyse(
+    path: Path, vehicle_name: str | None, band: tuple[float, float], friction: bool, json_out: bool
+):  # type: ignore[no-untyped-def]
+    """Read, validate and analyse one file; invalid input exits 2 with the structured error."""
+    from backend.diagnostics.analysis import analyze_recording
+    from backend.diagnostics.recording_io import RecordingError, read_recording_file
+    from backend.diagnostics.result import Notice
+    from backend.diagnostics.signals import AnalysisError
+    from models.vehicle import VehicleModelError, load_vehicle
+
+    try:
+        vehicle = load_vehicle(vehicle_name) if vehicle_name else None
+    except VehicleModelError as exc:
+        fail(str(exc))
+    if not (0 < band[0] < band[1] <= 30):
+        fail(f"--band must be two frequencies 0 < LO < HI <= 30 Hz, got {band[0]} {band[1]}")
+    try:
+        rec, issues = read_recording_file(path)
+        notices = [Notice(code=i.code, message=i.message) for i in issues]
+        return analyze_recording(
+            rec, vehicle, band, friction=friction, notices=notices, progress=progress
+        )
+    except (RecordingError, AnalysisError) as exc:
+        err = exc.to_dict()
+        if json_out:
+            print_json({"error": {**err, "file": str(path)}})
+            raise typer.Exit(INVALID_RECORDING_EXIT) from None
+        where = f" (line {err['line']})" if err.get("line") else ""
+        where += f" (column {err['column']})" if err.get("column") else ""
+        typer.echo(f"error: {path}: {err['message']}{where} [{err['code']}]", err=True)
+        raise typer.Exit(INVALID_RECORDING_EXIT) from None
+    except OSError as exc:
+        fail(f"{path}: {exc.strerror or exc}")
+
+
+def _summary(res) -> str:  # type: ignore[no-untyped-def]
+    lines = [
+        f"{res.wheel or '?'}  Phi_min {res.phi_min_deg:5.1f} deg at {res.f_at_phi_min_hz:.1f} Hz"
+        f"  ->  {res.grade_words.upper()}",
+        f"    uncorrected {res.phi_min_uncorrected_deg:.1f} deg at "
+        f"{res.f_at_phi_min_uncorrected_hz:.1f} Hz; EGEA "
+        f"{'pass' if res.egea_pass else 'FAIL'}; EUSAMA {res.eusama_adhesion_pct:.0f} %; "
+        f"RFAmax {res.rfa_max_pct:.0f} %; tyre rigidity {res.tyre_rigidity_n_per_mm:.0f} N/mm",
+    ]
+    t = res.theta1_estimate
+    lines.append(
+        f"    theta1 (model {res.model.name}{', identified' if res.model.identified else ''}): "
+        f"non-linear {_num(t.nonlinear)}, linear {_num(t.linear)}"
+    )
+    if res.friction and res.friction.status == "done":
+        fr = res.friction
+        lines.append(
+            f"    friction {fr.estimate_n:.0f} +/- {fr.uncertainty_n:.0f} N adds "
+            f"{fr.phi_min_contribution_deg:.1f} deg; damper alone {fr.damper_only_phi_min_deg:.1f}"
+            f" deg ({fr.damper_only_grade})"
+        )
+    lines += [f"    ! {w.message}" for w in res.warnings]
+    if res.simulated:
+        lines.append("    (simulated test)")
+    return "\n".join(lines)
+
+
+def _num(x: float | None) -> str:
+    return "outside the curve" if x is None else f"{x:.3f}"
+
+
+def analyze(
+    file: Annotated[Path, typer.Argument(help="stand recording, .csv or .json (.gz allowed)")],
+    vehicle: VehicleOpt = None,
+    band: Annotated[tuple[float, float], typer.Option("--band", help="search band LO HI in Hz")] = (
+        4.0,
+        18.0,
+    ),
+    no_friction: NoFrictionOpt = False,
+    json_out: JsonOpt = False,
+) -> None:
+    """Analyse one wheel's stand recording: Phi_min, grades, adhesion, theta1, friction."""
+    res = _analyse(file, vehicle, band, not no_friction, json_out)
+    if json_out:
+        print_json(res.model_dump(mode="json"))
+    else:
+        typer.echo(_summary(res))
+
+
+def analyze_axle(
+    left: Annotated[Path, typer.Argument(help="left wheel's recording")],
+    right: Annotated[Path, typer.Argument(help="right wheel's recording")],
+    vehicle: VehicleOpt = None,
+    band: Annotated[tuple[float, float], typer.Option("--band", help="search band LO HI in Hz")] = (
+        4.0,
+        18.0,
+    ),
+    no_friction: NoFrictionOpt = False,
+    json_out: JsonOpt = False,
+) -> None:
+    """Analyse both wheels of an axle and apply the EGEA left/right criteria."""
+    from backend.diagnostics.axle import axle_criteria
+
+    lres = _analyse(left, vehicle, band, not no_friction, json_out)
+    rres = _analyse(right, vehicle, band, not no_friction, json_out)
+    crit = axle_criteria(lres, rres)
+    if json_out:
+        print_json(
+            {
+                "left": lres.model_dump(mode="json"),
+                "right": rres.model_dump(mode="json"),
+                "relative": crit.as_relative(),
+            }
+        )
+        return
+    typer.echo(_summary(lres))
+    typer.echo(_summary(rres))
+    typer.echo(
+        f"Axle: Phi_min differs {crit.phi_min_pct:.0f} % (limit 30), RFAmax {crit.rfa_max_pct:.0f}"
+        f" % (30), rigidity {crit.rigidity_pct:.0f} % (35)  ->  "
+        f"{'PASS' if crit.passed else 'FAIL'}"
+    )

@@ -1,0 +1,278 @@
+"""One wheel's diagnosis from its stand recording: the single analysis path of the product."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from backend import __version__
+from backend.diagnostics import grading
+from backend.diagnostics.calibration_cache import curves_for, matched_test
+from backend.diagnostics.curves import SweepCurves, sweep_curves
+from backend.diagnostics.result import (
+    AnalysisResult,
+    Curves,
+    EgeaResult,
+    FrictionResult,
+    ModelRef,
+    Notice,
+    Theta1Estimate,
+)
+from backend.diagnostics.signals import AnalysisError, StandSignals, stand_signals
+from models.calibration import REFINE_HALFWIDTH_HZ
+from models.phase import DEFAULT_BAND_HZ, PhaseMinimum, find_phi_min
+from models.recording import Recording
+from models.vehicle import VehicleModel
+
+RIGIDITY_RANGE_N_PER_MM = (160.0, 400.0)
+ProgressFn = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class PreparedRecording:
+    """A recording with its corrected signals and curves, shared by the fast and slow parts."""
+
+    recording: Recording
+    signals: StandSignals
+    curves: SweepCurves
+    notices: tuple[Notice, ...] = field(default_factory=tuple)
+
+
+def prepare(
+    rec: Recording,
+    plate_mass_kg: float | None = None,
+    force_delay_s: float | None = None,
+    notices: Sequence[Notice] = (),
+) -> PreparedRecording:
+    """Correct the signals and extract the run-down curves (stand values fill missing metadata)."""
+    sig = stand_signals(rec, plate_mass_kg, force_delay_s)
+    out = list(notices)
+    if sig.acceleration_source == "derived":
+        out.append(
+            Notice(
+                code="acceleration_derived",
+                message="no plate accelerometer channel: the plate acceleration for the "
+                "inertia correction was derived from the displacement",
+            )
+        )
+    if rec.meta.plate_mass_kg is None:
+        out.append(
+            Notice(
+                code="plate_mass_from_stand",
+                message=f"plate mass {sig.plate_mass_kg:.2f} kg taken from the stand's self-test",
+            )
+        )
+    return PreparedRecording(rec, sig, sweep_curves(sig), tuple(out))
+
+
+def rundown_slope_hz_per_s(curves: SweepCurves, band_hz: tuple[float, float]) -> float:
+    """The run-down's frequency slope in the band, Hz/s (positive while running down)."""
+    m = curves.in_band(band_hz)
+    if m.sum() < 3:
+        m = np.ones_like(curves.f_hz, dtype=bool)
+    return float(-np.polyfit(curves.t_s[m], curves.f_hz[m], 1)[0])
+
+
+def _minimum(curves: SweepCurves, phi: np.ndarray, band: tuple[float, float]) -> PhaseMinimum:
+    m = find_phi_min(curves.f_hz, phi, band, REFINE_HALFWIDTH_HZ)
+    if m is None:
+        raise AnalysisError(
+            "band_not_covered", f"no plate cycle in the band {band[0]:g}-{band[1]:g} Hz"
+        )
+    return m
+
+
+def _finite_or_none(values: np.ndarray) -> list[float | None]:
+    return [float(v) if np.isfinite(v) else None for v in values]
+
+
+def _curves_model(c: SweepCurves) -> Curves:
+    return Curves(
+        f_hz=c.f_hz.tolist(),
+        phi_deg=c.phi_deg.tolist(),
+        phi_uncorrected_deg=c.phi_uncorrected_deg.tolist(),
+        dyn_stiffness_n_per_m=c.dyn_stiffness_n_per_m.tolist(),
+        f_dz_amplitude_n=c.f_dz_amplitude_n.tolist(),
+        harmonic2_rel=c.harmonic2_rel.tolist(),
+        harmonic3_rel=c.harmonic3_rel.tolist(),
+        f_op_min_n=_finite_or_none(c.f_op_min_n),
+        contact_loss_fraction=_finite_or_none(c.contact_loss_fraction),
+    )
+
+
+def theta1_estimates(
+    vehicle: VehicleModel,
+    prep: PreparedRecording,
+    band_hz: tuple[float, float],
+    minimum: PhaseMinimum,
+) -> Theta1Estimate:
+    """theta1 from Phi_min on the vehicle's linear and non-linear curves for this sweep."""
+    test = matched_test(
+        rundown_slope_hz_per_s(prep.curves, band_hz), prep.curves.hold_zeta_amplitude_m
+    )
+    lin, nonlin = curves_for(vehicle, band_hz, test)
+    tol = 2.0 * (minimum.uncertainty_deg or 0.0)
+    phi = minimum.phi_min_deg
+    return Theta1Estimate(linear=lin.theta1_at(phi, tol), nonlinear=nonlin.theta1_at(phi, tol))
+
+
+def analyze_prepared(
+    prep: PreparedRecording,
+    vehicle: VehicleModel | None,
+    band_hz: tuple[float, float] = DEFAULT_BAND_HZ,
+) -> AnalysisResult:
+    """The fast part of the diagnosis: phase minimum, grades, adhesion, rigidity, theta1."""
+    c, sig, rec = prep.curves, prep.signals, prep.recording
+    notices = list(prep.notices)
+    corr = _minimum(c, c.phi_deg, band_hz)
+    unc = _minimum(c, c.phi_uncorrected_deg, band_hz)
+    if corr.band_edge:
+        notices.append(
+            Notice(
+                code="band_edge_minimum",
+                message=f"the smallest phase angle lies on the edge of the search band "
+                f"({corr.f_hz:.1f} Hz): the true minimum may be outside {band_hz[0]:g}-"
+                f"{band_hz[1]:g} Hz",
+            )
+        )
+    egea_min = find_phi_min(c.f_hz, c.phi_deg, grading.EGEA.band_hz, REFINE_HALFWIDTH_HZ)
+    egea_phi = None if egea_min is None else egea_min.phi_min_deg
+    egea = EgeaResult(
+        source=grading.EGEA.source,
+        band_hz=grading.EGEA.band_hz,
+        threshold_deg=grading.EGEA.phi_min_threshold_deg,
+        phi_min_deg=egea_phi,
+        f_hz=None if egea_min is None else egea_min.f_hz,
+        passed=egea_phi is not None and grading.EGEA.passes(egea_phi),
+    )
+    band = c.in_band(band_hz)
+    fop = np.where(band, c.f_op_min_n, np.nan)
+    k_adh = int(np.nanargmin(fop))
+    adhesion = max(0.0, float(fop[k_adh] / sig.static_load_n * 100.0))
+    rfa = float(np.max(c.f_dz_amplitude_n[band]) / sig.static_load_n * 100.0)
+    ep_mm = c.hold_zeta_amplitude_m * 1000.0
+    rigidity = 0.571 * c.hold_f_dz_amplitude_n / ep_mm + 46.0
+    flag = None
+    if rigidity < RIGIDITY_RANGE_N_PER_MM[0]:
+        flag = "low"
+        notices.append(
+            Notice(
+                code="tyre_rigidity_low",
+                message=f"tyre rigidity {rigidity:.0f} N/mm is below 160 N/mm: check for "
+                "under-inflation",
+            )
+        )
+    elif rigidity > RIGIDITY_RANGE_N_PER_MM[1]:
+        flag = "high"
+        notices.append(
+            Notice(
+                code="tyre_rigidity_high",
+                message=f"tyre rigidity {rigidity:.0f} N/mm is above 400 N/mm: check for "
+                "over-inflation",
+            )
+        )
+    grade = grading.grade_phi_min(corr.phi_min_deg)
+    theta = (
+        theta1_estimates(vehicle, prep, band_hz, corr)
+        if vehicle is not None
+        else Theta1Estimate(linear=None, nonlinear=None)
+    )
+    return AnalysisResult(
+        wheel=rec.meta.wheel,
+        simulated=rec.meta.simulated,
+        phi_min_deg=corr.phi_min_deg,
+        phi_min_uncertainty_deg=corr.uncertainty_deg,
+        f_at_phi_min_hz=corr.f_hz,
+        phi_min_uncorrected_deg=unc.phi_min_deg,
+        f_at_phi_min_uncorrected_hz=unc.f_hz,
+        band_hz=band_hz,
+        band_edge_minimum=corr.band_edge,
+        grade=grade,
+        grade_words=grading.GRADE_WORDS[grade],
+        grade_scheme=grading.PHASE_SCHEME_SOURCE,
+        egea_pass=egea.passed,
+        egea=egea,
+        eusama_adhesion_pct=adhesion,
+        f_at_eusama_min_hz=float(c.f_hz[k_adh]),
+        rfa_max_pct=rfa,
+        tyre_rigidity_n_per_mm=float(rigidity),
+        tyre_rigidity_flag=flag,
+        model=ModelRef(name=None if vehicle is None else vehicle.name, identified=False),
+        theta1_estimate=theta,
+        friction=None,
+        warnings=notices,
+        curve=_curves_model(c),
+        static_load_n=sig.static_load_n,
+        plate_mass_kg=sig.plate_mass_kg,
+        acceleration_source=sig.acceleration_source,  # type: ignore[arg-type]
+        static_load_source=sig.static_source,  # type: ignore[arg-type]
+        force_delay_s=sig.force_delay_s,
+        rundown_slope_hz_per_s=rundown_slope_hz_per_s(c, band_hz),
+        sample_rate_hz=sig.sample_rate_hz,
+        duration_s=rec.duration_s,
+        code_version=__version__,
+    )
+
+
+def pending_friction(job_id: int | None = None) -> FrictionResult:
+    """The friction part of a result whose separation is queued."""
+    return FrictionResult(status="pending", job_id=job_id)
+
+
+def complete_analysis(
+    prep: PreparedRecording,
+    fast: AnalysisResult,
+    vehicle: VehicleModel | None,
+    band_hz: tuple[float, float] = DEFAULT_BAND_HZ,
+    friction: bool = True,
+    progress: ProgressFn | None = None,
+) -> AnalysisResult:
+    """The slow part: model identification (no vehicle model) and the friction separation."""
+    from backend.diagnostics.friction import separate_friction
+    from backend.diagnostics.identification import identify_model
+
+    update: dict[str, object] = {}
+    model = vehicle
+    if model is None:
+        if progress:
+            progress("identifying a quarter-car model from the recording")
+        ident = identify_model(prep, progress=progress)
+        model = ident.vehicle
+        minimum = find_phi_min(prep.curves.f_hz, prep.curves.phi_deg, band_hz, REFINE_HALFWIDTH_HZ)
+        assert minimum is not None  # the fast part found it already
+        update["model"] = ModelRef(
+            name=ident.vehicle.name,
+            identified=True,
+            parameters=ident.parameters,
+            uncertainties=ident.uncertainties,
+        )
+        update["theta1_estimate"] = theta1_estimates(model, prep, band_hz, minimum)
+    if friction:
+        if progress:
+            progress("separating suspension friction from damping")
+        fr = separate_friction(prep, model, fast.model_copy(update=update), progress=progress)
+        update["friction"] = fr
+        if fr.warning:
+            update["warnings"] = [
+                *fast.warnings,
+                Notice(code="friction_masks_damper", message=fr.warning),
+            ]
+    return fast.model_copy(update=update)
+
+
+def analyze_recording(
+    rec: Recording,
+    vehicle: VehicleModel | None = None,
+    band_hz: tuple[float, float] = DEFAULT_BAND_HZ,
+    friction: bool = True,
+    plate_mass_kg: float | None = None,
+    force_delay_s: float | None = None,
+    notices: Sequence[Notice] = (),
+    progress: ProgressFn | None = None,
+) -> AnalysisResult:
+    """The whole diagnosis of one wheel: the fast part, then identification and friction."""
+    prep = prepare(rec, plate_mass_kg, force_delay_s, notices)
+    fast = analyze_prepared(prep, vehicle, band_hz)
+    return complete_analysis(prep, fast, vehicle, band_hz, friction, progress)
