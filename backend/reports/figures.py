@@ -1,0 +1,56 @@
+"""Matplotlib figures for the reports: Phi(f) of an axle's wheels with the grade bands."""
+
+from __future__ import annotations
+
+import io
+
+import matplotlib
+
+matplotlib.use("Agg")  # no display: figures are rendered to PNG bytes only
+
+import matplotlib.pyplot as plt
+
+from backend.diagnostics.result import AnalysisResult
+
+# Grade bands of Phi_min; hatches as well as colours so the plot reads without colour.
+GRADE_BANDS = (
+    (0.0, 30.0, "#f4c7c3", "xx", "fail"),
+    (30.0, 60.0, "#fce8b2", "..", "acceptable"),
+    (60.0, 90.0, "#b7e1cd", "", "strong"),
+    (90.0, 180.0, "#a8d5ba", "//", "very good"),
+)
+WHEEL_STYLES = {"FL": "#1f4e99", "RL": "#1f4e99", "FR": "#b35900", "RR": "#b35900"}
+
+
+def phase_plot_png(wheels: list[tuple[str, AnalysisResult]], title: str) -> bytes:
+    """PNG of Phi(f) for the wheels of one axle, corrected (solid) and uncorrected (dashed)."""
+    fig, ax = plt.subplots(figsize=(7.2, 3.4), dpi=150)
+    for lo, hi, colour, hatch, label in GRADE_BANDS:
+        ax.axhspan(lo, hi, facecolor=colour, hatch=hatch, edgecolor="#ffffff", lw=0, zorder=0)
+        ax.text(24.6, min(hi, 150) - 3, label, ha="right", va="top", fontsize=7, color="#333")
+    for wheel, res in wheels:
+        c = res.curve
+        colour = WHEEL_STYLES.get(wheel, "#333333")
+        ax.plot(c.f_hz, c.phi_deg, color=colour, lw=1.6, label=f"{wheel} corrected")
+        ax.plot(
+            c.f_hz,
+            c.phi_uncorrected_deg,
+            color=colour,
+            lw=1.0,
+            ls="--",
+            label=f"{wheel} uncorrected",
+        )
+        ax.plot([res.f_at_phi_min_hz], [res.phi_min_deg], marker="o", color=colour, ms=5, zorder=5)
+    ax.set_xlim(2.0, 25.0)
+    ax.set_ylim(0.0, 180.0)
+    ax.set_yticks([0, 30, 60, 90, 120, 150, 180])
+    ax.set_xlabel("excitation frequency f [Hz]")
+    ax.set_ylabel("phase angle Phi [deg]")
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, color="#888", lw=0.3, alpha=0.6)
+    ax.legend(fontsize=7, loc="lower right", ncol=2)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    return buf.getvalue()

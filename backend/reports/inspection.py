@@ -1,0 +1,248 @@
+"""The PDF inspection report of one test session (a vehicle's visit to the stand)."""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass, field
+from datetime import datetime
+
+from reportlab.lib import colors
+from reportlab.lib.pagesizes import A4
+from reportlab.lib.styles import ParagraphStyle, getSampleStyleSheet
+from reportlab.lib.units import mm
+from reportlab.platypus import (
+    Image,
+    KeepTogether,
+    Paragraph,
+    SimpleDocTemplate,
+    Spacer,
+    Table,
+    TableStyle,
+)
+
+from backend.diagnostics.axle import axle_criteria
+from backend.diagnostics.result import AnalysisResult, FrictionResult
+from backend.reports.figures import phase_plot_png
+
+GRADE_COLOURS = {
+    "fail": colors.HexColor("#c0392b"),
+    "acceptable": colors.HexColor("#b9770e"),
+    "strong": colors.HexColor("#1e8449"),
+    "very_good": colors.HexColor("#145a32"),
+}
+AXLES = (("Front axle", "FL", "FR"), ("Rear axle", "RL", "RR"))
+
+
+@dataclass(frozen=True)
+class WheelEntry:
+    """One wheel's measurement as the report shows it."""
+
+    wheel: str
+    result: AnalysisResult
+
+
+@dataclass(frozen=True)
+class ReportData:
+    """Everything an inspection report prints, gathered by the caller from storage."""
+
+    workshop: str
+    vin: str
+    registration: str | None
+    make: str | None
+    model: str | None
+    odometer_km: float | None
+    tested_at: datetime
+    stand_id: str | None
+    technician: str | None
+    code_version: str
+    tyre_pressures_bar: dict[str, float] = field(default_factory=dict)
+    wheels: list[WheelEntry] = field(default_factory=list)
+
+
+def friction_sentence(fr: FrictionResult | None) -> str:
+    """The friction part of a wheel's diagnosis, in one plain sentence."""
+    if fr is None or fr.status == "unavailable":
+        return "Friction separation: not performed."
+    if fr.status == "pending":
+        return "Friction separation: still being computed."
+    if fr.status == "failed":
+        return f"Friction separation: could not be computed ({fr.message or 'fit failed'})."
+    if fr.warning:
+        return fr.warning
+    return (
+        f"Suspension friction about {fr.estimate_n:.0f} N (+/- {fr.uncertainty_n:.0f} N) adds "
+        f"{fr.phi_min_contribution_deg:.1f} deg to the phase angle; it does not mask the damper."
+    )
+
+
+def _fmt(x: float | None, spec: str, unit: str = "") -> str:
+    return "n/a" if x is None else f"{x:{spec}}{unit}"
+
+
+def _wheel_table(entries: list[WheelEntry], styles: dict[str, ParagraphStyle]) -> Table:
+    head = ["", *[e.wheel + (" (simulated)" if e.result.simulated else "") for e in entries]]
+    rows: list[list[object]] = [head]
+
+    def row(label: str, values: list[object]) -> None:
+        rows.append([label, *values])
+
+    row("Phi_min (corrected)", [f"{e.result.phi_min_deg:.1f} deg" for e in entries])
+    row("at frequency", [f"{e.result.f_at_phi_min_hz:.1f} Hz" for e in entries])
+    row(
+        "Grade",
+        [
+            Paragraph(
+                f'<font color="{GRADE_COLOURS[e.result.grade].hexval()}"><b>'
+                f"{e.result.grade_words}</b></font>",
+                styles["cell"],
+            )
+            for e in entries
+        ],
+    )
+    row(
+        "Phi_min uncorrected (reference)",
+        [f"{e.result.phi_min_uncorrected_deg:.1f} deg" for e in entries],
+    )
+    row(
+        "EGEA (Phi_min >= 35 deg, 6-18 Hz)",
+        ["PASS" if e.result.egea_pass else "FAIL" for e in entries],
+    )
+    row("EUSAMA adhesion", [f"{e.result.eusama_adhesion_pct:.0f} %" for e in entries])
+    row("RFAmax", [f"{e.result.rfa_max_pct:.0f} %" for e in entries])
+    row(
+        "Tyre rigidity",
+        [
+            f"{e.result.tyre_rigidity_n_per_mm:.0f} N/mm"
+            + (f" ({e.result.tyre_rigidity_flag})" if e.result.tyre_rigidity_flag else "")
+            for e in entries
+        ],
+    )
+    row(
+        "theta1 (non-linear model)",
+        [_fmt(e.result.theta1_estimate.nonlinear, ".3f") for e in entries],
+    )
+    row("theta1 (linear model)", [_fmt(e.result.theta1_estimate.linear, ".3f") for e in entries])
+    row(
+        "Vehicle model",
+        [
+            (e.result.model.name or "none") + (" (identified)" if e.result.model.identified else "")
+            for e in entries
+        ],
+    )
+    row(
+        "Friction",
+        [Paragraph(friction_sentence(e.result.friction), styles["cell"]) for e in entries],
+    )
+    width = (180 * mm - 55 * mm) / max(len(entries), 1)
+    t = Table(rows, colWidths=[55 * mm] + [width] * len(entries))
+    t.setStyle(
+        TableStyle(
+            [
+                ("FONTNAME", (0, 0), (-1, 0), "Helvetica-Bold"),
+                ("FONTSIZE", (0, 0), (-1, -1), 8.5),
+                ("GRID", (0, 0), (-1, -1), 0.3, colors.grey),
+                ("BACKGROUND", (0, 0), (-1, 0), colors.HexColor("#eeeeee")),
+                ("FONTSIZE", (1, 1), (-1, 1), 14),
+                ("FONTNAME", (1, 1), (-1, 1), "Helvetica-Bold"),
+                ("VALIGN", (0, 0), (-1, -1), "MIDDLE"),
+            ]
+        )
+    )
+    return t
+
+
+def render_inspection_report(data: ReportData) -> bytes:
+    """The inspection report as PDF bytes."""
+    buf = io.BytesIO()
+    doc = SimpleDocTemplate(
+        buf,
+        pagesize=A4,
+        leftMargin=15 * mm,
+        rightMargin=15 * mm,
+        topMargin=15 * mm,
+        bottomMargin=15 * mm,
+        title=f"Suspension inspection {data.vin}",
+        author=data.workshop,
+    )
+    base = getSampleStyleSheet()
+    styles = {
+        "title": base["Title"],
+        "h2": base["Heading2"],
+        "body": base["BodyText"],
+        "cell": ParagraphStyle("cell", parent=base["BodyText"], fontSize=8, leading=10),
+        "small": ParagraphStyle("small", parent=base["BodyText"], fontSize=7.5, leading=9),
+    }
+    story: list[object] = [Paragraph("Suspension inspection report", styles["title"])]
+    any_sim = any(w.result.simulated for w in data.wheels)
+    if any_sim:
+        story.append(
+            Paragraph(
+                "<b>SIMULATED TEST: contains results of the simulation engine, not of a real "
+                "vehicle.</b>",
+                ParagraphStyle(
+                    "sim", parent=base["BodyText"], textColor=colors.HexColor("#8e44ad")
+                ),
+            )
+        )
+    pressures = ", ".join(f"{w} {p:.1f} bar" for w, p in sorted(data.tyre_pressures_bar.items()))
+    info = [
+        ["Workshop", data.workshop, "Date", data.tested_at.strftime("%Y-%m-%d %H:%M UTC")],
+        ["VIN", data.vin, "Registration", data.registration or "-"],
+        [
+            "Make / model",
+            f"{data.make or '-'} {data.model or ''}".strip(),
+            "Odometer",
+            _fmt(data.odometer_km, ".0f", " km"),
+        ],
+        ["Stand", data.stand_id or "-", "Technician", data.technician or "-"],
+        ["Tyre pressures", pressures or "-", "", ""],
+    ]
+    t = Table(info, colWidths=[30 * mm, 60 * mm, 30 * mm, 60 * mm])
+    t.setStyle(
+        TableStyle(
+            [
+                ("FONTSIZE", (0, 0), (-1, -1), 9),
+                ("FONTNAME", (0, 0), (0, -1), "Helvetica-Bold"),
+                ("FONTNAME", (2, 0), (2, -1), "Helvetica-Bold"),
+                ("LINEBELOW", (0, -1), (-1, -1), 0.5, colors.grey),
+            ]
+        )
+    )
+    story += [t, Spacer(1, 4 * mm)]
+    by_wheel = {w.wheel: w for w in data.wheels}
+    for name, left, right in AXLES:
+        entries = [by_wheel[w] for w in (left, right) if w in by_wheel]
+        if not entries:
+            continue
+        block: list[object] = [Paragraph(name, styles["h2"]), _wheel_table(entries, styles)]
+        if len(entries) == 2:
+            crit = axle_criteria(entries[0].result, entries[1].result)
+            block.append(
+                Paragraph(
+                    f"Left/right differences (EGEA): Phi_min {crit.phi_min_pct:.0f} % (limit "
+                    f"{crit.phi_min_limit_pct:.0f} %), RFAmax {crit.rfa_max_pct:.0f} % (limit "
+                    f"{crit.rfa_max_limit_pct:.0f} %), tyre rigidity {crit.rigidity_pct:.0f} % "
+                    f"(limit {crit.rigidity_limit_pct:.0f} %): "
+                    f"<b>{'PASS' if crit.passed else 'FAIL'}</b>",
+                    styles["body"],
+                )
+            )
+        png = phase_plot_png([(e.wheel, e.result) for e in entries], f"{name}: Phi(f)")
+        block.append(Image(io.BytesIO(png), width=180 * mm, height=85 * mm))
+        story.append(KeepTogether(block))
+    story += [
+        Spacer(1, 6 * mm),
+        Paragraph(
+            "Grades of the corrected Phi_min: below 30 deg fail (damping insufficient), "
+            "30-60 acceptable, 60-90 strong, 90 and above very good. Corrected values remove "
+            "the plate's inertia from the measured force.",
+            styles["small"],
+        ),
+        Paragraph(f"ShockLab {data.code_version}", styles["small"]),
+        Spacer(1, 12 * mm),
+        Paragraph(
+            "Signature: ____________________________    Date: ______________", styles["body"]
+        ),
+    ]
+    doc.build(story)
+    return buf.getvalue()

@@ -1,0 +1,75 @@
+"""The PDF inspection report: its text carries the values of the diagnosis."""
+
+from __future__ import annotations
+
+import io
+from datetime import UTC, datetime
+
+from pypdf import PdfReader
+
+from backend.diagnostics.analysis import analyze_prepared, prepare
+from backend.diagnostics.result import FrictionResult
+from backend.reports.inspection import ReportData, WheelEntry, render_inspection_report
+from models.quarter_car import QuarterCar
+from models.simulate import SensorOptions, simulate_standard_test
+from models.vehicle import load_vehicle
+
+
+def _result(scale: float, seed: int, wheel: str):
+    v = load_vehicle("opel-agila-rear")
+    rec, _ = simulate_standard_test(
+        QuarterCar.from_vehicle(v, scale), SensorOptions(seed=seed, wheel=wheel)
+    )
+    return analyze_prepared(prepare(rec), v)
+
+
+def test_report_text_carries_the_values() -> None:
+    left = _result(1.0, 1, "RL")
+    right = _result(0.12, 2, "RR").model_copy(
+        update={"friction": FrictionResult(status="pending")}
+    )
+    data = ReportData(
+        workshop="Garage Nord",
+        vin="W0L0XCF0814000001",
+        registration="AB-123-CD",
+        make="Opel",
+        model="Agila",
+        odometer_km=123456,
+        tested_at=datetime(2026, 12, 12, 10, 15, tzinfo=UTC),
+        stand_id="TUZ-1E-0042",
+        technician="Ana Tech",
+        code_version="9.9.9",
+        tyre_pressures_bar={"RL": 2.2, "RR": 2.1},
+        wheels=[WheelEntry("RL", left), WheelEntry("RR", right)],
+    )
+    pdf = render_inspection_report(data)
+    assert pdf.startswith(b"%PDF")
+    text = "\n".join(p.extract_text() for p in PdfReader(io.BytesIO(pdf)).pages)
+    for expected in (
+        "Garage Nord",
+        "W0L0XCF0814000001",
+        "AB-123-CD",
+        "Opel Agila",
+        "123456 km",
+        "2026-12-12 10:15",
+        "TUZ-1E-0042",
+        "Ana Tech",
+        "RL 2.2 bar",
+        "9.9.9",
+        "Signature",
+        "SIMULATED TEST",
+        f"{left.phi_min_deg:.1f} deg",
+        f"{right.phi_min_deg:.1f} deg",
+        f"{left.phi_min_uncorrected_deg:.1f} deg",
+        f"{left.f_at_phi_min_hz:.1f} Hz",
+        f"{left.eusama_adhesion_pct:.0f} %",
+        f"{left.tyre_rigidity_n_per_mm:.0f} N/mm",
+        f"{left.theta1_estimate.nonlinear:.3f}",
+        "Strong (good)" if left.grade == "strong" else left.grade_words,
+        "Fail: damping insufficient",
+        "still being computed",
+        "Left/right differences",
+        "Rear axle",
+    ):
+        assert expected in text, expected
+    assert "FAIL" in text  # the axle with a worn right damper fails the relative criterion
