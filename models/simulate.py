@@ -157,7 +157,10 @@ def _sensor_channels(
     """What the stand's sensors report of the true plate motion and force."""
     if sensors.force_delay_s:
         # The force channel is sampled later than the displacement: it shows F_opm(t - delay).
-        f_opm = np.interp(t - sensors.force_delay_s, t, f_opm)
+        # A cubic spline, since linear interpolation would attenuate the 25 Hz force by 0.2 %.
+        from scipy.interpolate import CubicSpline
+
+        f_opm = CubicSpline(t, f_opm)(np.clip(t - sensors.force_delay_s, t[0], t[-1]))
     zeta = zeta.copy()
     acc = zeta_ddot.copy()
     if sensors.noise:

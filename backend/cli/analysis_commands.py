@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from backend.cli.output import fail, print_json, progress
+from backend.cli.output import fail, invalid_input, print_json, progress
 
 JsonOpt = Annotated[bool, typer.Option("--json", help="print JSON")]
 VehicleOpt = Annotated[
@@ -16,8 +16,6 @@ VehicleOpt = Annotated[
 NoFrictionOpt = Annotated[
     bool, typer.Option("--no-friction", help="skip the friction separation (faster)")
 ]
-
-INVALID_RECORDING_EXIT = 2
 
 
 def register(app: typer.Typer) -> None:
@@ -49,14 +47,7 @@ def _analyse(
             rec, vehicle, band, friction=friction, notices=notices, progress=progress
         )
     except (RecordingError, AnalysisError) as exc:
-        err = exc.to_dict()
-        if json_out:
-            print_json({"error": {**err, "file": str(path)}})
-            raise typer.Exit(INVALID_RECORDING_EXIT) from None
-        where = f" (line {err['line']})" if err.get("line") else ""
-        where += f" (column {err['column']})" if err.get("column") else ""
-        typer.echo(f"error: {path}: {err['message']}{where} [{err['code']}]", err=True)
-        raise typer.Exit(INVALID_RECORDING_EXIT) from None
+        invalid_input(exc.to_dict(), path, json_out)
     except OSError as exc:
         fail(f"{path}: {exc.strerror or exc}")
 

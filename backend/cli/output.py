@@ -38,3 +38,16 @@ def clear_errors(*kinds: type[Exception]) -> Iterator[None]:
 
 
 ProgressFn = Callable[[str], None]
+
+INVALID_RECORDING_EXIT = 2
+
+
+def invalid_input(err: dict[str, Any], path: object, json_out: bool) -> NoReturn:
+    """Report a structured input error (exit 2): JSON on stdout, or one line on stderr."""
+    if json_out:
+        print_json({"error": {**err, "file": str(path)}})
+        raise typer.Exit(INVALID_RECORDING_EXIT)
+    where = f" (line {err['line']})" if err.get("line") else ""
+    where += f" (column {err['column']})" if err.get("column") else ""
+    sys.stderr.write(f"error: {path}: {err['message']}{where} [{err['code']}]\n")
+    raise typer.Exit(INVALID_RECORDING_EXIT)

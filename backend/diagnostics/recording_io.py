@@ -206,7 +206,10 @@ def _clip(text: str) -> str:
 
 
 def read_recording(
-    data: bytes, filename: str | None = None, max_bytes: int | None = None
+    data: bytes,
+    filename: str | None = None,
+    max_bytes: int | None = None,
+    self_test: bool = False,
 ) -> tuple[Recording, list[RecordingIssue]]:
     """Parse and validate one stand-recording/1 file (CSV or JSON, plain or gzip).
 
@@ -220,6 +223,10 @@ def read_recording(
     max_bytes : int, optional
         Reject (``too_large``) data larger than this, before or after decompression.
         Without it decompression stops at `DEFAULT_MAX_DECOMPRESSED_BYTES`.
+    self_test : bool
+        An empty-plate run of the stand's self-test: no wheel, so `wheel` and
+        `plate_mass_kg` are optional and the static wheel load is not checked; every
+        other rule applies.
 
     Returns
     -------
@@ -244,17 +251,19 @@ def read_recording(
     start = raw.lstrip()[:1]
     name = (filename or "").lower().removesuffix(".gz")
     if start in (b"{", b"[") or (name.endswith(".json") and start != b"#"):
-        meta, channels, where = _parse_json(raw)
+        meta, channels, where = _parse_json(raw, self_test)
     else:
-        meta, channels, where = _parse_csv(raw)
-    issues = _validate_signals(meta, channels, where)
+        meta, channels, where = _parse_csv(raw, self_test)
+    issues = _validate_signals(meta, channels, where, self_test)
     return Recording(meta=meta, channels=channels), issues
 
 
-def read_recording_file(path: str | Path) -> tuple[Recording, list[RecordingIssue]]:
+def read_recording_file(
+    path: str | Path, self_test: bool = False
+) -> tuple[Recording, list[RecordingIssue]]:
     """Read and validate a recording file from disk (see `read_recording`)."""
     p = Path(path)
-    return read_recording(p.read_bytes(), filename=p.name)
+    return read_recording(p.read_bytes(), filename=p.name, self_test=self_test)
 
 
 # --- bytes to text ------------------------------------------------------------------
@@ -458,7 +467,7 @@ def _check_range(
         )
 
 
-def _build_meta(entries: dict[str, _MetaEntry], is_json: bool) -> RecordingMeta:
+def _build_meta(entries: dict[str, _MetaEntry], is_json: bool, self_test: bool) -> RecordingMeta:
     """Parse known metadata keys into RecordingMeta; unknown keys go to `extra` as text."""
     fields: dict[str, Any] = {}
     extra: dict[str, str] = {}
@@ -519,7 +528,7 @@ def _build_meta(entries: dict[str, _MetaEntry], is_json: bool) -> RecordingMeta:
                     "bad_metadata_value", key, entry, f"{key}: metadata values must be scalars"
                 )
             extra[key] = v if isinstance(v, str) else json.dumps(v)
-    for key in ("wheel", "plate_mass_kg"):
+    for key in () if self_test else ("wheel", "plate_mass_kg"):
         if _FLOAT_KEYS.get(key, key) not in fields:
             near = [k for k in entries if k.lower() == key.lower() and k != key]
             hint = f" (found {near[0]!r}: key names are case-sensitive)" if near else ""
@@ -529,7 +538,10 @@ def _build_meta(entries: dict[str, _MetaEntry], is_json: bool) -> RecordingMeta:
                 column=f"meta.{key}" if is_json else None,
             )
     return RecordingMeta(
-        wheel=fields.pop("wheel"), plate_mass_kg=fields.pop("plate_mass_kg"), extra=extra, **fields
+        wheel=fields.pop("wheel", None),
+        plate_mass_kg=fields.pop("plate_mass_kg", None),
+        extra=extra,
+        **fields,
     )
 
 
@@ -696,7 +708,9 @@ def _parse_block(buf: NDArray[np.uint8], n_cols: int, n_rows: int, pow10: NDArra
             i += 1
 
 
-def _parse_csv(raw: bytes) -> tuple[RecordingMeta, dict[str, NDArray[np.float64]], _Where]:
+def _parse_csv(
+    raw: bytes, self_test: bool
+) -> tuple[RecordingMeta, dict[str, NDArray[np.float64]], _Where]:
     """Parse CSV bytes: format line, metadata, header, then the data block in one pass."""
     pos = 0
     line_no = 0
@@ -743,7 +757,7 @@ def _parse_csv(raw: bytes) -> tuple[RecordingMeta, dict[str, NDArray[np.float64]
         header = line
         break
     del entries["format"]
-    meta = _build_meta(entries, is_json=False)
+    meta = _build_meta(entries, is_json=False, self_test=self_test)
     if header is None:
         raise RecordingError(
             "missing_column", "the file has no column header line after the metadata"
@@ -856,7 +870,9 @@ def _object_hook(pairs: list[tuple[str, Any]]) -> _JsonObject:
     return obj
 
 
-def _parse_json(raw: bytes) -> tuple[RecordingMeta, dict[str, NDArray[np.float64]], _Where]:
+def _parse_json(
+    raw: bytes, self_test: bool
+) -> tuple[RecordingMeta, dict[str, NDArray[np.float64]], _Where]:
     """Parse a JSON recording document and convert its channels to float arrays."""
     try:
         doc = json.loads(raw.decode("utf-8"), object_pairs_hook=_object_hook)
@@ -898,7 +914,7 @@ def _parse_json(raw: bytes) -> tuple[RecordingMeta, dict[str, NDArray[np.float64
                 "bad_metadata", f"meta: {key!r} is not a metadata key name", column=f"meta.{key}"
             )
         entries[key] = _MetaEntry(value, None, f"meta.{key}", True)
-    meta = _build_meta(entries, is_json=True)
+    meta = _build_meta(entries, is_json=True, self_test=self_test)
     chans = doc.get("channels")
     if not isinstance(chans, dict):
         raise RecordingError("bad_structure", "channels must be an object", column="channels")
@@ -960,7 +976,7 @@ def _json_channel(name: str, values: list[Any], where: _JsonWhere) -> NDArray[np
 
 
 def _validate_signals(
-    meta: RecordingMeta, ch: dict[str, NDArray[np.float64]], where: _Where
+    meta: RecordingMeta, ch: dict[str, NDArray[np.float64]], where: _Where, self_test: bool
 ) -> list[RecordingIssue]:
     """Apply the format's rules on the sampled signals; return warnings, raise on a breach."""
     issues: list[RecordingIssue] = []
@@ -1050,7 +1066,10 @@ def _validate_signals(
         )
     _check_sweep(t, ch[exc_name], amplitude, exc_name)
     _check_clipping(ch["plate_force_N"], where)
-    _check_static_load(meta, ch)
+    if self_test:
+        static_reaction_n(meta, ch)  # still needs its rest period (or static_force_N)
+    else:
+        _check_static_load(meta, ch)
     return issues
 
 
