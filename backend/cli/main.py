@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from backend.cli import analysis_commands, engine_commands
+from backend.cli import analysis_commands, engine_commands, selftest_commands
 
 app = typer.Typer(
     name="shocklab",
@@ -16,3 +16,4 @@ app = typer.Typer(
 
 engine_commands.register(app)
 analysis_commands.register(app)
+selftest_commands.register(app)
