@@ -25,9 +25,7 @@ def _result(scale: float, seed: int, wheel: str):
 
 def test_report_text_carries_the_values() -> None:
     left = _result(1.0, 1, "RL")
-    right = _result(0.12, 2, "RR").model_copy(
-        update={"friction": FrictionResult(status="pending")}
-    )
+    right = _result(0.12, 2, "RR").model_copy(update={"friction": FrictionResult(status="pending")})
     data = ReportData(
         workshop="Garage Nord",
         vin="W0L0XCF0814000001",
