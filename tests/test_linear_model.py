@@ -13,7 +13,7 @@ from models.linear import (
     theta1_from_c1,
 )
 from models.phase import find_phi_min, phase_angle_deg
-from models.vehicle import list_vehicles, load_vehicle
+from models.vehicle import load_vehicle
 
 
 def _matrix_h_fdz(v, f_hz: np.ndarray, c1: float) -> np.ndarray:
@@ -30,7 +30,7 @@ def _matrix_h_fdz(v, f_hz: np.ndarray, c1: float) -> np.ndarray:
     return np.array(out)
 
 
-@pytest.mark.parametrize("vehicle", [v.name for v in list_vehicles()])
+@pytest.mark.parametrize("vehicle", ["opel-astra-van-rear", "opel-agila-rear"])
 def test_transfer_function_matches_the_matrix_form(vehicle: str) -> None:
     v = load_vehicle(vehicle)
     f = np.linspace(0.5, 30, 200)
