@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from backend.cli import analysis_commands, engine_commands, selftest_commands
+from backend.cli import analysis_commands, engine_commands, selftest_commands, service_commands
 
 app = typer.Typer(
     name="shocklab",
@@ -17,3 +17,4 @@ app = typer.Typer(
 engine_commands.register(app)
 analysis_commands.register(app)
 selftest_commands.register(app)
+service_commands.register(app)

@@ -1,0 +1,68 @@
+"""The FastAPI application factory."""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI
+from fastapi.routing import APIRoute
+from starlette.concurrency import run_in_threadpool
+
+from backend import __version__
+from backend.api.errors import install_error_handlers
+from backend.api.limits import BodySizeLimit
+from backend.api.routers import auth, health, jobs, stand_keys, users, vehicle_models, vehicles
+from backend.jobs.queue import BackgroundWorker, JobQueue
+from backend.settings import Settings
+from backend.storage.database import Database
+from backend.storage.migrations import upgrade
+
+ROUTERS = (health, auth, vehicles, vehicle_models, jobs, users, stand_keys)
+
+
+def _operation_id(route: APIRoute) -> str:
+    # The endpoint function's name: stable, readable ids for generated clients.
+    return route.name
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """Build the app: settings read once, database and job queue wired, routers mounted."""
+    settings = settings or Settings()
+    database = Database(settings.database_url)
+    queue = JobQueue(settings, database)
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        if settings.migrate_on_start:
+            await run_in_threadpool(upgrade, database.engine)
+        worker = (
+            BackgroundWorker(queue, settings.worker_threads) if settings.worker_threads else None
+        )
+        if worker is not None:
+            worker.start()
+        try:
+            yield
+        finally:
+            if worker is not None:
+                await run_in_threadpool(worker.stop)
+            queue.close()
+            database.dispose()
+
+    app = FastAPI(
+        title="ShockLab",
+        summary="Shock absorber diagnostics on a vibration test stand",
+        version=__version__,
+        lifespan=lifespan,
+        generate_unique_id_function=_operation_id,
+        redoc_url=None,
+    )
+    app.state.settings = settings
+    app.state.database = database
+    app.state.jobs = queue
+    app.state.signing_key = settings.signing_key()
+    install_error_handlers(app)
+    app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
+    for module in ROUTERS:
+        app.include_router(module.router)
+    return app

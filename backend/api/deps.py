@@ -1,0 +1,130 @@
+"""Typed request dependencies: settings, session, the calling principal, repositories."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from typing import Annotated, Any, TypeVar
+
+import jwt
+from fastapi import Depends, Request, Security
+from fastapi.security import APIKeyHeader, OAuth2PasswordBearer
+from sqlalchemy.orm import Session
+
+from backend.api.errors import ApiError
+from backend.api.principal import Principal
+from backend.api.tokens import read_token
+from backend.settings import Settings
+from backend.storage.credentials import looks_like_stand_key
+from backend.storage.errors import NotFoundError
+from backend.storage.repositories import (
+    JobRepository,
+    Scoped,
+    StandKeyRepository,
+    UserRepository,
+    VehicleRepository,
+    stand_key_for_request,
+)
+
+TOKEN_URL = "/api/v1/auth/token"
+_BEARER = {"WWW-Authenticate": "Bearer"}
+
+_bearer = OAuth2PasswordBearer(tokenUrl=TOKEN_URL, auto_error=False)
+_api_key = APIKeyHeader(name="X-API-Key", auto_error=False, description="a stand key")
+
+
+def get_settings(request: Request) -> Settings:
+    """The settings the app was created with."""
+    settings: Settings = request.app.state.settings
+    return settings
+
+
+def get_session(request: Request) -> Iterator[Session]:
+    """A session for this request, closed (and rolled back unless committed) at its end."""
+    with request.app.state.database.session() as session:
+        yield session
+
+
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+SessionDep = Annotated[Session, Depends(get_session)]
+
+
+def _unauthorized(code: str, message: str) -> ApiError:
+    return ApiError(401, code, message, headers=_BEARER)
+
+
+def _stand_principal(session: Session, key: str) -> Principal:
+    stand_key = stand_key_for_request(session, key) if looks_like_stand_key(key) else None
+    if stand_key is None:
+        raise _unauthorized("invalid_api_key", "the X-API-Key is unknown or revoked")
+    StandKeyRepository(session, stand_key.workshop_id).touch(stand_key)
+    session.commit()
+    return Principal(stand_key.workshop_id, None, stand_key.stand_id, "stand")
+
+
+def _user_principal(request: Request, session: Session, token: str) -> Principal:
+    try:
+        claims = read_token(request.app.state.signing_key, token)
+    except jwt.ExpiredSignatureError:
+        raise _unauthorized("token_expired", "the access token has expired") from None
+    except jwt.InvalidTokenError:
+        raise _unauthorized("invalid_token", "the access token is not valid") from None
+    try:
+        # Read on every request: a disabled user or a changed role takes effect at once.
+        user = UserRepository(session, claims.workshop_id).active(claims.user_id)
+    except NotFoundError:
+        raise _unauthorized("invalid_token", "the user of this token is disabled") from None
+    return Principal(user.workshop_id, user.id, None, user.role.value)
+
+
+def get_principal(
+    request: Request,
+    session: SessionDep,
+    token: Annotated[str | None, Security(_bearer)],
+    api_key: Annotated[str | None, Security(_api_key)],
+) -> Principal:
+    """The caller, from a bearer token or an X-API-Key; 401 without valid credentials."""
+    if api_key is not None:
+        return _stand_principal(session, api_key)
+    if token is not None:
+        return _user_principal(request, session, token)
+    raise _unauthorized("not_authenticated", "a bearer token or an X-API-Key is required")
+
+
+CurrentPrincipal = Annotated[Principal, Depends(get_principal)]
+
+
+def require_user(principal: CurrentPrincipal) -> Principal:
+    """The caller, who must be a signed-in user (stand keys only upload and read uploads)."""
+    if not principal.is_user:
+        raise ApiError(403, "user_required", "this needs a user token, not a stand key")
+    return principal
+
+
+UserPrincipal = Annotated[Principal, Depends(require_user)]
+
+
+def require_admin(principal: UserPrincipal) -> Principal:
+    """The caller, who must be an admin of the workshop."""
+    if not principal.is_admin:
+        raise ApiError(403, "admin_required", "this needs the admin role")
+    return principal
+
+
+AdminPrincipal = Annotated[Principal, Depends(require_admin)]
+
+R = TypeVar("R", bound=Scoped[Any])
+
+
+def repository(cls: type[R]) -> Callable[[Session, Principal], R]:
+    """A dependency giving the repository opened for the caller's workshop (and stand)."""
+
+    def open_repository(session: SessionDep, principal: CurrentPrincipal) -> R:
+        return cls(session, principal.workshop_id, stand_id=principal.stand_id)
+
+    return open_repository
+
+
+Vehicles = Annotated[VehicleRepository, Depends(repository(VehicleRepository))]
+Jobs = Annotated[JobRepository, Depends(repository(JobRepository))]
+Users = Annotated[UserRepository, Depends(repository(UserRepository))]
+StandKeys = Annotated[StandKeyRepository, Depends(repository(StandKeyRepository))]

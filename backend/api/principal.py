@@ -1,0 +1,28 @@
+"""Who is calling: a user of a workshop, or one of its stands through a stand key."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+PrincipalRole = Literal["technician", "admin", "stand"]
+
+
+@dataclass(frozen=True)
+class Principal:
+    """The caller of a request; repositories are opened for its workshop (and stand)."""
+
+    workshop_id: int
+    user_id: int | None
+    stand_id: int | None
+    role: PrincipalRole
+
+    @property
+    def is_user(self) -> bool:
+        """Whether a signed-in user (not a stand key) is calling."""
+        return self.user_id is not None
+
+    @property
+    def is_admin(self) -> bool:
+        """Whether the caller is a workshop admin."""
+        return self.role == "admin"

@@ -1,0 +1,42 @@
+"""Liveness and readiness probes (no authentication)."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Request
+from sqlalchemy.exc import SQLAlchemyError
+
+from backend.api.errors import ApiError
+from backend.storage.database import Database
+from backend.storage.migrations import current_revision, head_revision
+
+router = APIRouter(tags=["health"])
+
+
+@router.get("/healthz")
+def healthz() -> dict[str, str]:
+    """The process is up and answering."""
+    return {"status": "ok"}
+
+
+@router.get("/readyz", responses={503: {"description": "Not ready, with the reason"}})
+def readyz(request: Request) -> dict[str, str]:
+    """The database is reachable and its schema is at the newest migration."""
+    database: Database = request.app.state.database
+    try:
+        current = current_revision(database.engine)
+    except SQLAlchemyError as exc:
+        raise ApiError(
+            503,
+            "database_unreachable",
+            f"database unreachable: {type(getattr(exc, 'orig', None) or exc).__name__}",
+        ) from None
+    head = head_revision()
+    if current != head:
+        raise ApiError(
+            503,
+            "migrations_pending",
+            f"database schema at {current or 'no revision'}, code expects {head}",
+            current=current,
+            head=head,
+        )
+    return {"status": "ready", "revision": head}

@@ -1,0 +1,127 @@
+"""Vehicles: search, read, create, edit, delete (admin) and export."""
+
+from __future__ import annotations
+
+import tempfile
+from collections.abc import Iterator
+from typing import IO, Annotated
+
+from fastapi import APIRouter, Depends, Query, Response
+from fastapi.responses import StreamingResponse
+
+from backend.api.deps import SessionDep, UserPrincipal, Vehicles, require_admin, require_user
+from backend.api.errors import ApiError
+from backend.api.schemas import ERROR_RESPONSES, Page, VehicleCreate, VehicleOut, VehicleUpdate
+from backend.storage.export import write_vehicle_archive
+from models.vehicle import VehicleModelError, load_vehicle
+
+router = APIRouter(
+    prefix="/api/v1/vehicles",
+    tags=["vehicles"],
+    dependencies=[Depends(require_user)],
+    responses=ERROR_RESPONSES,
+)
+
+# Archives up to this size are built in memory, larger ones spill to a temporary file.
+_SPOOL_BYTES = 16 * 1024 * 1024
+_CHUNK_BYTES = 256 * 1024
+
+
+def _check_vehicle_model(name: str | None) -> None:
+    if name is None:
+        return
+    try:
+        load_vehicle(name)
+    except VehicleModelError as exc:
+        raise ApiError(422, "unknown_vehicle_model", str(exc)) from None
+
+
+@router.get("")
+def list_vehicles(
+    vehicles: Vehicles,
+    q: Annotated[
+        str | None, Query(max_length=64, description="part of the VIN or registration")
+    ] = None,
+    limit: Annotated[int, Query(ge=1, le=200)] = 50,
+    offset: Annotated[int, Query(ge=0)] = 0,
+) -> Page[VehicleOut]:
+    """Vehicles whose VIN or registration contains q, a page at a time."""
+    items, total = vehicles.search(q.strip() if q else None, limit, offset)
+    return Page(
+        items=[VehicleOut.model_validate(v) for v in items],
+        total=total,
+        limit=limit,
+        offset=offset,
+    )
+
+
+@router.post("", status_code=201)
+def create_vehicle(body: VehicleCreate, vehicles: Vehicles, session: SessionDep) -> VehicleOut:
+    """Register a vehicle; its VIN must be new in the workshop."""
+    _check_vehicle_model(body.vehicle_model_name)
+    vehicle = vehicles.add(**body.model_dump())
+    session.commit()
+    return VehicleOut.model_validate(vehicle)
+
+
+@router.get("/{vehicle_id}")
+def get_vehicle(vehicle_id: int, vehicles: Vehicles) -> VehicleOut:
+    """One vehicle."""
+    return VehicleOut.model_validate(vehicles.get(vehicle_id))
+
+
+@router.patch("/{vehicle_id}")
+def update_vehicle(
+    vehicle_id: int, body: VehicleUpdate, vehicles: Vehicles, session: SessionDep
+) -> VehicleOut:
+    """Edit a vehicle's details or assign its vehicle model."""
+    changes = body.model_dump(exclude_unset=True)
+    _check_vehicle_model(changes.get("vehicle_model_name"))
+    vehicle = vehicles.update(vehicle_id, **changes)
+    session.commit()
+    return VehicleOut.model_validate(vehicle)
+
+
+@router.delete(
+    "/{vehicle_id}",
+    status_code=204,
+    response_class=Response,
+    dependencies=[Depends(require_admin)],
+)
+def delete_vehicle(vehicle_id: int, vehicles: Vehicles, session: SessionDep) -> None:
+    """Delete a vehicle with all its sessions, measurements and analyses (admin only)."""
+    vehicles.delete(vehicle_id)
+    session.commit()
+
+
+def _chunks(archive: IO[bytes]) -> Iterator[bytes]:
+    try:
+        while chunk := archive.read(_CHUNK_BYTES):
+            yield chunk
+    finally:
+        archive.close()
+
+
+@router.get(
+    "/{vehicle_id}/export",
+    response_class=StreamingResponse,
+    responses={200: {"content": {"application/zip": {}}, "description": "A zip archive"}},
+)
+def export_vehicle(
+    vehicle_id: int, principal: UserPrincipal, session: SessionDep
+) -> StreamingResponse:
+    """Everything about a vehicle as a zip: vehicle.json and the raw recordings."""
+    # Built before the response starts, so that an unknown vehicle is still a 404; the
+    # file outlives this function and is closed by _chunks once streamed.
+    archive = tempfile.SpooledTemporaryFile(max_size=_SPOOL_BYTES)  # noqa: SIM115
+    try:
+        write_vehicle_archive(session, principal.workshop_id, vehicle_id, archive)
+    except BaseException:
+        archive.close()
+        raise
+    archive.seek(0)
+    return StreamingResponse(
+        _chunks(archive),
+        media_type="application/zip",
+        headers={"Content-Disposition": f'attachment; filename="vehicle-{vehicle_id}.zip"'},
+    )

@@ -1,0 +1,221 @@
+"""Request and response bodies of the API."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated, Any, Generic, TypeVar
+
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    StringConstraints,
+    field_validator,
+)
+
+from backend.storage.credentials import PASSWORD_MIN_LENGTH
+from backend.storage.models import STAND_NAME_PATTERN, JobStatus, Role
+
+T = TypeVar("T")
+
+
+class ErrorDetail(BaseModel):
+    """What went wrong: a stable code, a message, sometimes more fields."""
+
+    model_config = ConfigDict(extra="allow")
+
+    code: str
+    message: str
+
+
+class ErrorResponse(BaseModel):
+    """The body of every error response."""
+
+    error: ErrorDetail
+
+
+# Documented on every router; 422 here also replaces FastAPI's own validation error schema.
+ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
+    status: {"model": ErrorResponse, "description": text}
+    for status, text in (
+        (401, "Not authenticated"),
+        (403, "Not allowed"),
+        (404, "Not found"),
+        (409, "Conflict"),
+        (413, "Request body too large"),
+        (422, "Invalid request"),
+    )
+}
+
+
+class Page(BaseModel, Generic[T]):
+    """A page of a listing with the total count."""
+
+    items: list[T]
+    total: int
+    limit: int
+    offset: int
+
+
+class TokenResponse(BaseModel):
+    """An OAuth2 bearer token."""
+
+    access_token: str
+    token_type: str = "bearer"
+    expires_in: int = Field(description="seconds")
+
+
+def _upper(value: Any) -> Any:
+    # Before the constraints: a pattern is checked against the text as sent.
+    return value.strip().upper() if isinstance(value, str) else value
+
+
+def _lower(value: Any) -> Any:
+    return value.strip().lower() if isinstance(value, str) else value
+
+
+Text64 = Annotated[str, StringConstraints(strip_whitespace=True, min_length=1, max_length=64)]
+# ISO 3779: 17 characters, no I, O or Q.
+Vin = Annotated[str, BeforeValidator(_upper), StringConstraints(pattern=r"^[A-HJ-NPR-Z0-9]{17}$")]
+Registration = Annotated[
+    str, BeforeValidator(_upper), StringConstraints(min_length=1, max_length=16)
+]
+Year = Annotated[int, Field(ge=1886, le=2100)]
+
+
+class VehicleCreate(BaseModel):
+    """A new vehicle."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    vin: Vin
+    registration: Registration | None = None
+    make: Text64 | None = None
+    model: Text64 | None = None
+    year: Year | None = None
+    vehicle_model_name: Text64 | None = Field(
+        None, description="vehicle model its recordings are analysed with (GET /vehicle-models)"
+    )
+
+
+class VehicleUpdate(BaseModel):
+    """Changes to a vehicle: only the fields sent are changed; null clears a field."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    vin: Vin | None = None
+    registration: Registration | None = None
+    make: Text64 | None = None
+    model: Text64 | None = None
+    year: Year | None = None
+    vehicle_model_name: Text64 | None = None
+
+    @field_validator("vin")
+    @classmethod
+    def _vin_required(cls, value: str | None) -> str:
+        if value is None:
+            raise ValueError("a vehicle keeps its VIN: it cannot be cleared")
+        return value
+
+
+class VehicleOut(BaseModel):
+    """A vehicle."""
+
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    vin: str
+    registration: str | None
+    make: str | None
+    model: str | None
+    year: int | None
+    vehicle_model_name: str | None
+    created_at: datetime
+    updated_at: datetime
+
+
+class VehicleModelOut(BaseModel):
+    """A vehicle model the analysis can use (the fields every kind of model has)."""
+
+    model_config = ConfigDict(from_attributes=True)
+
+    name: str
+    kind: str
+    description: str
+    source: str
+
+
+class JobOut(BaseModel):
+    """A background job and how far it is."""
+
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    kind: str
+    status: JobStatus
+    progress: float
+    message: str | None
+    error: str | None
+    result: dict[str, Any] | None
+    attempts: int
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+
+
+Email = Annotated[
+    str,
+    BeforeValidator(_lower),
+    StringConstraints(max_length=254, pattern=r"^[^@\s]+@[^@\s]+\.[^@\s]+$"),
+]
+
+
+class UserCreate(BaseModel):
+    """A new user of the caller's workshop."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    email: Email
+    password: Annotated[str, Field(min_length=PASSWORD_MIN_LENGTH, max_length=256)]
+    role: Role = Role.technician
+
+
+class UserOut(BaseModel):
+    """A user (never the password hash)."""
+
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    email: str
+    role: Role
+    created_at: datetime
+    disabled_at: datetime | None
+
+
+StandName = Annotated[str, StringConstraints(strip_whitespace=True, pattern=STAND_NAME_PATTERN)]
+
+
+class StandKeyCreate(BaseModel):
+    """A new key for a stand (registered on its first key)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    stand: StandName = Field(description="the stand's identifier, as in its recordings' stand_id")
+
+
+class StandKeyOut(BaseModel):
+    """A stand key, identified by its prefix (the key itself is never shown again)."""
+
+    id: int
+    stand: str
+    prefix: str
+    created_at: datetime
+    revoked_at: datetime | None
+    last_used_at: datetime | None
+
+
+class StandKeyIssued(StandKeyOut):
+    """A new stand key, with the key shown this once."""
+
+    key: str

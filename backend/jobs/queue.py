@@ -1,0 +1,167 @@
+"""The huey queue behind the jobs table: SqliteHuey in the data dir, or PostgresHuey.
+
+The jobs table is what the API shows; a queue message carries only (workshop id, job id).
+Messages are sent when the session that created the job commits, so a worker never takes
+a job it cannot see yet.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from functools import cached_property
+from typing import Any
+
+from huey import Huey, PostgresHuey, SqliteHuey
+from huey.api import TaskWrapper
+from huey.consumer import Consumer
+from sqlalchemy import event
+from sqlalchemy.engine import make_url
+from sqlalchemy.orm import Session
+
+from backend.jobs.registry import import_kind_modules, kind_function
+from backend.jobs.runner import run_job
+from backend.settings import QUEUE_FILE, Settings
+from backend.storage.database import Database
+from backend.storage.migrations import QUEUE_TABLE_PREFIX
+from backend.storage.models import Job
+from backend.storage.repositories import JobRepository
+
+log = logging.getLogger(__name__)
+
+QUEUE_NAME = "shocklab"
+TASK_NAME = "shocklab.run_job"
+_QUEUE_KEY = "shocklab.job_queue"
+_PENDING_KEY = "shocklab.pending_jobs"
+# Seconds to let running jobs finish when the server stops.
+SHUTDOWN_TIMEOUT_S = 30.0
+
+# Polling of the SQLite queue when idle, seconds (PostgreSQL is woken by LISTEN/NOTIFY).
+_CONSUMER_OPTIONS: dict[str, Any] = {
+    "worker_type": "thread",
+    "periodic": False,
+    "initial_delay": 0.05,
+    "backoff": 1.5,
+    "max_delay": 1.0,
+    "shutdown_timeout": SHUTDOWN_TIMEOUT_S,
+}
+
+
+def _libpq_dsn(url: str) -> str:
+    # huey talks to psycopg directly, which wants a libpq URI without SQLAlchemy's driver.
+    return make_url(url).set(drivername="postgresql").render_as_string(hide_password=False)
+
+
+class JobQueue:
+    """The queue of one database; attaches itself to the database's sessions."""
+
+    def __init__(self, settings: Settings, database: Database) -> None:
+        self.settings = settings
+        self.database = database
+        database.sessions.configure(info={_QUEUE_KEY: self})
+        event.listen(database.sessions, "after_commit", self._send_pending)
+        event.listen(database.sessions, "after_rollback", self._drop_pending)
+
+    @cached_property
+    def _task(self) -> TaskWrapper:
+        # Made at first use: constructing the storage opens the queue (and creates its tables).
+        huey: Huey
+        if self.settings.is_sqlite:
+            path = self.settings.ensure_data_dir() / QUEUE_FILE
+            huey = SqliteHuey(QUEUE_NAME, filename=str(path), fsync=True, results=False)
+        else:
+            huey = PostgresHuey(
+                QUEUE_NAME,
+                dsn=_libpq_dsn(self.database.url),
+                table_prefix=QUEUE_TABLE_PREFIX,
+                results=False,
+            )
+        return huey.task(name=TASK_NAME)(self._execute)
+
+    @property
+    def huey(self) -> Huey:
+        """The huey instance."""
+        return self._task.huey
+
+    def _execute(self, workshop_id: int, job_id: int) -> None:
+        run_job(self.database, workshop_id, job_id)
+
+    def send_after_commit(self, session: Session, job: Job) -> None:
+        """Queue the job's message once the session commits (dropped if it rolls back)."""
+        session.info.setdefault(_PENDING_KEY, []).append((job.workshop_id, job.id))
+
+    def _send_pending(self, session: Session) -> None:
+        for workshop_id, job_id in session.info.pop(_PENDING_KEY, ()):
+            self._task(workshop_id, job_id)
+
+    def _drop_pending(self, session: Session) -> None:
+        session.info.pop(_PENDING_KEY, None)
+
+    def consumer(self, threads: int) -> Consumer:
+        """A consumer for `shocklab worker`, which owns its process and signals."""
+        import_kind_modules()
+        # TERM stops gracefully: what service managers send before they kill.
+        return self.huey.create_consumer(
+            workers=threads, graceful_signal="TERM", **_CONSUMER_OPTIONS
+        )
+
+    def close(self) -> None:
+        """Close the queue's connections."""
+        if "_task" in self.__dict__:
+            self.huey.storage.close()
+
+
+class _HostedConsumer(Consumer):
+    """A huey consumer inside the web server's process."""
+
+    def _set_signal_handlers(self) -> None:
+        """Keep the host's handlers: uvicorn owns the signals and stops us from its lifespan."""
+
+
+class BackgroundWorker:
+    """Job worker threads inside `shocklab serve`, started and stopped with the app."""
+
+    def __init__(self, queue: JobQueue, threads: int) -> None:
+        import_kind_modules()
+        self._consumer = _HostedConsumer(queue.huey, workers=threads, **_CONSUMER_OPTIONS)
+        self._thread = threading.Thread(target=self._consumer.run, name="job-consumer", daemon=True)
+
+    def start(self) -> None:
+        """Start taking jobs."""
+        self._thread.start()
+
+    def stop(self) -> None:
+        """Stop taking jobs, letting running ones finish (up to SHUTDOWN_TIMEOUT_S)."""
+        self._consumer.stop(graceful=True)
+        self._thread.join(SHUTDOWN_TIMEOUT_S)
+
+
+def _queue_of(session: Session) -> JobQueue:
+    queue = session.info.get(_QUEUE_KEY)
+    if not isinstance(queue, JobQueue):
+        raise RuntimeError("this session's database has no job queue attached")
+    return queue
+
+
+def enqueue(
+    session: Session,
+    workshop_id: int,
+    kind: str,
+    payload: dict[str, Any],
+    *,
+    stand_id: int | None = None,
+) -> Job:
+    """Create a queued job of a registered kind; the worker gets it when the session commits."""
+    kind_function(kind)  # an unknown kind fails here, not later in the worker
+    queue = _queue_of(session)
+    job = JobRepository(session, workshop_id).add(kind, payload, stand_id)
+    queue.send_after_commit(session, job)
+    return job
+
+
+def retry(jobs: JobRepository, job_id: int) -> Job:
+    """Queue a failed job (one `jobs` can see) again; sent when its session commits."""
+    queue = _queue_of(jobs.session)
+    job = jobs.requeue(job_id)
+    queue.send_after_commit(jobs.session, job)
+    return job

@@ -1,0 +1,56 @@
+"""Running one job in a worker: claim it, call its kind, record the result or the error."""
+
+from __future__ import annotations
+
+import json
+import logging
+from typing import Any
+
+from backend.jobs.registry import JobContext, kind_function
+from backend.storage.database import Database
+from backend.storage.models import JOB_MESSAGE_LENGTH
+from backend.storage.repositories import JobRepository
+
+log = logging.getLogger(__name__)
+
+
+def _describe(exc: Exception) -> str:
+    text = str(exc)
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _json_result(result: Any) -> dict[str, Any]:
+    if not isinstance(result, dict):
+        raise TypeError(f"a job must return a dict, got {type(result).__name__}")
+    json.dumps(result, allow_nan=False)  # raises here rather than deep inside the database driver
+    return result
+
+
+def run_job(database: Database, workshop_id: int, job_id: int) -> None:
+    """Run a queued job to its end; a message for a job that is not queued is dropped."""
+    with database.session() as session:
+        jobs = JobRepository(session, workshop_id)
+        if not jobs.claim(job_id):
+            log.info("job %s of workshop %s is not queued: message dropped", job_id, workshop_id)
+            return
+        job = jobs.get(job_id)
+        session.commit()
+
+    def report(fraction: float, message: str | None) -> None:
+        with database.session() as s:
+            text = None if message is None else message[:JOB_MESSAGE_LENGTH]
+            JobRepository(s, workshop_id).report(job_id, fraction, text)
+            s.commit()
+
+    ctx = JobContext(job_id, workshop_id, job.attempts, database.session, report)
+    try:
+        result = _json_result(kind_function(job.kind)(ctx, job.payload))
+    except Exception as exc:
+        log.exception("job %s (%s) failed", job_id, job.kind)
+        with database.session() as s:
+            JobRepository(s, workshop_id).fail(job_id, _describe(exc))
+            s.commit()
+        return
+    with database.session() as s:
+        JobRepository(s, workshop_id).finish(job_id, result)
+        s.commit()

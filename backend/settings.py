@@ -1,0 +1,105 @@
+"""Service settings: one class read from SHOCKLAB_* environment variables at startup."""
+
+from __future__ import annotations
+
+import os
+import secrets
+from pathlib import Path
+from typing import Annotated
+
+from pydantic import Field, SecretStr, ValidationInfo, field_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+from sqlalchemy.engine import make_url
+
+SECRET_KEY_FILE = "secret_key"
+DATABASE_FILE = "shocklab.db"
+QUEUE_FILE = "jobs-queue.db"
+
+
+class Settings(BaseSettings):
+    """Everything the service reads from its environment; nothing else reads os.environ."""
+
+    model_config = SettingsConfigDict(env_prefix="SHOCKLAB_", frozen=True, extra="ignore")
+
+    data_dir: Path = Field(Path("./data"), description="embedded database, queue and secret key")
+    database_url: Annotated[
+        str,
+        Field(
+            validate_default=True,
+            description="SQLAlchemy URL; empty selects the SQLite file in the data directory",
+        ),
+    ] = ""
+    secret_key: SecretStr | None = Field(
+        None, description="JWT signing key; generated into the data directory when not set"
+    )
+    max_upload_mb: int = Field(32, ge=1, le=4096, description="largest request body, MB")
+    models_dir: Path | None = Field(None, description="extra vehicle model TOML files")
+    token_ttl_minutes: int = Field(480, ge=1, le=60 * 24 * 31, description="user token lifetime")
+    worker_threads: int = Field(
+        1, ge=0, le=32, description="job worker threads inside `shocklab serve` (0: none)"
+    )
+    migrate_on_start: bool = Field(True, description="upgrade the schema when the app starts")
+
+    @field_validator("data_dir")
+    @classmethod
+    def _absolute_data_dir(cls, value: Path) -> Path:
+        # Resolved once, so a later chdir cannot move the database.
+        return value.expanduser().resolve()
+
+    @field_validator("database_url")
+    @classmethod
+    def _database_url(cls, value: str, info: ValidationInfo) -> str:
+        if not value:
+            return f"sqlite:///{info.data['data_dir'] / DATABASE_FILE}"
+        url = make_url(value)
+        if url.drivername in ("postgresql", "postgres"):
+            # psycopg 3 is the driver we ship; SQLAlchemy's bare default would be psycopg2.
+            return url.set(drivername="postgresql+psycopg").render_as_string(hide_password=False)
+        if url.drivername not in ("sqlite", "sqlite+pysqlite", "postgresql+psycopg"):
+            raise ValueError(f"unsupported database {url.drivername!r}: use sqlite or postgresql")
+        if url.drivername.startswith("sqlite") and url.database in (None, "", ":memory:"):
+            raise ValueError("the SQLite database must be a file")
+        return value
+
+    @field_validator("models_dir")
+    @classmethod
+    def _models_dir_exists(cls, value: Path | None) -> Path | None:
+        # A mistyped directory would otherwise just hide the workshop's own models.
+        if value is not None and not value.is_dir():
+            raise ValueError(f"{value} is not a directory")
+        return value
+
+    @property
+    def is_sqlite(self) -> bool:
+        """Whether the embedded SQLite database is selected."""
+        return self.database_url.startswith("sqlite")
+
+    @property
+    def max_upload_bytes(self) -> int:
+        """The request body limit in bytes."""
+        return self.max_upload_mb * 1024 * 1024
+
+    def ensure_data_dir(self) -> Path:
+        """Create the data directory (owner-only) if it is missing and return it."""
+        self.data_dir.mkdir(mode=0o700, parents=True, exist_ok=True)
+        return self.data_dir
+
+    def signing_key(self) -> str:
+        """The configured secret key, or the one generated once into the data directory."""
+        if self.secret_key is not None:
+            return self.secret_key.get_secret_value()
+        path = self.ensure_data_dir() / SECRET_KEY_FILE
+        if not path.exists():
+            # Written aside and linked into place: a process starting at the same moment
+            # either wins the link or reads the complete key of the one that did.
+            tmp = path.with_name(f".{SECRET_KEY_FILE}.{secrets.token_hex(8)}")
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+            with os.fdopen(fd, "w", encoding="ascii") as f:
+                f.write(secrets.token_urlsafe(48))
+            try:
+                os.link(tmp, path)
+            except FileExistsError:
+                pass
+            finally:
+                tmp.unlink()
+        return path.read_text(encoding="ascii").strip()

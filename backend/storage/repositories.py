@@ -1,0 +1,465 @@
+"""Repositories: every query goes through them, filtered by the workshop they were opened for.
+
+A repository opened for a stand (stand_id given) sees only the rows that stand produced;
+tables without such a column are invisible to it.
+"""
+
+from __future__ import annotations
+
+import gzip
+import hashlib
+import re
+from collections.abc import Sequence
+from datetime import datetime
+from typing import Any, ClassVar, Generic, TypeVar
+
+from sqlalchemy import Select, false, func, or_, select, update
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import InstrumentedAttribute, Session
+
+from backend.storage.credentials import (
+    STAND_KEY_SHOWN,
+    hash_password,
+    new_stand_key,
+    stand_key_digest,
+)
+from backend.storage.errors import ConflictError, NotFoundError
+from backend.storage.models import (
+    STAND_NAME_PATTERN,
+    Analysis,
+    Job,
+    JobStatus,
+    Measurement,
+    Role,
+    Stand,
+    StandKey,
+    TenantOwned,
+    TestSession,
+    User,
+    Vehicle,
+    Wheel,
+    Workshop,
+)
+from backend.storage.types import utcnow
+
+M = TypeVar("M", bound=TenantOwned)
+
+
+def _flush(session: Session, code: str, message: str) -> None:
+    """Flush, turning a unique-constraint violation into a ConflictError."""
+    try:
+        session.flush()
+    except IntegrityError as exc:
+        raise ConflictError(code, message) from exc
+
+
+def _like(text: str) -> str:
+    """A LIKE pattern matching the text anywhere, its wildcards escaped."""
+    escaped = text.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_")
+    return f"%{escaped}%"
+
+
+class WorkshopRepository:
+    """Workshops themselves: the one table above the tenants (used by the admin CLI)."""
+
+    def __init__(self, session: Session) -> None:
+        self.session = session
+
+    def create(self, name: str) -> Workshop:
+        """Add a workshop; ConflictError if the name is taken."""
+        workshop = Workshop(name=name)
+        self.session.add(workshop)
+        _flush(self.session, "duplicate_workshop", f"workshop {name!r} already exists")
+        return workshop
+
+    def by_name(self, name: str) -> Workshop:
+        """The workshop of that name."""
+        workshop = self.session.scalar(select(Workshop).where(Workshop.name == name))
+        if workshop is None:
+            raise NotFoundError("workshop", repr(name))
+        return workshop
+
+
+def user_for_login(session: Session, email: str) -> User | None:
+    """The active user with that email, in any workshop: sign-in knows nothing else."""
+    return session.scalar(
+        select(User).where(User.email == email.lower(), User.disabled_at.is_(None))
+    )
+
+
+def stand_key_for_request(session: Session, key: str) -> StandKey | None:
+    """The unrevoked stand key with that plaintext, in any workshop: the key is all we have."""
+    return session.scalar(
+        select(StandKey).where(
+            StandKey.digest == stand_key_digest(key), StandKey.revoked_at.is_(None)
+        )
+    )
+
+
+class Scoped(Generic[M]):
+    """Base of the tenant repositories: queries are filtered by workshop (and stand)."""
+
+    model: ClassVar[type[Any]]
+    resource: ClassVar[str]
+    # The column naming the stand that produced a row, for stand-scoped repositories.
+    stand_column: ClassVar[str | None] = None
+
+    def __init__(self, session: Session, workshop_id: int, *, stand_id: int | None = None) -> None:
+        self.session = session
+        self.workshop_id = workshop_id
+        self.stand_id = stand_id
+
+    def _select(self) -> Select[tuple[M]]:
+        stmt = select(self.model).where(self.model.workshop_id == self.workshop_id)
+        if self.stand_id is not None:
+            if self.stand_column is None:
+                return stmt.where(false())
+            column: InstrumentedAttribute[Any] = getattr(self.model, self.stand_column)
+            stmt = stmt.where(column == self.stand_id)
+        return stmt
+
+    def get(self, object_id: int) -> M:
+        """The object with that id; NotFoundError if it is not visible here."""
+        obj = self.session.scalar(self._select().where(self.model.id == object_id))
+        if obj is None:
+            raise NotFoundError(self.resource, object_id)
+        return obj
+
+    def _page(self, stmt: Select[tuple[M]], limit: int, offset: int) -> tuple[Sequence[M], int]:
+        total = self.session.scalar(select(func.count()).select_from(stmt.subquery())) or 0
+        items = self.session.scalars(stmt.order_by(self.model.id).limit(limit).offset(offset))
+        return items.all(), total
+
+
+class UserRepository(Scoped[User]):
+    """The users of a workshop."""
+
+    model = User
+    resource = "user"
+
+    def list(self) -> Sequence[User]:
+        """All users, active and disabled."""
+        return self.session.scalars(self._select().order_by(User.id)).all()
+
+    def create(self, email: str, password: str, role: Role) -> User:
+        """Add a user with an argon2 hash of the password; ConflictError if the email is taken."""
+        user = User(
+            workshop_id=self.workshop_id,
+            email=email.lower(),
+            password_hash=hash_password(password),
+            role=role,
+        )
+        self.session.add(user)
+        _flush(self.session, "duplicate_email", f"a user with email {email!r} already exists")
+        return user
+
+    def active(self, user_id: int) -> User:
+        """The user if not disabled; NotFoundError otherwise."""
+        user = self.get(user_id)
+        if user.disabled_at is not None:
+            raise NotFoundError(self.resource, user_id)
+        return user
+
+    def disable(self, user_id: int) -> User:
+        """Revoke a user's access; their tokens stop working at once."""
+        user = self.get(user_id)
+        if user.disabled_at is None:
+            user.disabled_at = utcnow()
+            self.session.flush()
+        return user
+
+
+class StandRepository(Scoped[Stand]):
+    """The stands of a workshop."""
+
+    model = Stand
+    resource = "stand"
+
+    def by_name(self, name: str) -> Stand | None:
+        """The stand with that identifier, if registered."""
+        return self.session.scalar(self._select().where(Stand.name == name))
+
+    def get_or_create(self, name: str) -> Stand:
+        """The stand with that identifier, registered on first use; ValueError if malformed."""
+        if not re.fullmatch(STAND_NAME_PATTERN, name):
+            raise ValueError(f"a stand id is letters, digits, '.', '_' or '-', got {name!r}")
+        stand = self.by_name(name)
+        if stand is None:
+            stand = Stand(workshop_id=self.workshop_id, name=name)
+            self.session.add(stand)
+            _flush(self.session, "duplicate_stand", f"stand {name!r} was registered meanwhile")
+        return stand
+
+
+class StandKeyRepository(Scoped[StandKey]):
+    """The API keys of a workshop's stands."""
+
+    model = StandKey
+    resource = "stand key"
+
+    def list(self) -> Sequence[tuple[StandKey, Stand]]:
+        """Every key (revoked ones too) with its stand."""
+        stmt = (
+            self._select()
+            .add_columns(Stand)
+            .join(Stand, Stand.id == StandKey.stand_id)
+            .order_by(StandKey.id)
+        )
+        return [(key, stand) for key, stand in self.session.execute(stmt)]
+
+    def issue(self, stand_name: str) -> tuple[StandKey, Stand, str]:
+        """A new key for the stand (registered if new); the plaintext is returned only here."""
+        stand = StandRepository(self.session, self.workshop_id).get_or_create(stand_name)
+        plaintext = new_stand_key()
+        key = StandKey(
+            workshop_id=self.workshop_id,
+            stand_id=stand.id,
+            prefix=plaintext[:STAND_KEY_SHOWN],
+            digest=stand_key_digest(plaintext),
+        )
+        self.session.add(key)
+        self.session.flush()
+        return key, stand, plaintext
+
+    def revoke(self, key_id: int) -> tuple[StandKey, Stand]:
+        """Revoke a key; it is refused from then on."""
+        key = self.get(key_id)
+        if key.revoked_at is None:
+            key.revoked_at = utcnow()
+            self.session.flush()
+        return key, StandRepository(self.session, self.workshop_id).get(key.stand_id)
+
+    def by_prefix(self, prefix: str) -> StandKey:
+        """The one key whose shown prefix starts with the text (none or several: an error)."""
+        keys = self.session.scalars(
+            self._select().where(StandKey.prefix.startswith(prefix, autoescape=True))
+        ).all()
+        if not keys:
+            raise NotFoundError(self.resource, repr(prefix))
+        if len(keys) > 1:
+            raise ConflictError("ambiguous_prefix", f"{len(keys)} stand keys start with {prefix!r}")
+        return keys[0]
+
+    def touch(self, key: StandKey) -> None:
+        """Record that the key was just used."""
+        key.last_used_at = utcnow()
+        self.session.flush()
+
+
+class VehicleRepository(Scoped[Vehicle]):
+    """The vehicles of a workshop."""
+
+    model = Vehicle
+    resource = "vehicle"
+
+    def search(self, q: str | None, limit: int, offset: int) -> tuple[Sequence[Vehicle], int]:
+        """A page of vehicles whose VIN or registration contains q, and the total count."""
+        stmt = self._select()
+        if q:
+            pattern = _like(q)
+            stmt = stmt.where(
+                or_(
+                    Vehicle.vin.ilike(pattern, escape="\\"),
+                    Vehicle.registration.ilike(pattern, escape="\\"),
+                )
+            )
+        return self._page(stmt, limit, offset)
+
+    def add(self, **fields: Any) -> Vehicle:
+        """Add a vehicle; ConflictError if its VIN is already registered here."""
+        vehicle = Vehicle(workshop_id=self.workshop_id, **fields)
+        self.session.add(vehicle)
+        _flush(self.session, "duplicate_vin", f"a vehicle with VIN {vehicle.vin} already exists")
+        return vehicle
+
+    def update(self, vehicle_id: int, **changes: Any) -> Vehicle:
+        """Change some fields of a vehicle; ConflictError if the new VIN is taken."""
+        vehicle = self.get(vehicle_id)
+        for name, value in changes.items():
+            setattr(vehicle, name, value)
+        _flush(self.session, "duplicate_vin", f"a vehicle with VIN {vehicle.vin} already exists")
+        return vehicle
+
+    def delete(self, vehicle_id: int) -> None:
+        """Delete a vehicle; the database cascades to its sessions, measurements, analyses."""
+        self.session.delete(self.get(vehicle_id))
+        self.session.flush()
+
+
+class TestSessionRepository(Scoped[TestSession]):
+    """Test sessions (visits of a vehicle)."""
+
+    __test__ = False  # not a pytest test class, despite the name
+    model = TestSession
+    resource = "test session"
+
+    def add(self, vehicle_id: int, started_at: datetime, **fields: Any) -> TestSession:
+        """Open a session for a vehicle of this workshop."""
+        VehicleRepository(self.session, self.workshop_id).get(vehicle_id)
+        test_session = TestSession(
+            workshop_id=self.workshop_id, vehicle_id=vehicle_id, started_at=started_at, **fields
+        )
+        self.session.add(test_session)
+        self.session.flush()
+        return test_session
+
+    def for_vehicle(self, vehicle_id: int) -> Sequence[TestSession]:
+        """The sessions of a vehicle, oldest first."""
+        stmt = self._select().where(TestSession.vehicle_id == vehicle_id)
+        return self.session.scalars(stmt.order_by(TestSession.started_at, TestSession.id)).all()
+
+
+class MeasurementRepository(Scoped[Measurement]):
+    """Measurements; the raw recording is stored gzip-compressed with its SHA-256."""
+
+    model = Measurement
+    resource = "measurement"
+    stand_column = "uploaded_by_stand_id"
+
+    def add(
+        self, test_session_id: int, wheel: Wheel, recording: bytes, **fields: Any
+    ) -> Measurement:
+        """Store one wheel's recording exactly as uploaded, compressed."""
+        TestSessionRepository(self.session, self.workshop_id).get(test_session_id)
+        measurement = Measurement(
+            workshop_id=self.workshop_id,
+            test_session_id=test_session_id,
+            wheel=wheel,
+            # mtime=0: the same recording always compresses to the same bytes.
+            recording_gz=gzip.compress(recording, mtime=0),
+            sha256=hashlib.sha256(recording).hexdigest(),
+            **fields,
+        )
+        self.session.add(measurement)
+        _flush(self.session, "duplicate_idempotency_key", "the idempotency key was used before")
+        return measurement
+
+    def for_sessions(self, session_ids: Sequence[int]) -> Sequence[Measurement]:
+        """The measurements of the given test sessions."""
+        stmt = self._select().where(Measurement.test_session_id.in_(session_ids))
+        return self.session.scalars(stmt.order_by(Measurement.id)).all()
+
+    @staticmethod
+    def recording(measurement: Measurement) -> bytes:
+        """The raw recording, decompressed."""
+        return gzip.decompress(measurement.recording_gz)
+
+
+class AnalysisRepository(Scoped[Analysis]):
+    """Analyses of measurements; a new one becomes current, the old ones stay."""
+
+    model = Analysis
+    resource = "analysis"
+
+    def add_current(
+        self, measurement_id: int, result: dict[str, Any], code_version: str
+    ) -> Analysis:
+        """Record a new current analysis of a measurement."""
+        MeasurementRepository(self.session, self.workshop_id).get(measurement_id)
+        self.session.execute(
+            update(Analysis)
+            .where(Analysis.workshop_id == self.workshop_id)
+            .where(Analysis.measurement_id == measurement_id, Analysis.is_current)
+            .values(is_current=False)
+        )
+        analysis = Analysis(
+            workshop_id=self.workshop_id,
+            measurement_id=measurement_id,
+            result=result,
+            code_version=code_version,
+            is_current=True,
+        )
+        self.session.add(analysis)
+        self.session.flush()
+        return analysis
+
+    def for_measurements(self, measurement_ids: Sequence[int]) -> Sequence[Analysis]:
+        """Every analysis of the given measurements, oldest first."""
+        stmt = self._select().where(Analysis.measurement_id.in_(measurement_ids))
+        return self.session.scalars(stmt.order_by(Analysis.id)).all()
+
+
+class JobRepository(Scoped[Job]):
+    """Background jobs: the API reads them, the worker moves them through their states."""
+
+    model = Job
+    resource = "job"
+    stand_column = "stand_id"
+
+    def add(self, kind: str, payload: dict[str, Any], stand_id: int | None = None) -> Job:
+        """A new queued job."""
+        job = Job(
+            workshop_id=self.workshop_id,
+            kind=kind,
+            status=JobStatus.queued,
+            payload=payload,
+            stand_id=stand_id,
+        )
+        self.session.add(job)
+        self.session.flush()
+        return job
+
+    def _set(self, job_id: int, *conditions: Any, **values: Any) -> bool:
+        result = self.session.execute(
+            update(Job)
+            .where(Job.workshop_id == self.workshop_id, Job.id == job_id, *conditions)
+            .values(**values)
+            .execution_options(synchronize_session=False)
+        )
+        return bool(result.rowcount)  # type: ignore[attr-defined]
+
+    def claim(self, job_id: int) -> bool:
+        """Move a queued job to running; False if it is not queued (e.g. a duplicate message)."""
+        return self._set(
+            job_id,
+            Job.status == JobStatus.queued,
+            status=JobStatus.running,
+            started_at=utcnow(),
+            finished_at=None,
+            attempts=Job.attempts + 1,
+            progress=0.0,
+            message=None,
+        )
+
+    def report(self, job_id: int, fraction: float, message: str | None) -> None:
+        """Record the progress of a running job."""
+        self._set(job_id, Job.status == JobStatus.running, progress=fraction, message=message)
+
+    def finish(self, job_id: int, result: dict[str, Any]) -> None:
+        """Record a job's result."""
+        self._set(
+            job_id,
+            Job.status == JobStatus.running,
+            status=JobStatus.done,
+            progress=1.0,
+            result=result,
+            error=None,
+            finished_at=utcnow(),
+        )
+
+    def fail(self, job_id: int, error: str) -> None:
+        """Record a job's failure."""
+        self._set(
+            job_id,
+            Job.status == JobStatus.running,
+            status=JobStatus.failed,
+            error=error,
+            finished_at=utcnow(),
+        )
+
+    def requeue(self, job_id: int) -> Job:
+        """Queue a failed job again; ConflictError if it has not failed."""
+        job = self.get(job_id)
+        if job.status is not JobStatus.failed:
+            raise ConflictError(
+                "job_not_failed", f"job {job_id} is {job.status}; only failed jobs retry"
+            )
+        job.status = JobStatus.queued
+        job.progress = 0.0
+        job.message = None
+        job.error = None
+        job.result = None
+        job.started_at = None
+        job.finished_at = None
+        self.session.flush()
+        return job

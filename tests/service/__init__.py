@@ -1,0 +1,1 @@
+"""Tests of the service: settings, storage, jobs, API and CLI, on SQLite and PostgreSQL."""

@@ -1,0 +1,130 @@
+"""Jobs through the real huey queue and the consumer inside the live server."""
+
+from __future__ import annotations
+
+import secrets
+import threading
+from collections.abc import Callable
+from typing import Any
+
+import httpx
+import pytest
+
+from backend.jobs import JobContext, enqueue, job_kind
+from backend.jobs.queue import JobQueue
+from backend.jobs.registry import UnknownJobKindError
+from backend.settings import Settings
+from backend.storage.database import Database
+from backend.storage.migrations import upgrade
+from backend.storage.repositories import WorkshopRepository
+from tests.service.conftest import LiveServer, Tenant, wait_for
+
+pytestmark = pytest.mark.xdist_group("jobs")
+
+# Gates the test opens to let a waiting job go on, by name.
+_gates: dict[str, threading.Event] = {}
+
+
+@job_kind("test.gated")
+def gated(ctx: JobContext, payload: dict[str, Any]) -> dict[str, Any]:
+    """Report half-way, wait for the test to open the gate, finish."""
+    ctx.progress(0.5, "half-way")
+    if not _gates[payload["gate"]].wait(20):
+        raise TimeoutError("the gate was never opened")
+    ctx.progress(0.9, "nearly done")
+    return {"echo": payload["value"], "attempt": ctx.attempt}
+
+
+@job_kind("test.fails_first")
+def fails_first(ctx: JobContext, payload: dict[str, Any]) -> dict[str, Any]:
+    """Fail on the first attempt, succeed on the next."""
+    ctx.progress(0.25, "calibrating")
+    if ctx.attempt == 1:
+        raise RuntimeError("sensor cable unplugged")
+    return {"attempt": ctx.attempt}
+
+
+@pytest.fixture(scope="module")
+def settings_overrides() -> dict[str, Any]:
+    """Two worker threads, so a waiting job does not hold up the others."""
+    return {"worker_threads": 2}
+
+
+def _enqueue(server: LiveServer, tenant: Tenant, kind: str, payload: dict[str, Any]) -> int:
+    with server.database.session() as session:
+        job = enqueue(session, tenant.workshop_id, kind, payload)
+        session.commit()
+        return job.id
+
+
+def _job(client: httpx.Client, tenant: Tenant, job_id: int) -> dict[str, Any]:
+    r = client.get(f"/api/v1/jobs/{job_id}", headers=tenant.technician)
+    assert r.status_code == 200, r.text
+    body: dict[str, Any] = r.json()
+    return body
+
+
+def test_progress_then_result(client: httpx.Client, server: LiveServer, tenant: Tenant) -> None:
+    gate = secrets.token_hex(4)
+    _gates[gate] = threading.Event()
+    job_id = _enqueue(server, tenant, "test.gated", {"gate": gate, "value": 42})
+
+    running = wait_for(lambda: (j := _job(client, tenant, job_id))["progress"] == 0.5 and j)
+    assert running["status"] == "running" and running["message"] == "half-way"
+    assert running["started_at"] is not None and running["finished_at"] is None
+    _gates[gate].set()
+
+    done = wait_for(lambda: (j := _job(client, tenant, job_id))["status"] == "done" and j)
+    assert done["result"] == {"echo": 42, "attempt": 1}
+    assert done["progress"] == 1.0 and done["attempts"] == 1 and done["error"] is None
+    assert done["finished_at"] >= done["started_at"] >= done["created_at"]
+
+
+def test_failure_is_visible_and_retry_succeeds(
+    client: httpx.Client, server: LiveServer, tenant: Tenant
+) -> None:
+    job_id = _enqueue(server, tenant, "test.fails_first", {})
+    failed = wait_for(lambda: (j := _job(client, tenant, job_id))["status"] == "failed" and j)
+    assert failed["error"] == "RuntimeError: sensor cable unplugged"
+    assert failed["attempts"] == 1 and failed["result"] is None
+
+    r = client.post(f"/api/v1/jobs/{job_id}/retry", headers=tenant.technician)
+    assert r.status_code == 202
+    assert r.json()["status"] == "queued" and r.json()["error"] is None
+
+    done = wait_for(lambda: (j := _job(client, tenant, job_id))["status"] == "done" and j)
+    assert done["result"] == {"attempt": 2} and done["attempts"] == 2
+
+    r = client.post(f"/api/v1/jobs/{job_id}/retry", headers=tenant.technician)
+    assert r.status_code == 409
+    assert r.json()["error"]["code"] == "job_not_failed"
+
+
+def test_stand_keys_cannot_retry(client: httpx.Client, server: LiveServer, tenant: Tenant) -> None:
+    job_id = _enqueue(server, tenant, "test.fails_first", {})
+    r = client.post(f"/api/v1/jobs/{job_id}/retry", headers=tenant.stand)
+    assert r.status_code == 403
+
+
+def test_messages_are_sent_on_commit_only(make_settings: Callable[..., Settings]) -> None:
+    # No consumer here, so the queue's length is exact.
+    settings = make_settings(worker_threads=0)
+    database = Database(settings.database_url)
+    upgrade(database.engine)
+    queue = JobQueue(settings, database)
+    with database.session() as session:
+        workshop_id = WorkshopRepository(session).create("queue-test").id
+        session.commit()
+    with database.session() as session, pytest.raises(UnknownJobKindError):
+        enqueue(session, workshop_id, "test.no_such_kind", {})
+    with database.session() as session:
+        enqueue(session, workshop_id, "test.fails_first", {})
+        assert queue.huey.pending_count() == 0  # not before the commit
+        session.rollback()
+    assert queue.huey.pending_count() == 0
+    with database.session() as session:
+        enqueue(session, workshop_id, "test.fails_first", {})
+        session.commit()
+    assert queue.huey.pending_count() == 1
+    queue.close()
+    database.dispose()
