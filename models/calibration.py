@@ -61,6 +61,31 @@ class CalibrationCurve:
             return None
         return float(np.interp(phi_min_deg, phi, th))
 
+    def to_dict(self) -> dict[str, object]:
+        """The curve as JSON: points, and theta1 at the 30/60/90 deg grade boundaries."""
+
+        def rounded(x: float | None, digits: int) -> float | None:
+            return None if x is None else round(x, digits)
+
+        return {
+            "vehicle": self.vehicle,
+            "model": self.model,
+            "points": [
+                {
+                    "theta1": round(p.theta1, 4),
+                    "damper_scale": round(p.damper_scale, 4),
+                    "in_table": p.in_table,
+                    "phi_min_deg": rounded(p.phi_min_deg, 3),
+                    "f_at_phi_min_hz": rounded(p.f_at_phi_min_hz, 3),
+                    "band_edge": p.band_edge,
+                }
+                for p in self.points
+            ],
+            "theta1_at_phi_min_deg": {
+                str(k): rounded(self.theta1_at(float(k)), 4) for k in (30, 60, 90)
+            },
+        }
+
     def invertible_part(self) -> tuple[NDArray, NDArray]:
         """(theta1, Phi_min) of the curve's rising branch of interior minima.
 

@@ -12,13 +12,37 @@ from starlette.concurrency import run_in_threadpool
 from backend import __version__
 from backend.api.errors import install_error_handlers
 from backend.api.limits import BodySizeLimit
-from backend.api.routers import auth, health, jobs, stand_keys, users, vehicle_models, vehicles
+from backend.api.routers import (
+    auth,
+    health,
+    jobs,
+    measurements,
+    simulations,
+    stand_keys,
+    stands,
+    test_sessions,
+    users,
+    vehicle_models,
+    vehicles,
+)
 from backend.jobs.queue import BackgroundWorker, JobQueue
 from backend.settings import Settings
 from backend.storage.database import Database
 from backend.storage.migrations import upgrade
 
-ROUTERS = (health, auth, vehicles, vehicle_models, jobs, users, stand_keys)
+ROUTERS = (
+    health,
+    auth,
+    vehicles,
+    vehicle_models,
+    jobs,
+    users,
+    stand_keys,
+    stands,
+    measurements,
+    test_sessions,
+    simulations,
+)
 
 
 def _operation_id(route: APIRoute) -> str:

@@ -135,6 +135,23 @@ class VehicleOut(BaseModel):
     updated_at: datetime
 
 
+class VehicleListItem(VehicleOut):
+    """A vehicle in a listing, with its last test's grade per axle."""
+
+    last_test: dict[str, Any] | None = Field(
+        description="test_session_id, tested_at, axles: {front|rear: worst wheel's grade}"
+    )
+
+
+class VehicleDetail(VehicleOut):
+    """A vehicle with its visits and its Phi_min history per wheel."""
+
+    test_sessions: list[dict[str, Any]]
+    history: list[dict[str, Any]] = Field(
+        description="one point per measurement: tested_at, wheel, phi_min_deg, grade, ..."
+    )
+
+
 class VehicleModelOut(BaseModel):
     """A vehicle model the analysis can use (the fields every kind of model has)."""
 

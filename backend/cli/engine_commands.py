@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from backend.cli.output import clear_errors, fail, print_json, progress
+
+if TYPE_CHECKING:
+    from models.simulate import SensorOptions
+    from models.vehicle import MacPhersonVehicle, VehicleModel
 
 ModelOpt = Annotated[str, typer.Option("--model", help="linear or nonlinear")]
 
@@ -25,34 +29,50 @@ def vehicles(
     json_out: Annotated[bool, typer.Option("--json", help="print JSON")] = False,
 ) -> None:
     """List the vehicle models (shipped ones and those in SHOCKLAB_MODELS_DIR)."""
-    from models.linear import critical_damping_n_s_per_m, natural_frequencies_hz
-    from models.vehicle import VehicleModelError, list_vehicles
+    from models.vehicle import VehicleModel, VehicleModelError, list_vehicles
 
     with clear_errors(VehicleModelError):
         models = list_vehicles()
-    rows = []
-    for v in models:
-        f01, f02 = natural_frequencies_hz(v.linear)
-        rows.append(
-            {
-                "name": v.name,
-                "kind": v.kind,
-                "description": v.description,
-                "f01_hz": round(f01, 3),
-                "f02_hz": round(f02, 3),
-                "c_kr1_n_s_per_m": round(critical_damping_n_s_per_m(v.linear), 1),
-                "settings": [r.setting for r in v.damper.settings],
-                "reference_setting": v.damper.reference_setting,
-            }
-        )
+    rows = [_quarter_car_row(v) if isinstance(v, VehicleModel) else _corner_row(v) for v in models]
     if json_out:
         print_json(rows)
         return
     for r in rows:
-        typer.echo(
-            f"{r['name']:<24} {r['kind']:<12} f01 {r['f01_hz']:.2f} Hz  f02 {r['f02_hz']:.2f} Hz"
-            f"  c_kr1 {r['c_kr1_n_s_per_m']:.0f} N s/m  {r['description']}"
-        )
+        if r["kind"] == "quarter-car":
+            what = (
+                f"f01 {r['f01_hz']:.2f} Hz  f02 {r['f02_hz']:.2f} Hz"
+                f"  c_kr1 {r['c_kr1_n_s_per_m']:.0f} N s/m"
+            )
+        else:
+            what = f"N_st {r['static_load_n']:.0f} N  {len(r['conditions'])} conditions"
+        typer.echo(f"{r['name']:<24} {r['kind']:<16} {what}  {r['description']}")
+
+
+def _quarter_car_row(v: VehicleModel) -> dict[str, object]:
+    from models.linear import critical_damping_n_s_per_m, natural_frequencies_hz
+
+    f01, f02 = natural_frequencies_hz(v.linear)
+    return {
+        "name": v.name,
+        "kind": v.kind,
+        "description": v.description,
+        "f01_hz": round(f01, 3),
+        "f02_hz": round(f02, 3),
+        "c_kr1_n_s_per_m": round(critical_damping_n_s_per_m(v.linear), 1),
+        "settings": [r.setting for r in v.damper.settings],
+        "reference_setting": v.damper.reference_setting,
+    }
+
+
+def _corner_row(v: MacPhersonVehicle) -> dict[str, object]:
+    return {
+        "name": v.name,
+        "kind": v.kind,
+        "description": v.description,
+        "static_load_n": round(v.static_load_n, 1),
+        "conditions": list(v.conditions),
+        "platform_mode": v.platform.mode,
+    }
 
 
 def _check_model(model: str) -> str:
@@ -64,7 +84,9 @@ def _check_model(model: str) -> str:
 def simulate(
     vehicle: Annotated[str, typer.Option("--vehicle", help="vehicle model name")],
     out: Annotated[Path, typer.Option("--out", help="output file, .csv or .json (.gz allowed)")],
-    model: ModelOpt = "nonlinear",
+    model: Annotated[
+        str | None, typer.Option("--model", help="quarter car: linear or nonlinear (default)")
+    ] = None,
     setting: Annotated[int | None, typer.Option("--setting", help="damper setting")] = None,
     damper_scale: Annotated[
         float | None, typer.Option("--damper-scale", help="multiplier of the reference damper")
@@ -76,37 +98,103 @@ def simulate(
     friction_n: Annotated[
         float | None, typer.Option("--friction-n", help="sliding friction amplitude Ats1, N")
     ] = None,
+    condition: Annotated[
+        str | None, typer.Option("--condition", help="MacPherson corner: condition (default good)")
+    ] = None,
+    mode: Annotated[
+        str | None,
+        typer.Option("--mode", help="MacPherson corner: vertical, lateral or mixed platform"),
+    ] = None,
     noise: Annotated[bool, typer.Option("--noise/--no-noise", help="sensor noise")] = True,
     seed: Annotated[int | None, typer.Option("--seed", help="noise seed")] = None,
     sample_rate: Annotated[float, typer.Option("--sample-rate", help="Hz")] = 1000.0,
-    wheel: Annotated[str, typer.Option("--wheel", help="FL, FR, RL or RR")] = "RL",
+    wheel: Annotated[
+        str | None, typer.Option("--wheel", help="FL, FR, RL or RR (default RL; FL for a corner)")
+    ] = None,
     vin: Annotated[str | None, typer.Option("--vin", help="vehicle VIN in the metadata")] = None,
 ) -> None:
-    """Simulate one wheel's standard stand test and write its recording."""
+    """Simulate one wheel's standard stand (or platform) test and write its recording."""
+    from models.recording import WHEELS
+    from models.simulate import SensorOptions
+    from models.vehicle import VehicleModel, VehicleModelError, load_vehicle
+
+    if not (math.isfinite(sample_rate) and 100 <= sample_rate <= 20_000):
+        fail(f"--sample-rate must be between 100 and 20000 Hz, got {sample_rate}")
+    if wheel is not None and wheel not in WHEELS:
+        fail(f"--wheel must be one of {', '.join(WHEELS)}, got {wheel!r}")
+    with clear_errors(VehicleModelError):
+        v = load_vehicle(vehicle)
+    if isinstance(v, VehicleModel):
+        given = {"--condition": condition, "--mode": mode}
+        _refuse_options(
+            given, f"{v.name} is a quarter-car model: it has no joint conditions or platform modes"
+        )
+        sensors = SensorOptions(noise=noise, seed=seed, wheel=wheel or "RL", vehicle_vin=vin)
+        _simulate_quarter_car(
+            v,
+            out,
+            _check_model(model or "nonlinear"),
+            setting=setting,
+            damper_scale=damper_scale,
+            theta1=theta1,
+            without=without or [],
+            friction_n=friction_n,
+            sensors=sensors,
+            sample_rate_hz=sample_rate,
+        )
+        return
+    given = {
+        "--model": model,
+        "--setting": setting,
+        "--theta1": theta1,
+        "--without": without,
+        "--friction-n": friction_n,
+    }
+    _refuse_options(given, f"{v.name} is a MacPherson corner model: these are quarter-car options")
+    _simulate_corner(
+        v,
+        out,
+        condition or "good",
+        mode=mode,
+        damper_scale=damper_scale,
+        sensors=SensorOptions(noise=noise, seed=seed, wheel=wheel or "FL", vehicle_vin=vin),
+        sample_rate_hz=sample_rate,
+    )
+
+
+def _refuse_options(given: dict[str, object], why: str) -> None:
+    bad = [name for name, value in given.items() if value is not None]
+    if bad:
+        fail(f"{', '.join(bad)} cannot be used here: {why}")
+
+
+def _simulate_quarter_car(
+    v: VehicleModel,
+    out: Path,
+    kind: str,
+    *,
+    setting: int | None,
+    damper_scale: float | None,
+    theta1: float | None,
+    without: list[str],
+    friction_n: float | None,
+    sensors: SensorOptions,
+    sample_rate_hz: float,
+) -> None:
     from models.damping import choose_damper_scale
     from models.effects import parse_effects
     from models.quarter_car import QuarterCar, effects_for
-    from models.recording import WHEELS, write_recording
-    from models.simulate import SensorOptions, simulate_standard_test
-    from models.vehicle import VehicleModelError, load_vehicle
+    from models.recording import write_recording
+    from models.simulate import simulate_standard_test
+    from models.vehicle import VehicleModelError
 
-    kind = _check_model(model)
-    if not (math.isfinite(sample_rate) and 100 <= sample_rate <= 20_000):
-        fail(f"--sample-rate must be between 100 and 20000 Hz, got {sample_rate}")
-    if wheel not in WHEELS:
-        fail(f"--wheel must be one of {', '.join(WHEELS)}, got {wheel!r}")
     if friction_n is not None and not 0 <= friction_n <= 2000:
         fail(f"--friction-n must be between 0 and 2000 N, got {friction_n}")
     with clear_errors(VehicleModelError, ValueError, OSError):
-        v = load_vehicle(vehicle)
         scale = choose_damper_scale(v, setting, damper_scale, theta1)
-        effects = effects_for(kind, parse_effects(without or []))  # type: ignore[arg-type]
+        effects = effects_for(kind, parse_effects(without))  # type: ignore[arg-type]
         qc = QuarterCar.from_vehicle(v, scale, effects, ats1_n=friction_n)
-        rec, truth = simulate_standard_test(
-            qc,
-            SensorOptions(noise=noise, seed=seed, wheel=wheel, vehicle_vin=vin),
-            sample_rate_hz=sample_rate,
-        )
+        rec, truth = simulate_standard_test(qc, sensors, sample_rate_hz=sample_rate_hz)
         write_recording(rec, str(out))
     lost = float((~truth.in_contact).mean() * 100)
     progress(
@@ -117,6 +205,41 @@ def simulate(
     )
 
 
+def _simulate_corner(
+    v: MacPhersonVehicle,
+    out: Path,
+    condition: str,
+    *,
+    mode: str | None,
+    damper_scale: float | None,
+    sensors: SensorOptions,
+    sample_rate_hz: float,
+) -> None:
+    from models.macpherson import MacPhersonCorner
+    from models.platform import PlatformTest, simulate_platform_test
+    from models.recording import MODES, write_recording
+
+    if mode is not None and mode not in MODES:
+        fail(f"--mode must be one of {', '.join(MODES)}, got {mode!r}")
+    if damper_scale is not None and not 0 < damper_scale <= 5:
+        fail(f"--damper-scale must be in (0, 5], got {damper_scale}")
+    with clear_errors(ValueError, OSError):
+        corner = MacPhersonCorner.from_vehicle(v, condition, damper_scale or 1.0)
+        rec, truth = simulate_platform_test(
+            corner,
+            sensors,
+            PlatformTest.of(v.platform, mode),  # type: ignore[arg-type]
+            sample_rate_hz=sample_rate_hz,
+        )
+        write_recording(rec, str(out))
+    lost = float((~truth.in_contact).mean() * 100)
+    progress(
+        f"{v.name}: condition {condition}, damper scale {corner.damper_scale:.3f}, "
+        f"{rec.meta.mode} platform; {rec.duration_s:.2f} s at {rec.sample_rate_hz:.0f} Hz, tyre "
+        f"off the plate {lost:.1f} % of the time -> {out}"
+    )
+
+
 def calibration(
     vehicle: Annotated[str, typer.Option("--vehicle", help="vehicle model name")],
     model: ModelOpt = "nonlinear",
@@ -124,33 +247,13 @@ def calibration(
 ) -> None:
     """Print the calibration curve Phi_min(theta1) of a vehicle model and its inversion."""
     from models.calibration import calibration_curve
-    from models.vehicle import VehicleModelError, load_vehicle
+    from models.vehicle import VehicleModelError, load_quarter_car
 
     kind = _check_model(model)
     with clear_errors(VehicleModelError, ValueError):
-        v = load_vehicle(vehicle)
+        v = load_quarter_car(vehicle)
         curve = calibration_curve(v, kind, progress=progress)  # type: ignore[arg-type]
-    doc = {
-        "vehicle": v.name,
-        "model": kind,
-        "points": [
-            {
-                "theta1": round(p.theta1, 4),
-                "damper_scale": round(p.damper_scale, 4),
-                "in_table": p.in_table,
-                "phi_min_deg": None if p.phi_min_deg is None else round(p.phi_min_deg, 3),
-                "f_at_phi_min_hz": None
-                if p.f_at_phi_min_hz is None
-                else round(p.f_at_phi_min_hz, 3),
-                "band_edge": p.band_edge,
-            }
-            for p in curve.points
-        ],
-        "theta1_at_phi_min_deg": {
-            str(k): (None if (t := curve.theta1_at(float(k))) is None else round(t, 4))
-            for k in (30, 60, 90)
-        },
-    }
+    doc = curve.to_dict()
     if json_out:
         print_json(doc)
         return
@@ -175,8 +278,8 @@ def demo() -> None:
     from models.simulate import SensorOptions, simulate_standard_test
     from models.vehicle import list_vehicles
 
-    for v in list_vehicles():
-        qc = QuarterCar.from_vehicle(v, 1.0)
+    for v in list_vehicles("quarter-car"):
+        qc = QuarterCar.from_vehicle(v, 1.0)  # type: ignore[arg-type]
         _, truth = simulate_standard_test(qc, SensorOptions(noise=False))
         m = truth_phase_minimum(truth)
         if m is None:

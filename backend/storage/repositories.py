@@ -175,6 +175,10 @@ class StandRepository(Scoped[Stand]):
     model = Stand
     resource = "stand"
 
+    def list(self) -> Sequence[Stand]:
+        """The workshop's stands, by name."""
+        return self.session.scalars(self._select().order_by(Stand.name)).all()
+
     def by_name(self, name: str) -> Stand | None:
         """The stand with that identifier, if registered."""
         return self.session.scalar(self._select().where(Stand.name == name))
@@ -265,6 +269,10 @@ class VehicleRepository(Scoped[Vehicle]):
             )
         return self._page(stmt, limit, offset)
 
+    def by_vin(self, vin: str) -> Vehicle | None:
+        """The vehicle with that VIN in this workshop, if registered."""
+        return self.session.scalar(self._select().where(Vehicle.vin == vin))
+
     def add(self, **fields: Any) -> Vehicle:
         """Add a vehicle; ConflictError if its VIN is already registered here."""
         vehicle = Vehicle(workshop_id=self.workshop_id, **fields)
@@ -303,6 +311,13 @@ class TestSessionRepository(Scoped[TestSession]):
         self.session.flush()
         return test_session
 
+    def latest_since(self, vehicle_id: int, since: datetime) -> TestSession | None:
+        """The vehicle's most recent session started at or after `since`, if any."""
+        stmt = self._select().where(
+            TestSession.vehicle_id == vehicle_id, TestSession.started_at >= since
+        )
+        return self.session.scalar(stmt.order_by(TestSession.started_at.desc()).limit(1))
+
     def for_vehicle(self, vehicle_id: int) -> Sequence[TestSession]:
         """The sessions of a vehicle, oldest first."""
         stmt = self._select().where(TestSession.vehicle_id == vehicle_id)
@@ -317,7 +332,12 @@ class MeasurementRepository(Scoped[Measurement]):
     stand_column = "uploaded_by_stand_id"
 
     def add(
-        self, test_session_id: int, wheel: Wheel, recording: bytes, **fields: Any
+        self,
+        test_session_id: int,
+        wheel: Wheel,
+        recording: bytes,
+        compresslevel: int = 6,
+        **fields: Any,
     ) -> Measurement:
         """Store one wheel's recording exactly as uploaded, compressed."""
         TestSessionRepository(self.session, self.workshop_id).get(test_session_id)
@@ -326,13 +346,30 @@ class MeasurementRepository(Scoped[Measurement]):
             test_session_id=test_session_id,
             wheel=wheel,
             # mtime=0: the same recording always compresses to the same bytes.
-            recording_gz=gzip.compress(recording, mtime=0),
+            recording_gz=gzip.compress(recording, compresslevel=compresslevel, mtime=0),
             sha256=hashlib.sha256(recording).hexdigest(),
             **fields,
         )
         self.session.add(measurement)
         _flush(self.session, "duplicate_idempotency_key", "the idempotency key was used before")
         return measurement
+
+    def by_idempotency_key(self, key: str) -> Measurement | None:
+        """The measurement uploaded with that idempotency key, if any."""
+        return self.session.scalar(self._select().where(Measurement.idempotency_key == key))
+
+    def same_recording(self, vehicle_id: int, wheel: Wheel, sha256: str) -> Measurement | None:
+        """An earlier measurement of this vehicle's wheel with byte-identical content."""
+        stmt = (
+            self._select()
+            .join(TestSession, TestSession.id == Measurement.test_session_id)
+            .where(
+                TestSession.vehicle_id == vehicle_id,
+                Measurement.wheel == wheel,
+                Measurement.sha256 == sha256,
+            )
+        )
+        return self.session.scalar(stmt.order_by(Measurement.id).limit(1))
 
     def for_sessions(self, session_ids: Sequence[int]) -> Sequence[Measurement]:
         """The measurements of the given test sessions."""
@@ -371,6 +408,15 @@ class AnalysisRepository(Scoped[Analysis]):
         )
         self.session.add(analysis)
         self.session.flush()
+        return analysis
+
+    def current(self, measurement_id: int) -> Analysis:
+        """The current analysis of a measurement."""
+        analysis = self.session.scalar(
+            self._select().where(Analysis.measurement_id == measurement_id, Analysis.is_current)
+        )
+        if analysis is None:
+            raise NotFoundError(self.resource, f"of measurement {measurement_id}")
         return analysis
 
     def for_measurements(self, measurement_ids: Sequence[int]) -> Sequence[Analysis]:

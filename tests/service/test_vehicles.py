@@ -63,7 +63,9 @@ def test_create_read_edit(client: httpx.Client, tenant: Tenant) -> None:
     created = _create(client, tenant, registration=" ab 123 ", make="Opel", year=2004)
     assert created["registration"] == "AB 123" and created["vehicle_model_name"] is None
     path = f"/api/v1/vehicles/{created['id']}"
-    assert client.get(path, headers=tenant.technician).json() == created
+    detail = client.get(path, headers=tenant.technician).json()
+    assert {k: detail[k] for k in created} == created
+    assert detail["history"] == [] and detail["test_sessions"] == []
 
     r = client.patch(
         path,

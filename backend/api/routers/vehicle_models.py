@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Depends
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, Depends, Query
 
 from backend.api.deps import require_user
 from backend.api.errors import ApiError
 from backend.api.schemas import ERROR_RESPONSES, VehicleModelOut
-from models.vehicle import VehicleModelError, list_vehicles
+from models.calibration import calibration_curve
+from models.vehicle import VehicleModelError, list_vehicles, load_vehicle
 
 router = APIRouter(
     prefix="/api/v1/vehicle-models",
@@ -26,3 +29,15 @@ def list_vehicle_models() -> list[VehicleModelOut]:
         # A broken file in the models directory is the server's problem, not the caller's.
         raise ApiError(500, "vehicle_models_invalid", str(exc)) from None
     return [VehicleModelOut.model_validate(m) for m in models]
+
+
+@router.get("/{name}/calibration")
+def get_calibration(
+    name: str, model: Annotated[Literal["linear", "nonlinear"], Query()] = "nonlinear"
+) -> dict:
+    """The calibration curve Phi_min(theta1) of a vehicle model, with its inversion points."""
+    try:
+        vehicle = load_vehicle(name)
+    except VehicleModelError as exc:
+        raise ApiError(404, "unknown_vehicle_model", str(exc)) from None
+    return calibration_curve(vehicle, model).to_dict()

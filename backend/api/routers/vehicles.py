@@ -11,8 +11,18 @@ from fastapi.responses import StreamingResponse
 
 from backend.api.deps import SessionDep, UserPrincipal, Vehicles, require_admin, require_user
 from backend.api.errors import ApiError
-from backend.api.schemas import ERROR_RESPONSES, Page, VehicleCreate, VehicleOut, VehicleUpdate
+from backend.api.schemas import (
+    ERROR_RESPONSES,
+    Page,
+    VehicleCreate,
+    VehicleDetail,
+    VehicleListItem,
+    VehicleOut,
+    VehicleUpdate,
+)
+from backend.services.views import last_grades, vehicle_history
 from backend.storage.export import write_vehicle_archive
+from backend.storage.repositories import TestSessionRepository
 from models.vehicle import VehicleModelError, load_vehicle
 
 router = APIRouter(
@@ -44,11 +54,17 @@ def list_vehicles(
     ] = None,
     limit: Annotated[int, Query(ge=1, le=200)] = 50,
     offset: Annotated[int, Query(ge=0)] = 0,
-) -> Page[VehicleOut]:
+) -> Page[VehicleListItem]:
     """Vehicles whose VIN or registration contains q, a page at a time."""
     items, total = vehicles.search(q.strip() if q else None, limit, offset)
     return Page(
-        items=[VehicleOut.model_validate(v) for v in items],
+        items=[
+            VehicleListItem(
+                **VehicleOut.model_validate(v).model_dump(),
+                last_test=last_grades(vehicles.session, vehicles.workshop_id, v.id),
+            )
+            for v in items
+        ],
         total=total,
         limit=limit,
         offset=offset,
@@ -65,9 +81,20 @@ def create_vehicle(body: VehicleCreate, vehicles: Vehicles, session: SessionDep)
 
 
 @router.get("/{vehicle_id}")
-def get_vehicle(vehicle_id: int, vehicles: Vehicles) -> VehicleOut:
-    """One vehicle."""
-    return VehicleOut.model_validate(vehicles.get(vehicle_id))
+def get_vehicle(
+    vehicle_id: int, vehicles: Vehicles, principal: UserPrincipal, session: SessionDep
+) -> VehicleDetail:
+    """One vehicle with its test sessions and the history of Phi_min per wheel."""
+    vehicle = vehicles.get(vehicle_id)
+    sessions = TestSessionRepository(session, principal.workshop_id).for_vehicle(vehicle_id)
+    return VehicleDetail(
+        **VehicleOut.model_validate(vehicle).model_dump(),
+        test_sessions=[
+            {"id": s.id, "started_at": s.started_at.isoformat(), "odometer_km": s.odometer_km}
+            for s in sessions
+        ],
+        history=vehicle_history(session, principal.workshop_id, vehicle_id),
+    )
 
 
 @router.patch("/{vehicle_id}")

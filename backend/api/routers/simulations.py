@@ -1,0 +1,33 @@
+"""Simulated stand tests from the embedded engine."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Depends
+
+from backend.api.deps import SessionDep, UserPrincipal, require_user
+from backend.api.errors import ApiError
+from backend.api.schemas import ERROR_RESPONSES
+from backend.services.simulations import SimulationRequest, run_simulation
+from backend.services.uploads import Caller, UploadError
+from models.vehicle import VehicleModelError
+
+router = APIRouter(
+    prefix="/api/v1/simulations",
+    tags=["simulations"],
+    dependencies=[Depends(require_user)],
+    responses=ERROR_RESPONSES,
+)
+
+
+@router.post("")
+def simulate(body: SimulationRequest, principal: UserPrincipal, session: SessionDep) -> dict:
+    """Run the engine for one wheel and analyse it like a test; optionally store it."""
+    caller = Caller(principal.workshop_id, principal.user_id, None)
+    try:
+        return run_simulation(session, caller, body)
+    except VehicleModelError as exc:
+        raise ApiError(404, "unknown_vehicle_model", str(exc)) from None
+    except ValueError as exc:
+        raise ApiError(422, "invalid_simulation", str(exc)) from None
+    except UploadError as exc:
+        raise ApiError(exc.status, exc.code, exc.message, **exc.extra) from None

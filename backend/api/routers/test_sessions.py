@@ -1,0 +1,38 @@
+"""Test sessions: one visit of a vehicle, all its wheels, the axle criteria, the PDF report."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Depends, Response
+
+from backend.api.deps import SessionDep, UserPrincipal, require_user
+from backend.api.schemas import ERROR_RESPONSES
+from backend.services.reports import session_report_pdf
+from backend.services.views import session_view
+
+router = APIRouter(
+    prefix="/api/v1/test-sessions",
+    tags=["test sessions"],
+    dependencies=[Depends(require_user)],
+    responses=ERROR_RESPONSES,
+)
+
+
+@router.get("/{test_session_id}")
+def get_test_session(test_session_id: int, principal: UserPrincipal, session: SessionDep) -> dict:
+    """A visit: the vehicle, every wheel's current result and the per-axle criteria."""
+    return session_view(session, principal.workshop_id, test_session_id)
+
+
+@router.get(
+    "/{test_session_id}/report.pdf",
+    response_class=Response,
+    responses={200: {"content": {"application/pdf": {}}, "description": "The report"}},
+)
+def get_report(test_session_id: int, principal: UserPrincipal, session: SessionDep) -> Response:
+    """The inspection report of the visit as a PDF."""
+    pdf = session_report_pdf(session, principal.workshop_id, test_session_id)
+    return Response(
+        pdf,
+        media_type="application/pdf",
+        headers={"Content-Disposition": f'inline; filename="inspection-{test_session_id}.pdf"'},
+    )

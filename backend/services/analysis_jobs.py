@@ -1,0 +1,113 @@
+"""Background analysis: completing an upload's diagnosis, and re-analysis with newer code."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from backend import __version__
+from backend.diagnostics.analysis import analyze_prepared, complete_analysis, prepare
+from backend.diagnostics.recording_io import read_recording
+from backend.diagnostics.result import AnalysisResult, Notice
+from backend.jobs import JobContext, job_kind
+from backend.storage.models import Stand
+from backend.storage.repositories import (
+    AnalysisRepository,
+    MeasurementRepository,
+    TestSessionRepository,
+    VehicleRepository,
+)
+from models.vehicle import VehicleModel, load_vehicle
+
+COMPLETE_ANALYSIS = "complete_analysis"
+REANALYSIS = "reanalysis"
+
+# Rough shares of a job's time, for the progress bar: identification, then friction.
+_STEPS = {"identifying": 0.1, "separating": 0.5}
+
+
+def stand_defaults(stand: Stand | None) -> tuple[float | None, float | None]:
+    """(plate mass, force delay) from a stand's self-test, for recordings that lack them."""
+    if stand is None:
+        return None, None
+    return stand.plate_mass_kg, stand.force_delay_s
+
+
+def vehicle_model_of(name: str | None) -> VehicleModel | None:
+    """The vehicle model a vehicle is analysed with (None: identify one from the recording)."""
+    return load_vehicle(name) if name else None
+
+
+def _progress(ctx: JobContext) -> Any:
+    state = {"fraction": 0.05}
+
+    def report(message: str) -> None:
+        for word, fraction in _STEPS.items():
+            if message.startswith(word):
+                state["fraction"] = fraction
+        state["fraction"] = min(state["fraction"] + 0.01, 0.95)
+        ctx.progress(state["fraction"], message)
+
+    return report
+
+
+def _load(ctx: JobContext, measurement_id: int) -> tuple[bytes, str | None, Stand | None]:
+    with ctx.session() as s:
+        measurements = MeasurementRepository(s, ctx.workshop_id)
+        m = measurements.get(measurement_id)
+        ts = TestSessionRepository(s, ctx.workshop_id).get(m.test_session_id)
+        vehicle = VehicleRepository(s, ctx.workshop_id).get(ts.vehicle_id)
+        stand = s.get(Stand, ts.stand_id) if ts.stand_id is not None else None
+        if stand is not None:
+            s.expunge(stand)
+        return measurements.recording(m), vehicle.vehicle_model_name, stand
+
+
+@job_kind(COMPLETE_ANALYSIS)
+def run_complete_analysis(ctx: JobContext, payload: dict[str, Any]) -> dict[str, Any]:
+    """Model identification (no vehicle model) and friction separation of one upload."""
+    measurement_id = int(payload["measurement_id"])
+    raw, model_name, stand = _load(ctx, measurement_id)
+    rec, issues = read_recording(raw)
+    plate_mass, delay = stand_defaults(stand)
+    notices = [Notice(code=i.code, message=i.message) for i in issues]
+    prep = prepare(rec, plate_mass, delay, notices)
+    with ctx.session() as s:
+        fast = AnalysisResult.model_validate(
+            AnalysisRepository(s, ctx.workshop_id).current(measurement_id).result
+        )
+    band = fast.band_hz
+    full = complete_analysis(
+        prep, fast, vehicle_model_of(model_name), band, friction=True, progress=_progress(ctx)
+    )
+    with ctx.session() as s:
+        analysis = AnalysisRepository(s, ctx.workshop_id).current(measurement_id)
+        analysis.result = full.model_dump(mode="json")
+        s.commit()
+    fr = full.friction
+    return {
+        "measurement_id": measurement_id,
+        "friction_status": None if fr is None else fr.status,
+        "model": full.model.name,
+    }
+
+
+@job_kind(REANALYSIS)
+def run_reanalysis(ctx: JobContext, payload: dict[str, Any]) -> dict[str, Any]:
+    """Analyse a stored recording again with this code version; the old result is kept."""
+    measurement_id = int(payload["measurement_id"])
+    raw, model_name, stand = _load(ctx, measurement_id)
+    rec, issues = read_recording(raw)
+    plate_mass, delay = stand_defaults(stand)
+    notices = [Notice(code=i.code, message=i.message) for i in issues]
+    vehicle = vehicle_model_of(model_name)
+    prep = prepare(rec, plate_mass, delay, notices)
+    ctx.progress(0.05, "fast analysis")
+    fast = analyze_prepared(prep, vehicle)
+    full = complete_analysis(prep, fast, vehicle, friction=True, progress=_progress(ctx))
+    with ctx.session() as s:
+        analysis = AnalysisRepository(s, ctx.workshop_id).add_current(
+            measurement_id, full.model_dump(mode="json"), __version__
+        )
+        s.commit()
+        analysis_id = analysis.id
+    return {"measurement_id": measurement_id, "analysis_id": analysis_id}

@@ -1,0 +1,248 @@
+"""Ingesting one wheel's recording: validate, analyse (fast part), store, queue the rest."""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from datetime import timedelta
+from typing import Any
+
+from sqlalchemy.orm import Session
+
+from backend import __version__
+from backend.diagnostics.analysis import analyze_prepared, pending_friction, prepare
+from backend.diagnostics.recording_io import RecordingError, read_recording
+from backend.diagnostics.result import Notice
+from backend.diagnostics.signals import AnalysisError
+from backend.jobs import enqueue
+from backend.services.analysis_jobs import COMPLETE_ANALYSIS, stand_defaults, vehicle_model_of
+from backend.storage.errors import ConflictError
+from backend.storage.models import Measurement, Stand, TestSession, Vehicle, Wheel
+from backend.storage.repositories import (
+    AnalysisRepository,
+    MeasurementRepository,
+    StandRepository,
+    TestSessionRepository,
+    VehicleRepository,
+)
+from backend.storage.types import utcnow
+
+SESSION_JOIN_WINDOW = timedelta(minutes=30)
+# Fast enough for the answer's budget; the recording is stored losslessly either way.
+_GZIP_LEVEL = 3
+
+
+class UploadError(Exception):
+    """A rejected upload: HTTP status, stable code, message and details; nothing stored."""
+
+    def __init__(self, status: int, code: str, message: str, **extra: Any) -> None:
+        super().__init__(message)
+        self.status = status
+        self.code = code
+        self.message = message
+        self.extra = extra
+
+
+@dataclass(frozen=True)
+class Upload:
+    """One upload request as the service sees it."""
+
+    data: bytes
+    filename: str
+    content_type: str
+    vin: str
+    wheel: str | None = None
+    odometer_km: int | None = None
+    test_session_id: int | None = None
+    idempotency_key: str | None = None
+    tyre_pressure_bar: float | None = None
+    simulated: bool = False
+
+    def request_hash(self) -> str:
+        """Digest of what the upload asks for: a replayed key must carry the same request."""
+        h = hashlib.sha256(self.data)
+        for part in (self.vin, self.wheel, self.odometer_km, self.test_session_id):
+            h.update(b"\0" + str(part).encode())
+        return h.hexdigest()
+
+
+@dataclass(frozen=True)
+class Caller:
+    """Who uploads: the workshop, and the user or the stand."""
+
+    workshop_id: int
+    user_id: int | None
+    stand_id: int | None
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """The answer: the body, and whether it was created now (201) or replayed (200)."""
+
+    body: dict[str, Any]
+    created: bool
+
+
+def answer(session: Session, workshop_id: int, m: Measurement) -> dict[str, Any]:
+    """The upload answer for a stored measurement: ids and its current result."""
+    ts = TestSessionRepository(session, workshop_id).get(m.test_session_id)
+    result = AnalysisRepository(session, workshop_id).current(m.id).result
+    return {
+        "id": m.id,
+        "test_session_id": m.test_session_id,
+        "vehicle_id": ts.vehicle_id,
+        "result": result,
+    }
+
+
+def _replay(session: Session, caller: Caller, up: Upload) -> Outcome | None:
+    if up.idempotency_key is None:
+        return None
+    m = MeasurementRepository(session, caller.workshop_id).by_idempotency_key(up.idempotency_key)
+    if m is None:
+        return None
+    if m.request_hash != up.request_hash():
+        raise UploadError(
+            422,
+            "idempotency_key_reused",
+            "this Idempotency-Key was used for a different upload; use a new key",
+        )
+    return Outcome(answer(session, caller.workshop_id, m), created=False)
+
+
+def _stand(session: Session, caller: Caller, stand_name: str | None) -> Stand | None:
+    stands = StandRepository(session, caller.workshop_id)
+    if caller.stand_id is not None:
+        return stands.get(caller.stand_id)
+    if stand_name:
+        try:
+            return stands.get_or_create(stand_name)
+        except ValueError as exc:
+            raise UploadError(422, "bad_stand_id", str(exc)) from None
+    return None
+
+
+def _vehicle(session: Session, caller: Caller, vin: str) -> Vehicle:
+    vehicles = VehicleRepository(session, caller.workshop_id)
+    vehicle = vehicles.by_vin(vin)
+    return vehicle if vehicle is not None else vehicles.add(vin=vin)
+
+
+def _test_session(
+    session: Session, caller: Caller, up: Upload, vehicle: Vehicle, stand: Stand | None
+) -> TestSession:
+    sessions = TestSessionRepository(session, caller.workshop_id)
+    if up.test_session_id is not None:
+        ts = sessions.get(up.test_session_id)
+        if ts.vehicle_id != vehicle.id:
+            raise UploadError(
+                422,
+                "test_session_mismatch",
+                f"test session {ts.id} belongs to another vehicle than VIN {up.vin}",
+            )
+        return ts
+    now = utcnow()
+    ts = sessions.latest_since(vehicle.id, now - SESSION_JOIN_WINDOW)
+    if ts is not None:
+        return ts
+    return sessions.add(
+        vehicle.id,
+        now,
+        odometer_km=up.odometer_km,
+        technician_id=caller.user_id,
+        stand_id=None if stand is None else stand.id,
+    )
+
+
+def _record_pressure(ts: TestSession, wheel: str, pressure: float | None) -> None:
+    if pressure is None:
+        return
+    # Reassigned, not mutated: the JSON column notices a new value only.
+    ts.tyre_pressures = {**(ts.tyre_pressures or {}), wheel: pressure}
+
+
+def ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
+    """Store and analyse one upload, or return the first answer of a repeated one.
+
+    Raises UploadError (nothing stored) for a bad recording or an inconsistent request.
+    """
+    try:
+        return _ingest(session, caller, up)
+    except ConflictError as exc:
+        if exc.code != "duplicate_idempotency_key":
+            raise
+        # The same key arrived twice at once: the other request stored it first.
+        session.rollback()
+        replayed = _replay(session, caller, up)
+        if replayed is None:
+            raise
+        return replayed
+
+
+def _ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
+    replayed = _replay(session, caller, up)
+    if replayed is not None:
+        return replayed
+    try:
+        rec, issues = read_recording(up.data, up.filename)
+    except RecordingError as exc:
+        raise UploadError(422, "invalid_recording", exc.message, detail=exc.to_dict()) from None
+    file_wheel = rec.meta.wheel
+    wheel = up.wheel or file_wheel
+    if up.wheel is not None and up.wheel != file_wheel:
+        raise UploadError(
+            422,
+            "wheel_mismatch",
+            f"the form says wheel {up.wheel} but the recording's metadata says {file_wheel}",
+        )
+    if rec.meta.vehicle_vin and rec.meta.vehicle_vin.upper() != up.vin:
+        raise UploadError(
+            422,
+            "vin_mismatch",
+            f"the form says VIN {up.vin} but the recording's metadata says {rec.meta.vehicle_vin}",
+        )
+    vehicle = _vehicle(session, caller, up.vin)
+    sha = hashlib.sha256(up.data).hexdigest()
+    measurements = MeasurementRepository(session, caller.workshop_id, stand_id=caller.stand_id)
+    earlier = measurements.same_recording(vehicle.id, Wheel(wheel), sha)
+    if earlier is not None:
+        return Outcome(answer(session, caller.workshop_id, earlier), created=False)
+    stand = _stand(session, caller, rec.meta.stand_id)
+    plate_mass, delay = stand_defaults(stand)
+    notices = [Notice(code=i.code, message=i.message) for i in issues]
+    try:
+        prep = prepare(rec, plate_mass, delay, notices)
+        result = analyze_prepared(prep, vehicle_model_of(vehicle.vehicle_model_name))
+    except AnalysisError as exc:
+        raise UploadError(422, "invalid_recording", exc.message, detail=exc.to_dict()) from None
+    ts = _test_session(session, caller, up, vehicle, stand)
+    _record_pressure(ts, wheel, up.tyre_pressure_bar or rec.meta.tyre_pressure_bar)
+    m = MeasurementRepository(session, caller.workshop_id).add(
+        ts.id,
+        Wheel(wheel),
+        up.data,
+        filename=up.filename,
+        content_type=up.content_type,
+        sample_rate_hz=rec.sample_rate_hz,
+        duration_s=rec.duration_s,
+        simulated=rec.meta.simulated or up.simulated,
+        idempotency_key=up.idempotency_key,
+        request_hash=up.request_hash(),
+        uploaded_by_stand_id=caller.stand_id,
+        uploaded_by_user_id=caller.user_id,
+        compresslevel=_GZIP_LEVEL,
+    )
+    job = enqueue(
+        session,
+        caller.workshop_id,
+        COMPLETE_ANALYSIS,
+        {"measurement_id": m.id},
+        stand_id=caller.stand_id,
+    )
+    result = result.model_copy(update={"friction": pending_friction(job.id)})
+    AnalysisRepository(session, caller.workshop_id).add_current(
+        m.id, result.model_dump(mode="json"), __version__
+    )
+    session.commit()
+    body = {"id": m.id, "test_session_id": ts.id, "vehicle_id": vehicle.id}
+    return Outcome({**body, "result": result.model_dump(mode="json")}, created=True)

@@ -1,0 +1,163 @@
+"""Read models of the API and the reports: test sessions with axles, vehicle history."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from sqlalchemy.orm import Session
+
+from backend.diagnostics.axle import axle_criteria
+from backend.diagnostics.result import AnalysisResult
+from backend.storage.models import Analysis, Measurement, Stand, TestSession, User, Wheel
+from backend.storage.repositories import (
+    AnalysisRepository,
+    MeasurementRepository,
+    TestSessionRepository,
+    VehicleRepository,
+)
+
+AXLES = (("front", Wheel.FL, Wheel.FR), ("rear", Wheel.RL, Wheel.RR))
+
+
+def _current(analyses: Sequence[Analysis]) -> dict[int, Analysis]:
+    return {a.measurement_id: a for a in analyses if a.is_current}
+
+
+def measurement_summary(m: Measurement, analysis: Analysis | None) -> dict[str, Any]:
+    """A measurement with its current result, as sessions and listings show it."""
+    return {
+        "id": m.id,
+        "test_session_id": m.test_session_id,
+        "wheel": m.wheel.value,
+        "simulated": m.simulated,
+        "filename": m.filename,
+        "sha256": m.sha256,
+        "sample_rate_hz": m.sample_rate_hz,
+        "duration_s": m.duration_s,
+        "created_at": m.created_at.isoformat(),
+        "code_version": None if analysis is None else analysis.code_version,
+        "result": None if analysis is None else analysis.result,
+    }
+
+
+def latest_per_wheel(items: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """The newest measurement of each wheel (a wheel tested twice in a visit counts once)."""
+    out: dict[str, dict[str, Any]] = {}
+    for item in sorted(items, key=lambda x: x["id"]):
+        out[item["wheel"]] = item
+    return out
+
+
+def axles_of(items: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per axle: its wheels' measurements and the EGEA relative criteria when both exist."""
+    wheels = latest_per_wheel(items)
+    out = []
+    for name, left, right in AXLES:
+        lm, rm = wheels.get(left.value), wheels.get(right.value)
+        if lm is None and rm is None:
+            continue
+        relative = None
+        if lm is not None and rm is not None and lm["result"] and rm["result"]:
+            crit = axle_criteria(
+                AnalysisResult.model_validate(lm["result"]),
+                AnalysisResult.model_validate(rm["result"]),
+            )
+            relative = crit.model_dump()
+        out.append(
+            {
+                "axle": name,
+                "left_measurement_id": None if lm is None else lm["id"],
+                "right_measurement_id": None if rm is None else rm["id"],
+                "relative": relative,
+            }
+        )
+    return out
+
+
+def session_view(session: Session, workshop_id: int, test_session_id: int) -> dict[str, Any]:
+    """A test session with its vehicle, every wheel's current result and the axle criteria."""
+    ts = TestSessionRepository(session, workshop_id).get(test_session_id)
+    vehicle = VehicleRepository(session, workshop_id).get(ts.vehicle_id)
+    ms = MeasurementRepository(session, workshop_id).for_sessions([ts.id])
+    current = _current(
+        AnalysisRepository(session, workshop_id).for_measurements([m.id for m in ms])
+    )
+    items = [measurement_summary(m, current.get(m.id)) for m in ms]
+    technician = session.get(User, ts.technician_id) if ts.technician_id else None
+    stand = session.get(Stand, ts.stand_id) if ts.stand_id else None
+    return {
+        "id": ts.id,
+        "vehicle_id": vehicle.id,
+        "vehicle": {
+            "id": vehicle.id,
+            "vin": vehicle.vin,
+            "registration": vehicle.registration,
+            "make": vehicle.make,
+            "model": vehicle.model,
+            "year": vehicle.year,
+            "vehicle_model_name": vehicle.vehicle_model_name,
+        },
+        "started_at": ts.started_at.isoformat(),
+        "odometer_km": ts.odometer_km,
+        "technician": None if technician is None else technician.email,
+        "stand": None if stand is None else stand.name,
+        "tyre_pressures_bar": ts.tyre_pressures or {},
+        "simulated": any(i["simulated"] for i in items),
+        "measurements": items,
+        "axles": axles_of(items),
+    }
+
+
+def vehicle_history(session: Session, workshop_id: int, vehicle_id: int) -> list[dict[str, Any]]:
+    """Phi_min per wheel over time: one point per measurement, oldest first."""
+    sessions = TestSessionRepository(session, workshop_id).for_vehicle(vehicle_id)
+    by_id: dict[int, TestSession] = {s.id: s for s in sessions}
+    ms = MeasurementRepository(session, workshop_id).for_sessions(list(by_id))
+    current = _current(
+        AnalysisRepository(session, workshop_id).for_measurements([m.id for m in ms])
+    )
+    points = []
+    for m in ms:
+        a = current.get(m.id)
+        if a is None:
+            continue
+        r = a.result
+        fr = r.get("friction") or {}
+        points.append(
+            {
+                "measurement_id": m.id,
+                "test_session_id": m.test_session_id,
+                "tested_at": by_id[m.test_session_id].started_at.isoformat(),
+                "wheel": m.wheel.value,
+                "phi_min_deg": r["phi_min_deg"],
+                "grade": r["grade"],
+                "egea_pass": r["egea_pass"],
+                "simulated": m.simulated,
+                "friction_warning": fr.get("warning"),
+            }
+        )
+    points.sort(key=lambda p: (p["tested_at"], p["measurement_id"]))
+    return points
+
+
+def last_grades(session: Session, workshop_id: int, vehicle_id: int) -> dict[str, Any] | None:
+    """The last test session's grade per axle (worst wheel), for vehicle listings."""
+    history = vehicle_history(session, workshop_id, vehicle_id)
+    if not history:
+        return None
+    last = history[-1]["test_session_id"]
+    rank = {"fail": 0, "acceptable": 1, "strong": 2, "very_good": 3}
+    axles: dict[str, str] = {}
+    for p in history:
+        if p["test_session_id"] != last:
+            continue
+        axle = "front" if p["wheel"] in ("FL", "FR") else "rear"
+        if axle not in axles or rank[p["grade"]] < rank[axles[axle]]:
+            axles[axle] = p["grade"]
+    return {
+        "test_session_id": last,
+        "tested_at": history[-1]["tested_at"],
+        "axles": axles,
+        "simulated": any(p["simulated"] for p in history if p["test_session_id"] == last),
+    }

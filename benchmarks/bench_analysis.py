@@ -1,0 +1,117 @@
+"""Analysis benchmarks: the fast diagnosis, the friction fit, identification + friction fit.
+
+Each benchmark analyses simulated 20 s, 1 kHz stand recordings (standard test with a
+1.5 Hz/s run-down and a 2.2 s rest) of the Opel Astra Van rear at setting 15 with its
+table friction (40 N). Every timed run gets its own recording (a different noise seed),
+so nothing recording-specific is cached between runs; in particular each identified
+model is new and its calibration curves are computed inside the timed run, as for a
+new car in the workshop. The vehicle's own calibration curves are cached (warm-up).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from benchmarks.common import Result, format_line, stats_ms
+from models.excitation import StandardTest
+from models.quarter_car import QuarterCar
+from models.recording import Recording
+from models.simulate import SensorOptions, simulate_standard_test
+from models.vehicle import VehicleModel, load_vehicle
+
+VEHICLE = "opel-astra-van-rear"
+SETTING = 15
+ATS1_N = 40.0
+TEST = StandardTest(rundown_slope_hz_per_s=1.5, rest_s=2.2)  # 20.0 s at 1 kHz
+
+FAST_TARGET_MS = 10.0
+FRICTION_TARGET_MS = 1000.0
+IDENTIFIED_TARGET_MS = 3000.0
+FAST_RUNS = 30
+FRICTION_RUNS = 5
+IDENTIFIED_RUNS = 5
+WARMUP = 1
+
+
+def recordings(vehicle: VehicleModel, n: int, first_seed: int) -> list[Recording]:
+    """`n` simulated recordings of the benchmark wheel, differing only in sensor noise."""
+    scale = {r.setting: r.multiplier for r in vehicle.damper.settings}[SETTING]
+    qc = QuarterCar.from_vehicle(vehicle, scale, ats1_n=ATS1_N)
+    return [
+        simulate_standard_test(qc, SensorOptions(seed=first_seed + i), test=TEST)[0]
+        for i in range(n)
+    ]
+
+
+def _time_each(fn: Any, recs: list[Recording], warmup: int = WARMUP) -> tuple[dict, Any]:
+    """Time `fn(rec)` once per recording after `warmup` untimed calls on the first ones."""
+    import time
+
+    for rec in recs[:warmup]:
+        fn(rec)
+    samples, last = [], None
+    for rec in recs[warmup:]:
+        t0 = time.perf_counter()
+        last = fn(rec)
+        samples.append(time.perf_counter() - t0)
+    return stats_ms(samples), last
+
+
+def bench_fast(vehicle: VehicleModel) -> Result:
+    """`prepare` + `analyze_prepared` with the vehicle model (calibration curves cached)."""
+    from backend.diagnostics.analysis import analyze_prepared, prepare
+
+    recs = recordings(vehicle, FAST_RUNS + 3, 100)
+    t, res = _time_each(lambda r: analyze_prepared(prepare(r), vehicle), recs, warmup=3)
+    metrics = {**t, "target_ms": FAST_TARGET_MS, "runs": FAST_RUNS, "duration_s": res.duration_s}
+    return Result("analysis.fast", "median_ms", FAST_TARGET_MS, metrics)
+
+
+def bench_friction(vehicle: VehicleModel) -> Result:
+    """The whole analysis with the friction fit on the vehicle's own model."""
+    from backend.diagnostics.analysis import analyze_recording
+
+    recs = recordings(vehicle, FRICTION_RUNS + WARMUP, 200)
+    t, res = _time_each(lambda r: analyze_recording(r, vehicle), recs)
+    fr = res.friction
+    metrics = {
+        **t,
+        "target_ms": FRICTION_TARGET_MS,
+        "runs": FRICTION_RUNS,
+        "status": fr.status,
+        "ats1_true_n": ATS1_N,
+        "ats1_est_n": fr.estimate_n,
+        "ats1_sigma_n": fr.uncertainty_n,
+    }
+    return Result("analysis.friction_fit", "median_ms", FRICTION_TARGET_MS, metrics)
+
+
+def bench_identified(vehicle: VehicleModel) -> Result:
+    """The whole analysis without a vehicle model: identification, theta1 and friction."""
+    from backend.diagnostics.analysis import analyze_recording
+
+    recs = recordings(vehicle, IDENTIFIED_RUNS + WARMUP, 300)
+    t, res = _time_each(lambda r: analyze_recording(r, None), recs)
+    fr = res.friction
+    metrics = {
+        **t,
+        "target_ms": IDENTIFIED_TARGET_MS,
+        "runs": IDENTIFIED_RUNS,
+        "status": fr.status,
+        "ats1_true_n": ATS1_N,
+        "ats1_est_n": fr.estimate_n,
+        "ats1_sigma_n": fr.uncertainty_n,
+    }
+    return Result("analysis.identify_and_friction_fit", "median_ms", IDENTIFIED_TARGET_MS, metrics)
+
+
+def run() -> list[dict[str, Any]]:
+    """All analysis benchmarks, as result dicts (name, median_ms, target_ms, pass, ...)."""
+    v = load_vehicle(VEHICLE)
+    results = [bench_fast(v), bench_friction(v), bench_identified(v)]
+    return [r.as_dict() for r in results]
+
+
+if __name__ == "__main__":
+    for r in run():
+        print(format_line(r))
