@@ -17,6 +17,7 @@ from backend.api.routers import (
     health,
     jobs,
     measurements,
+    replay,
     simulations,
     stand_keys,
     stands,
@@ -42,6 +43,7 @@ ROUTERS = (
     measurements,
     test_sessions,
     simulations,
+    replay,
 )
 
 

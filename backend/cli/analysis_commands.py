@@ -62,14 +62,26 @@ def _summary(res) -> str:  # type: ignore[no-untyped-def]
         f"RFAmax {res.rfa_max_pct:.0f} %; tyre rigidity {res.tyre_rigidity_n_per_mm:.0f} N/mm",
     ]
     t = res.theta1_estimate
-    lines.append(
-        f"    theta1 (model {res.model.name}{', identified' if res.model.identified else ''}): "
-        f"non-linear {_num(t.nonlinear)}, linear {_num(t.linear)}"
-    )
+    if not any(w.code == "vertical_model_unavailable" for w in res.warnings):
+        lines.append(
+            f"    theta1 (model {res.model.name}{', identified' if res.model.identified else ''}):"
+            f" non-linear {_num(t.nonlinear)}, linear {_num(t.linear)}"
+        )
+    if res.lateral:
+        lat = res.lateral
+        verdict = (
+            f"; most likely {lat.condition} ({lat.confidence:.0%}, model {lat.model})"
+            if lat.condition
+            else ""
+        )
+        lines.append(
+            f"    W_y ({lat.mode} platform) mean {lat.w_y_mean:.3f}, max {lat.w_y_max:.3f} at "
+            f"{lat.f_at_w_y_max_hz:.1f} Hz{verdict}"
+        )
     if res.friction and res.friction.status == "done":
         fr = res.friction
         lines.append(
-            f"    friction {fr.estimate_n:.0f} +/- {fr.uncertainty_n:.0f} N adds "
+            f"    friction {fr.estimate_n:.0f} +/- {fr.uncertainty_n:.1f} N adds "
             f"{fr.phi_min_contribution_deg:.1f} deg; damper alone {fr.damper_only_phi_min_deg:.1f}"
             f" deg ({fr.damper_only_grade})"
         )

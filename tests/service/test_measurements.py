@@ -257,3 +257,35 @@ def test_stand_self_test_is_stored_and_used_for_uploads_without_plate_mass(
     assert stand["force_delay_s"] == pytest.approx(0.001, abs=1e-4)
     listed = client.get("/api/v1/stands", headers=tenant.technician).json()
     assert any(s["name"] == "stand-9" for s in listed)
+
+
+def test_replay_opens_only_with_a_valid_signed_link(
+    client: httpx.Client, server: LiveServer, tenant: Tenant, other_tenant: Tenant
+) -> None:
+    from datetime import timedelta
+
+    from backend.api.tokens import issue_replay_token
+
+    r = _upload(client, tenant.stand, recording_csv(seed=10), random_vin())
+    mid = r.json()["id"]
+    assert (
+        client.post(
+            f"/api/v1/measurements/{mid}/replay-token", headers=other_tenant.technician
+        ).status_code
+        == 404
+    )
+    link = client.post(f"/api/v1/measurements/{mid}/replay-token", headers=tenant.stand)
+    assert link.status_code == 200
+    url = link.json()["url"]
+    page = client.get(url)
+    assert page.status_code == 200 and "__VISER_EMBED_DATA__" in page.text
+    assert "frame-ancestors 'self'" in page.headers["content-security-policy"]
+    assert client.get("/replay/not-a-token").json()["error"]["code"] == "invalid_replay_link"
+    expired = issue_replay_token(
+        server.app.state.signing_key, tenant.workshop_id, mid, timedelta(seconds=-1)
+    )
+    r = client.get(f"/replay/{expired}")
+    assert r.status_code == 401 and r.json()["error"]["code"] == "replay_link_expired"
+    # A user token is not a replay link.
+    bearer = tenant.technician["Authorization"].split()[1]
+    assert client.get(f"/replay/{bearer}").status_code == 401

@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+from datetime import timedelta
 from typing import Annotated
 
-from fastapi import APIRouter, Depends, File, Form, Header, Response, UploadFile
+from fastapi import APIRouter, Depends, File, Form, Header, Request, Response, UploadFile
 from fastapi.responses import JSONResponse
 
 from backend.api.deps import CurrentPrincipal, SessionDep, repository, require_user
 from backend.api.errors import ApiError
 from backend.api.schemas import ERROR_RESPONSES, JobOut
+from backend.api.tokens import issue_replay_token
 from backend.jobs import enqueue
 from backend.services.analysis_jobs import REANALYSIS
 from backend.services.uploads import Caller, Upload, UploadError, ingest
@@ -18,6 +20,9 @@ from backend.storage.models import Wheel
 from backend.storage.repositories import AnalysisRepository, MeasurementRepository
 
 router = APIRouter(prefix="/api/v1/measurements", tags=["measurements"], responses=ERROR_RESPONSES)
+
+# Long enough to load the page; a leaked link is useless soon after.
+REPLAY_TOKEN_TTL = timedelta(minutes=5)
 
 Measurements = Annotated[MeasurementRepository, Depends(repository(MeasurementRepository))]
 
@@ -102,6 +107,18 @@ def get_recording(measurement_id: int, measurements: Measurements) -> Response:
             "X-Content-SHA256": m.sha256,
         },
     )
+
+
+@router.post("/{measurement_id}/replay-token")
+def replay_token(
+    measurement_id: int, principal: CurrentPrincipal, measurements: Measurements, request: Request
+) -> dict:
+    """A short-lived signed URL of the measurement's 3D replay, for an iframe."""
+    m = measurements.get(measurement_id)
+    token = issue_replay_token(
+        request.app.state.signing_key, principal.workshop_id, m.id, REPLAY_TOKEN_TTL
+    )
+    return {"url": f"/replay/{token}", "expires_in": int(REPLAY_TOKEN_TTL.total_seconds())}
 
 
 @router.post("/{measurement_id}/reanalyze", status_code=202, dependencies=[Depends(require_user)])
