@@ -22,7 +22,6 @@ def register(app: typer.Typer) -> None:
     app.command("vehicles")(vehicles)
     app.command("simulate")(simulate)
     app.command("calibration")(calibration)
-    app.command("demo")(demo)
 
 
 def vehicles(
@@ -269,23 +268,3 @@ def calibration(
         )
     for k, t in doc["theta1_at_phi_min_deg"].items():
         typer.echo(f"  theta1 at Phi_min {k} deg: {'outside the curve' if t is None else t}")
-
-
-def demo() -> None:
-    """Run a demo: simulate both shipped vehicles at their reference setting and grade them."""
-    from models.calibration import truth_phase_minimum
-    from models.quarter_car import QuarterCar
-    from models.simulate import SensorOptions, simulate_standard_test
-    from models.vehicle import list_vehicles
-
-    for v in list_vehicles("quarter-car"):
-        qc = QuarterCar.from_vehicle(v, 1.0)  # type: ignore[arg-type]
-        _, truth = simulate_standard_test(qc, SensorOptions(noise=False))
-        m = truth_phase_minimum(truth)
-        if m is None:
-            typer.echo(f"{v.name}: no phase minimum in the band")
-            continue
-        typer.echo(
-            f"{v.name}: reference damper (theta1 {qc.theta1:.3f}): "
-            f"Phi_min {m.phi_min_deg:.1f} deg at {m.f_hz:.2f} Hz"
-        )

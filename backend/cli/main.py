@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import typer
 
-from backend.cli import analysis_commands, engine_commands, selftest_commands, service_commands
+from backend.cli import (
+    analysis_commands,
+    client_commands,
+    engine_commands,
+    selftest_commands,
+    service_commands,
+)
 
 app = typer.Typer(
     name="shocklab",
@@ -18,3 +24,4 @@ engine_commands.register(app)
 analysis_commands.register(app)
 selftest_commands.register(app)
 service_commands.register(app)
+client_commands.register(app)

@@ -27,6 +27,7 @@ def register(app: typer.Typer) -> None:
     """Add the service commands to the CLI."""
     app.command("serve")(serve)
     app.command("worker")(worker)
+    app.command("seed-demo")(seed_demo)
     app.add_typer(db_app, name="db")
     app.add_typer(admin_app, name="admin")
 
@@ -122,6 +123,25 @@ def worker(
     progress(f"worker with {threads} thread(s), job kinds: {', '.join(known_kinds()) or 'none'}")
     _logging()
     consumer.run()
+
+
+def seed_demo() -> None:
+    """Create the demo workshop (a user, a stand key, two cars with simulated visits) once."""
+    from backend.jobs.queue import JobQueue
+    from backend.services.demo import seed_demo as seed
+
+    settings = _settings()
+    with _service_errors():
+        database = _ready_database(settings)
+        JobQueue(settings, database)  # attaches the queue: the friction jobs get queued
+        with database.session() as session:
+            access = seed(session, settings.ensure_data_dir(), progress)
+    verb = "created" if access.created else "already there"
+    typer.echo(
+        f"Demo workshop {verb}.\n"
+        f"  sign in:   {access.email}  /  {access.password}\n"
+        f"  stand key: {access.stand_key or '(issued earlier, not kept)'}"
+    )
 
 
 @db_app.command("upgrade")

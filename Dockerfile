@@ -1,0 +1,22 @@
+# ShockLab service image: the Python package with its compiled engine and the built dashboard.
+FROM node:20-bookworm-slim AS frontend
+WORKDIR /src/frontend
+COPY frontend/ ./
+RUN if [ -f package.json ]; then npm ci && npm run build; else mkdir -p dist; fi
+
+FROM python:3.11-slim-bookworm
+ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 SHOCKLAB_DATA_DIR=/data
+WORKDIR /app
+COPY pyproject.toml README.md ./
+COPY backend/ backend/
+COPY models/ models/
+COPY migrations/ migrations/
+COPY alembic.ini ./
+COPY --from=frontend /src/frontend/dist/ frontend/dist/
+RUN pip install --no-cache-dir . \
+    && python -c "import models.simulate"  # compile and cache the numba kernels in the image
+VOLUME /data
+EXPOSE 8000
+HEALTHCHECK --interval=15s --timeout=3s --retries=5 \
+    CMD python -c "import urllib.request,sys; sys.exit(urllib.request.urlopen('http://127.0.0.1:8000/healthz').status != 200)"
+CMD ["sh", "-c", "shocklab db upgrade && shocklab serve --host 0.0.0.0 --port 8000"]
