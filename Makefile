@@ -15,7 +15,9 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/shocklab demo
+	$(BIN)/shocklab db upgrade
+	$(BIN)/shocklab seed-demo
+	$(BIN)/shocklab serve --host 127.0.0.1 --port 8000
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
