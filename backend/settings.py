@@ -39,6 +39,14 @@ class Settings(BaseSettings):
         1, ge=0, le=32, description="job worker threads inside `shocklab serve` (0: none)"
     )
     migrate_on_start: bool = Field(True, description="upgrade the schema when the app starts")
+    rig_port: int = Field(
+        8090, ge=0, le=65535, description="port of the live 3D rig (viser); 0 turns it off"
+    )
+    rig_host: str = Field(
+        "127.0.0.1",
+        description="address of the live 3D rig: viser has no authentication, keep it on "
+        "loopback or behind an authenticating proxy",
+    )
 
     @field_validator("data_dir")
     @classmethod

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from typing import TYPE_CHECKING
 
 from fastapi import FastAPI
 from fastapi.routing import APIRoute
@@ -28,6 +29,9 @@ from backend.api.routers import (
 )
 from backend.jobs.queue import BackgroundWorker, JobQueue
 from backend.settings import Settings
+
+if TYPE_CHECKING:
+    from backend.rig.live import LiveRig
 from backend.storage.database import Database
 from backend.storage.migrations import upgrade
 
@@ -52,6 +56,15 @@ def _operation_id(route: APIRoute) -> str:
     return route.name
 
 
+def _start_rig(settings: Settings) -> LiveRig | None:
+    """The live 3D rig on its own port, when configured (viser: loopback or a proxy only)."""
+    if not settings.rig_port:
+        return None
+    from backend.rig.live import start_live_rig
+
+    return start_live_rig(host=settings.rig_host, port=settings.rig_port)
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     """Build the app: settings read once, database and job queue wired, routers mounted."""
     settings = settings or Settings()
@@ -67,9 +80,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         )
         if worker is not None:
             worker.start()
+        rig = await run_in_threadpool(_start_rig, settings)
         try:
             yield
         finally:
+            if rig is not None:
+                await run_in_threadpool(rig.stop)
             if worker is not None:
                 await run_in_threadpool(worker.stop)
             queue.close()

@@ -167,7 +167,8 @@ def make_settings(
         def make(**overrides: Any) -> Settings:
             data_dir = tmp_path_factory.mktemp(f"data-{backend}")
             url = stack.enter_context(fresh_database(backend, data_dir, request))
-            return Settings(data_dir=data_dir, database_url=url, **overrides)
+            # The live rig stays off unless a test asks for it: servers run side by side.
+            return Settings(data_dir=data_dir, database_url=url, **{"rig_port": 0, **overrides})
 
         yield make
 

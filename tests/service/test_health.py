@@ -51,3 +51,17 @@ def test_readyz_when_the_database_is_unreachable(tmp_path: Path) -> None:
         assert r.status_code == 503
         assert r.json()["error"]["code"] == "database_unreachable"
         assert http.get("/healthz").status_code == 200
+
+
+def test_live_rig_runs_beside_the_service_on_its_own_loopback_port(
+    make_settings: Callable[..., Settings],
+) -> None:
+    port = free_port()
+    settings = make_settings(rig_port=port)
+    assert settings.rig_host == "127.0.0.1"
+    with running_server(settings) as live:
+        assert httpx.get(f"{live.url}/healthz").status_code == 200
+        page = httpx.get(f"http://127.0.0.1:{port}/", timeout=10)
+        assert page.status_code == 200 and "viser" in page.text.lower()
+    with pytest.raises(httpx.ConnectError):
+        httpx.get(f"http://127.0.0.1:{port}/", timeout=2)
