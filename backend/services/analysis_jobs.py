@@ -5,7 +5,12 @@ from __future__ import annotations
 from typing import Any
 
 from backend import __version__
-from backend.diagnostics.analysis import analyze_prepared, complete_analysis, prepare
+from backend.diagnostics.analysis import (
+    PreparedRecording,
+    analyze_prepared,
+    complete_analysis,
+    prepare,
+)
 from backend.diagnostics.recording_io import read_recording
 from backend.diagnostics.result import AnalysisResult, Notice
 from backend.jobs import JobContext, job_kind
@@ -62,15 +67,20 @@ def _load(ctx: JobContext, measurement_id: int) -> tuple[bytes, str | None, Stan
         return measurements.recording(m), vehicle.vehicle_model_name, stand
 
 
-@job_kind(COMPLETE_ANALYSIS)
-def run_complete_analysis(ctx: JobContext, payload: dict[str, Any]) -> dict[str, Any]:
-    """Model identification (no vehicle model) and friction separation of one upload."""
-    measurement_id = int(payload["measurement_id"])
+def _prepared(ctx: JobContext, measurement_id: int) -> tuple[PreparedRecording, str | None]:
+    """The stored recording read and prepared as at upload; its vehicle's model name."""
     raw, model_name, stand = _load(ctx, measurement_id)
     rec, issues = read_recording(raw)
     plate_mass, delay = stand_defaults(stand)
     notices = [Notice(code=i.code, message=i.message) for i in issues]
-    prep = prepare(rec, plate_mass, delay, notices)
+    return prepare(rec, plate_mass, delay, notices), model_name
+
+
+@job_kind(COMPLETE_ANALYSIS)
+def run_complete_analysis(ctx: JobContext, payload: dict[str, Any]) -> dict[str, Any]:
+    """Model identification (no vehicle model) and friction separation of one upload."""
+    measurement_id = int(payload["measurement_id"])
+    prep, model_name = _prepared(ctx, measurement_id)
     with ctx.session() as s:
         fast = AnalysisResult.model_validate(
             AnalysisRepository(s, ctx.workshop_id).current(measurement_id).result
@@ -95,12 +105,8 @@ def run_complete_analysis(ctx: JobContext, payload: dict[str, Any]) -> dict[str,
 def run_reanalysis(ctx: JobContext, payload: dict[str, Any]) -> dict[str, Any]:
     """Analyse a stored recording again with this code version; the old result is kept."""
     measurement_id = int(payload["measurement_id"])
-    raw, model_name, stand = _load(ctx, measurement_id)
-    rec, issues = read_recording(raw)
-    plate_mass, delay = stand_defaults(stand)
-    notices = [Notice(code=i.code, message=i.message) for i in issues]
+    prep, model_name = _prepared(ctx, measurement_id)
     vehicle = vehicle_model_of(model_name)
-    prep = prepare(rec, plate_mass, delay, notices)
     ctx.progress(0.05, "fast analysis")
     fast = analyze_prepared(prep, vehicle)
     full = complete_analysis(prep, fast, vehicle, friction=True, progress=_progress(ctx))
