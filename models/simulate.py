@@ -28,6 +28,10 @@ MAX_STEP_S = 0.5e-3  # internal step limit; halving it changes Phi_min by < 0.01
 NOISE_SIGMA_DISPLACEMENT_M = 0.001 * 0.01 / 3
 NOISE_SIGMA_FORCE_N = 0.001 * 30_000 / 3
 NOISE_SIGMA_ACCELERATION_M_S2 = 0.005 * 10 * G / 3
+# The multi-purpose platform's lateral load cell and lateral laser: no data published;
+# assumed of the vertical sensors' type, range and accuracy class.
+NOISE_SIGMA_LATERAL_FORCE_N = NOISE_SIGMA_FORCE_N
+NOISE_SIGMA_LATERAL_DISPLACEMENT_M = NOISE_SIGMA_DISPLACEMENT_M
 
 
 @dataclass(frozen=True)
@@ -151,26 +155,53 @@ def _truth(
     )
 
 
-def _sensor_channels(
-    t: NDArray, zeta: NDArray, f_opm: NDArray, zeta_ddot: NDArray, sensors: SensorOptions
+@dataclass(frozen=True)
+class LateralSignals:
+    """The true lateral platform motion and force, for the multi-purpose platform's sensors."""
+
+    force_n: NDArray[np.float64]  # lateral force on the platform
+    displacement_m: NDArray[np.float64] | None  # None when the platform does not move sideways
+
+
+def sensor_channels(
+    t: NDArray,
+    zeta: NDArray,
+    f_opm: NDArray,
+    zeta_ddot: NDArray,
+    sensors: SensorOptions,
+    lateral: LateralSignals | None = None,
 ) -> dict[str, NDArray[np.float64]]:
-    """What the stand's sensors report of the true plate motion and force."""
+    """What the stand's sensors report of the true plate motion and forces."""
+    f_y = None if lateral is None else lateral.force_n
     if sensors.force_delay_s:
-        # The force channel is sampled later than the displacement: it shows F_opm(t - delay).
+        # The force channels are sampled later than the displacement: they show F(t - delay).
         # A cubic spline, since linear interpolation would attenuate the 25 Hz force by 0.2 %.
         from scipy.interpolate import CubicSpline
 
-        f_opm = CubicSpline(t, f_opm)(np.clip(t - sensors.force_delay_s, t[0], t[-1]))
+        t_late = np.clip(t - sensors.force_delay_s, t[0], t[-1])
+        f_opm = CubicSpline(t, f_opm)(t_late)
+        if f_y is not None:
+            f_y = CubicSpline(t, f_y)(t_late)
     zeta = zeta.copy()
     acc = zeta_ddot.copy()
+    y = None if lateral is None or lateral.displacement_m is None else lateral.displacement_m
     if sensors.noise:
         rng = np.random.default_rng(sensors.seed)
         zeta += rng.normal(0.0, NOISE_SIGMA_DISPLACEMENT_M, zeta.shape)
         f_opm = f_opm + rng.normal(0.0, NOISE_SIGMA_FORCE_N, f_opm.shape)
         acc += rng.normal(0.0, NOISE_SIGMA_ACCELERATION_M_S2, acc.shape)
+        # Drawn after the vertical channels: a seed gives the same vertical noise as before.
+        if f_y is not None:
+            f_y = f_y + rng.normal(0.0, NOISE_SIGMA_LATERAL_FORCE_N, f_y.shape)
+        if y is not None:
+            y = y + rng.normal(0.0, NOISE_SIGMA_LATERAL_DISPLACEMENT_M, y.shape)
     channels = {"time_s": t, "plate_displacement_m": zeta, "plate_force_N": f_opm}
     if sensors.accelerometer:
         channels["plate_acceleration_m_s2"] = acc
+    if f_y is not None:
+        channels["lateral_force_N"] = f_y
+    if y is not None:
+        channels["plate_lateral_displacement_m"] = y
     return channels
 
 
@@ -195,7 +226,7 @@ def to_recording(
     m3 = qc.measured_plate_mass_kg
     t = truth.t_s
     f_opm = truth.contact_force_n + m3 * (truth.zeta_ddot_m_s2 + G)
-    channels = _sensor_channels(t, truth.zeta_m, f_opm, truth.zeta_ddot_m_s2, sensors)
+    channels = sensor_channels(t, truth.zeta_m, f_opm, truth.zeta_ddot_m_s2, sensors)
     meta_m3 = m3 if sensors.plate_mass_meta_kg is None else sensors.plate_mass_meta_kg
     meta = RecordingMeta(
         wheel=sensors.wheel,
@@ -244,7 +275,7 @@ def empty_plate_recording(
     sl = slice(None, None, 2 * exc.every)
     t = m.t_s[sl]
     f = plate_mass_kg * (m.zeta_ddot_m_s2[sl] + G)
-    channels = _sensor_channels(t, m.zeta_m[sl], f, m.zeta_ddot_m_s2[sl], sensors)
+    channels = sensor_channels(t, m.zeta_m[sl], f, m.zeta_ddot_m_s2[sl], sensors)
     meta = RecordingMeta(
         wheel=None,
         plate_mass_kg=None,

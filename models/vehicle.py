@@ -6,9 +6,9 @@ import os
 import tomllib
 from functools import cache
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Literal, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 
 PACKAGE_DATA_DIR = Path(__file__).parent / "data"
 MODELS_DIR_ENV = "SHOCKLAB_MODELS_DIR"
@@ -132,20 +132,201 @@ class VehicleModel(_Strict):
 
 G = 9.81
 
+# Front view (y outward from the wheel's centre plane, z up from the plate surface), m.
+Point = tuple[float, float]
+Stiffness = Annotated[float, Field(gt=0, lt=1e9)]
+Damping = Annotated[float, Field(ge=0, lt=1e6)]
+
+
+class FrontGeometry(_Strict):
+    """Front-view points of a MacPherson corner at rest on the platform, (y, z) in m."""
+
+    wheel_centre_m: Point
+    unsprung_cog_m: Point
+    ball_joint_m: Point
+    spring_seat_m: Point
+    top_mount_m: Point
+    arm_pivot_m: Point
+    arm_cog_m: Point
+    tie_rod_outer_m: Point
+    tie_rod_inner_m: Point
+
+
+class CornerMasses(_Strict):
+    """Masses of one front corner; inertias about the longitudinal axis through the CoG."""
+
+    body_kg: Annotated[float, Field(gt=10, lt=2000, description="sprung mass share, kg")]
+    unsprung_kg: Annotated[float, Field(gt=5, lt=300)]
+    unsprung_inertia_kg_m2: Annotated[float, Field(gt=0, lt=50)]
+    arm_kg: Annotated[float, Field(gt=0.1, lt=50)]
+    arm_inertia_kg_m2: Annotated[float, Field(gt=0, lt=5)]
+    rod_kg: Annotated[float, Field(gt=0.05, lt=20, description="damper rod and mount core")]
+
+
+class StrutParams(_Strict):
+    """The strut's linear coil spring and damper, both along the strut axis."""
+
+    spring_n_per_m: Stiffness
+    damper_n_s_per_m: Damping
+
+
+class SteeringParams(_Strict):
+    """The steering system replaced by a spring-damper along the tie rod."""
+
+    stiffness_n_per_m: Stiffness
+    damping_n_s_per_m: Damping
+
+
+class TyreParams(_Strict):
+    """Radial and lateral tyre stiffness and damping at the contact point."""
+
+    free_radius_m: Annotated[float, Field(gt=0.1, lt=1.0)]
+    radial_stiffness_n_per_m: Stiffness
+    radial_damping_n_s_per_m: Damping
+    lateral_stiffness_n_per_m: Stiffness
+    lateral_damping_n_s_per_m: Damping
+    friction_coefficient: Annotated[float, Field(gt=0, lt=3)]
+
+
+# The contact law cannot rebound slower than its critically damped limit e^-2 = 0.135.
+RESTITUTION_MIN = 0.14
+Restitution = Annotated[float, Field(ge=RESTITUTION_MIN, le=1)]
+
+
+class MaterialPair(_Strict):
+    """The coefficient of restitution of a joint's mating materials (models/contact.py)."""
+
+    restitution: Restitution
+    source: str = ""
+
+
+class BallJointParams(_Strict):
+    """Lower ball joint, arm to knuckle: stiffness in the lateral and vertical directions."""
+
+    material: str
+    lateral_stiffness_n_per_m: Stiffness
+    vertical_stiffness_n_per_m: Stiffness
+
+
+class BushParams(_Strict):
+    """The arm's two body-side rubber bushes, merged into one front-view pivot."""
+
+    material: str
+    lateral_stiffness_n_per_m: Stiffness
+    vertical_stiffness_n_per_m: Stiffness
+    torsional_stiffness_n_m_per_rad: Annotated[float, Field(ge=0, lt=1e5)]
+
+
+class TopMountParams(_Strict):
+    """Strut top mount: axial (damper path) and radial stiffness of its rubber."""
+
+    material: str
+    axial_stiffness_n_per_m: Stiffness
+    radial_stiffness_n_per_m: Stiffness
+
+
+class JointCondition(_Strict):
+    """A joint's state in a condition: clearance, stiffness factor, restitution override."""
+
+    gap_m: Annotated[float, Field(ge=0, lt=0.01)] = 0.0
+    stiffness_scale: Annotated[float, Field(gt=0, le=2)] = 1.0
+    restitution: Restitution | None = None
+
+
+class Condition(_Strict):
+    """A named suspension condition: the state of each joint."""
+
+    description: str = ""
+    ball_joint: JointCondition = JointCondition()
+    bush: JointCondition = JointCondition()
+    top_mount: JointCondition = JointCondition()
+
+
+CONDITION_NAMES = ("good", "ball_joint_backlash", "bush_damage", "strut_mount_backlash")
+PlatformMode = Literal["vertical", "lateral", "mixed"]
+LateralDirection = Literal["inward", "outward"]
+
+
+class PlatformParams(_Strict):
+    """The multi-purpose platform: plate mass and the amplitudes of its two motions."""
+
+    plate_mass_kg: Annotated[float, Field(ge=0, lt=200, description="vertical moving mass, kg")]
+    vertical_amplitude_m: Annotated[float, Field(gt=0.0005, lt=0.02)]
+    lateral_amplitude_m: Annotated[float, Field(gt=0.0005, lt=0.02)]
+    lateral_direction: LateralDirection = Field(
+        "inward", description="which way the platform moves sideways as it rises"
+    )
+    mode: PlatformMode = "mixed"
+
+
+class MacPhersonVehicle(_Strict):
+    """A planar (front view) MacPherson front corner on the multi-purpose platform."""
+
+    name: Annotated[str, Field(pattern=r"^[a-z0-9][a-z0-9._-]{0,63}$")]
+    kind: Literal["macpherson-front"]
+    description: str = ""
+    source: str = ""
+    geometry: FrontGeometry
+    masses: CornerMasses
+    strut: StrutParams
+    steering: SteeringParams
+    tyre: TyreParams
+    materials: dict[str, MaterialPair]
+    ball_joint: BallJointParams
+    bush: BushParams
+    top_mount: TopMountParams
+    conditions: dict[str, Condition]
+    platform: PlatformParams
+    lineage: Lineage | None = None
+
+    @model_validator(mode="after")
+    def _consistent(self) -> MacPhersonVehicle:
+        for joint in (self.ball_joint, self.bush, self.top_mount):
+            if joint.material not in self.materials:
+                known = ", ".join(sorted(self.materials)) or "none"
+                raise ValueError(f"material {joint.material!r} is not in materials ({known})")
+        if sorted(self.conditions) != sorted(CONDITION_NAMES):
+            raise ValueError(
+                f"conditions must be exactly {', '.join(CONDITION_NAMES)}; "
+                f"found {', '.join(sorted(self.conditions)) or 'none'}"
+            )
+        return self
+
+    @property
+    def static_load_n(self) -> float:
+        """Static wheel load N_st: the whole corner's weight, N."""
+        m = self.masses
+        return (m.body_kg + m.unsprung_kg + m.arm_kg + m.rod_kg) * G
+
+
+Vehicle = VehicleModel | MacPhersonVehicle
+VehicleT = TypeVar("VehicleT", VehicleModel, MacPhersonVehicle)
+# Loading is kind-aware: `kind` picks the schema, so a file is checked against its own kind.
+_VEHICLE_ADAPTER: TypeAdapter[Vehicle] = TypeAdapter(
+    Annotated[Vehicle, Field(discriminator="kind")]
+)
+KINDS = ("quarter-car", "macpherson-front")
+
 
 class VehicleModelError(ValueError):
     """A vehicle file that cannot be used, with the file and field named."""
 
 
-def _format_validation(path: Path, err: ValidationError) -> str:
+def _format_validation(path: Path, raw: dict, err: ValidationError) -> str:
     parts = []
     for e in err.errors():
-        loc = ".".join(str(x) for x in e["loc"]) or "(file)"
-        parts.append(f"{loc}: {e['msg']} (found {e.get('input')!r})")
+        loc = list(e["loc"])
+        found = e.get("input")
+        if e["type"].startswith("union_tag"):
+            loc, found = ["kind"], raw.get("kind")
+        elif loc and loc[0] in KINDS:
+            loc = loc[1:]  # the discriminator's tag, not a field of the file
+        where = ".".join(str(x) for x in loc) or "(file)"
+        parts.append(f"{where}: {e['msg']} (found {found!r})")
     return f"{path}: invalid vehicle model: " + "; ".join(parts)
 
 
-def load_vehicle_file(path: Path) -> VehicleModel:
+def load_vehicle_file(path: Path) -> Vehicle:
     """Read and validate one vehicle file; raise VehicleModelError naming file and field."""
     try:
         raw = tomllib.loads(path.read_text(encoding="utf-8"))
@@ -154,9 +335,9 @@ def load_vehicle_file(path: Path) -> VehicleModel:
     except tomllib.TOMLDecodeError as exc:
         raise VehicleModelError(f"{path}: not valid TOML: {exc}") from exc
     try:
-        model = VehicleModel.model_validate(raw)
+        model = _VEHICLE_ADAPTER.validate_python(raw)
     except ValidationError as exc:
-        raise VehicleModelError(_format_validation(path, exc)) from exc
+        raise VehicleModelError(_format_validation(path, raw, exc)) from exc
     if model.name != path.stem:
         raise VehicleModelError(
             f"{path}: name: {model.name!r} must equal the file name {path.stem!r}"
@@ -185,12 +366,12 @@ def vehicle_files() -> dict[str, Path]:
 
 
 @cache
-def _load_cached(path: Path, mtime_ns: int) -> VehicleModel:
+def _load_cached(path: Path, mtime_ns: int) -> Vehicle:
     return load_vehicle_file(path)
 
 
-def load_vehicle(name: str) -> VehicleModel:
-    """Load a vehicle model by name from the model directories."""
+def load_vehicle(name: str) -> Vehicle:
+    """Load a vehicle model of any kind by name from the model directories."""
     files = vehicle_files()
     if name not in files:
         known = ", ".join(sorted(files)) or "none"
@@ -199,6 +380,26 @@ def load_vehicle(name: str) -> VehicleModel:
     return _load_cached(path, path.stat().st_mtime_ns)
 
 
-def list_vehicles() -> list[VehicleModel]:
-    """All loadable vehicle models, by name."""
-    return [load_vehicle(n) for n in sorted(vehicle_files())]
+def _load_kind(name: str, cls: type[VehicleT], kind: str) -> VehicleT:
+    v = load_vehicle(name)
+    if not isinstance(v, cls):
+        raise VehicleModelError(
+            f"vehicle model {name!r} is of kind {v.kind!r}; this needs a {kind!r} model"
+        )
+    return v
+
+
+def load_quarter_car(name: str) -> VehicleModel:
+    """Load a quarter-car model; a model of another kind raises VehicleModelError."""
+    return _load_kind(name, VehicleModel, "quarter-car")
+
+
+def load_macpherson(name: str) -> MacPhersonVehicle:
+    """Load a MacPherson front-corner model; a model of another kind raises VehicleModelError."""
+    return _load_kind(name, MacPhersonVehicle, "macpherson-front")
+
+
+def list_vehicles(kind: str | None = None) -> list[Vehicle]:
+    """All loadable vehicle models by name, optionally only those of one `kind`."""
+    models = [load_vehicle(n) for n in sorted(vehicle_files())]
+    return [v for v in models if kind is None or v.kind == kind]

@@ -246,7 +246,7 @@ def test_parsing_20s_csv_is_fast() -> None:
 # --- bytes and text -----------------------------------------------------------------
 
 
-@pytest.mark.parametrize("data", [b"", b" \n\r\n\t", b"\xef\xbb\xbf", gzip.compress(b"")])
+@pytest.mark.parametrize("data", [b"", b" \n\r\n\t", b"\xef\xbb\xbf", gzip.compress(b"", mtime=0)])
 def test_empty_file(data: bytes) -> None:
     reject(data, "empty_file")
 

@@ -100,7 +100,7 @@ def test_result_dict_is_json_ready() -> None:
 @pytest.fixture(scope="module")
 def wheel_recording() -> Recording:
     """A real wheel test (the first shipped vehicle at its reference damper)."""
-    qc = QuarterCar.from_vehicle(list_vehicles()[0], 1.0)
+    qc = QuarterCar.from_vehicle(list_vehicles("quarter-car")[0], 1.0)
     rec, _ = simulate_standard_test(qc, SensorOptions(seed=5))
     return rec
 

@@ -34,7 +34,7 @@ def test_natural_frequencies_and_critical_damping_match_the_tables(name: str) ->
 
 def test_exact_critical_damping_is_below_the_approximation() -> None:
     # The exact form has the larger denominator k2 + k1 (1 + m2/m1).
-    for v in list_vehicles():
+    for v in list_vehicles("quarter-car"):
         exact = critical_damping_n_s_per_m(v.linear, exact=True)
         approx = critical_damping_n_s_per_m(v.linear)
         assert exact < approx

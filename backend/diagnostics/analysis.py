@@ -24,7 +24,7 @@ from backend.diagnostics.signals import AnalysisError, StandSignals, stand_signa
 from models.calibration import REFINE_HALFWIDTH_HZ
 from models.phase import DEFAULT_BAND_HZ, PhaseMinimum, find_phi_min
 from models.recording import Recording
-from models.vehicle import VehicleModel
+from models.vehicle import MacPhersonVehicle, Vehicle, VehicleModel
 
 RIGIDITY_RANGE_N_PER_MM = (160.0, 400.0)
 ProgressFn = Callable[[str], None]
@@ -47,6 +47,13 @@ def prepare(
     notices: Sequence[Notice] = (),
 ) -> PreparedRecording:
     """Correct the signals and extract the run-down curves (stand values fill missing metadata)."""
+    if rec.meta.mode == "lateral":
+        # Its vertical displacement is sensor noise: cycles found in it would be meaningless.
+        raise AnalysisError(
+            "lateral_mode",
+            "a lateral-mode recording has no vertical excitation: the phase-angle diagnosis "
+            "needs a vertical or mixed-mode test",
+        )
     sig = stand_signals(rec, plate_mass_kg, force_delay_s)
     out = list(notices)
     if sig.acceleration_source == "derived":
@@ -120,12 +127,25 @@ def theta1_estimates(
 
 def analyze_prepared(
     prep: PreparedRecording,
-    vehicle: VehicleModel | None,
+    vehicle: Vehicle | None,
     band_hz: tuple[float, float] = DEFAULT_BAND_HZ,
 ) -> AnalysisResult:
-    """The fast part of the diagnosis: phase minimum, grades, adhesion, rigidity, theta1."""
+    """The fast part of the diagnosis: phase minimum, grades, adhesion, rigidity, theta1, W_y."""
+    # Imported here: the lateral part reuses the friction module's helpers, which import this.
+    from backend.diagnostics.lateral import lateral_result
+
     c, sig, rec = prep.curves, prep.signals, prep.recording
     notices = list(prep.notices)
+    if isinstance(vehicle, MacPhersonVehicle):
+        notices.append(
+            Notice(
+                code="vertical_model_unavailable",
+                message=f"vehicle model {vehicle.name!r} is a MacPherson front corner: theta1 "
+                "and the friction separation need a quarter-car model",
+            )
+        )
+    lateral, lateral_notices = lateral_result(rec, sig.static_load_n, vehicle, sig.force_delay_s)
+    notices += lateral_notices
     corr = _minimum(c, c.phi_deg, band_hz)
     unc = _minimum(c, c.phi_uncorrected_deg, band_hz)
     if corr.band_edge:
@@ -176,7 +196,7 @@ def analyze_prepared(
     grade = grading.grade_phi_min(corr.phi_min_deg)
     theta = (
         theta1_estimates(vehicle, prep, band_hz, corr)
-        if vehicle is not None
+        if isinstance(vehicle, VehicleModel)
         else Theta1Estimate(linear=None, nonlinear=None)
     )
     return AnalysisResult(
@@ -202,6 +222,7 @@ def analyze_prepared(
         model=ModelRef(name=None if vehicle is None else vehicle.name, identified=False),
         theta1_estimate=theta,
         friction=None,
+        lateral=lateral,
         warnings=notices,
         curve=_curves_model(c),
         static_load_n=sig.static_load_n,
@@ -224,12 +245,14 @@ def pending_friction(job_id: int | None = None) -> FrictionResult:
 def complete_analysis(
     prep: PreparedRecording,
     fast: AnalysisResult,
-    vehicle: VehicleModel | None,
+    vehicle: Vehicle | None,
     band_hz: tuple[float, float] = DEFAULT_BAND_HZ,
     friction: bool = True,
     progress: ProgressFn | None = None,
 ) -> AnalysisResult:
     """The slow part: model identification (no vehicle model) and the friction separation."""
+    if isinstance(vehicle, MacPhersonVehicle):
+        return fast  # no quarter car to separate friction on (the fast part says so)
     from backend.diagnostics.friction import separate_friction
     from backend.diagnostics.identification import identify_model
 
@@ -264,7 +287,7 @@ def complete_analysis(
 
 def analyze_recording(
     rec: Recording,
-    vehicle: VehicleModel | None = None,
+    vehicle: Vehicle | None = None,
     band_hz: tuple[float, float] = DEFAULT_BAND_HZ,
     friction: bool = True,
     plate_mass_kg: float | None = None,

@@ -76,6 +76,49 @@ class EgeaResult(_Model):
     passed: bool
 
 
+class LateralCurve(_Model):
+    """W_y(f): per-cycle mean |F_y| over F_z0 in the run-down, ordered by falling frequency."""
+
+    f_hz: list[float]
+    w_y: list[float]
+
+
+class LateralReference(_Model):
+    """The measured W_y curve against one condition's simulated reference."""
+
+    condition: str
+    probability: float = Field(description="posterior probability among the conditions, 0..1")
+    damper_scale: float = Field(description="best-fitting strut damper multiplier (0.7-1.3)")
+    rms_departure_sigma: float = Field(
+        description="RMS of (measured - reference) in units of the per-cycle scatter"
+    )
+    mean_difference_pct: float = Field(description="mean of measured / reference - 1, %")
+    w_y: list[float] = Field(description="the reference at the measured cycles' frequencies")
+
+
+class LateralResult(_Model):
+    """Lateral stiffness index W_y and joint play (multi-purpose platform, domain.md section 9)."""
+
+    mode: Literal["vertical", "lateral", "mixed"]
+    band_hz: tuple[float, float]
+    f_z0_n: float = Field(description="static wheel load N_st the index is divided by, N")
+    vertical_amplitude_m: float
+    lateral_amplitude_m: float
+    w_y_curve: LateralCurve
+    w_y_mean: float = Field(description="mean W_y over the band: the curve's level")
+    w_y_max: float
+    f_at_w_y_max_hz: float
+    model: str | None = Field(description="the MacPherson model of the references, or null")
+    condition: str | None = Field(description="most likely condition, or null without a model")
+    confidence: float | None = Field(description="its probability, 0..1")
+    departure_from_good_sigma: float | None = Field(
+        description="how far the curve is from the sound corner, in standard deviations of "
+        "a curve that scatters only as this measurement does"
+    )
+    warning: str | None
+    references: list[LateralReference] | None = None
+
+
 class AnalysisResult(_Model):
     """One wheel's diagnosis."""
 
@@ -103,6 +146,7 @@ class AnalysisResult(_Model):
     model: ModelRef
     theta1_estimate: Theta1Estimate
     friction: FrictionResult | None
+    lateral: LateralResult | None = None
     warnings: list[Notice]
     curve: Curves
     static_load_n: float

@@ -12,7 +12,7 @@ from models.effects import parse_effects
 from models.quarter_car import QuarterCar
 from models.recording import Recording
 from models.simulate import SensorOptions, Truth, simulate_standard_test
-from models.vehicle import VehicleModelError, load_vehicle
+from models.vehicle import VehicleModelError, load_quarter_car
 
 
 def simulated_truth(rec: Recording) -> Truth | None:
@@ -25,7 +25,7 @@ def simulated_truth(rec: Recording) -> Truth | None:
     if not rec.meta.simulated or "vehicle_model" not in extra:
         return None
     try:
-        vehicle = load_vehicle(extra["vehicle_model"])
+        vehicle = load_quarter_car(extra["vehicle_model"])
         effects = (
             parse_effects(extra.get("effects", "").split())
             if extra.get("effects") != "none"

@@ -14,7 +14,7 @@ from models.effects import Effect
 from models.quarter_car import QuarterCar, effects_for
 from models.recording import WHEELS, to_csv
 from models.simulate import SensorOptions, simulate_standard_test
-from models.vehicle import load_vehicle
+from models.vehicle import load_quarter_car
 
 
 class StoreAs(BaseModel):
@@ -47,7 +47,7 @@ class SimulationRequest(BaseModel):
 
 def simulate_request(req: SimulationRequest) -> tuple[bytes, QuarterCar]:
     """The simulated recording (CSV bytes) and the car it came from; ValueError if invalid."""
-    vehicle = load_vehicle(req.vehicle_model)
+    vehicle = load_quarter_car(req.vehicle_model)
     scale = choose_damper_scale(vehicle, req.setting, req.damper_scale, req.theta1)
     effects = effects_for(req.model, frozenset(req.without))
     qc = QuarterCar.from_vehicle(vehicle, scale, effects, ats1_n=req.friction_n)

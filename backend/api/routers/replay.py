@@ -8,10 +8,11 @@ from fastapi.responses import HTMLResponse
 
 from backend.api.deps import SessionDep
 from backend.api.errors import ApiError
+from backend.api.schemas import ERROR_RESPONSES
 from backend.api.tokens import read_replay_token
 from backend.services.replays import measurement_replay_html
 
-router = APIRouter(tags=["3D replay"])
+router = APIRouter(tags=["3D replay"], responses=ERROR_RESPONSES)
 
 # The viser client is one page with inline scripts and WebAssembly; nothing is fetched
 # from elsewhere, and only the dashboard itself may frame it.

@@ -10,7 +10,7 @@ from backend.api.deps import require_user
 from backend.api.errors import ApiError
 from backend.api.schemas import ERROR_RESPONSES, VehicleModelOut
 from models.calibration import calibration_curve
-from models.vehicle import VehicleModelError, list_vehicles, load_vehicle
+from models.vehicle import VehicleModelError, list_vehicles, load_quarter_car
 
 router = APIRouter(
     prefix="/api/v1/vehicle-models",
@@ -37,7 +37,7 @@ def get_calibration(
 ) -> dict:
     """The calibration curve Phi_min(theta1) of a vehicle model, with its inversion points."""
     try:
-        vehicle = load_vehicle(name)
+        vehicle = load_quarter_car(name)
     except VehicleModelError as exc:
         raise ApiError(404, "unknown_vehicle_model", str(exc)) from None
     return calibration_curve(vehicle, model).to_dict()

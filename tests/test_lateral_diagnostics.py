@@ -1,0 +1,274 @@
+"""Lateral index W_y and joint-play classification of simulated platform recordings."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from backend.diagnostics.analysis import analyze_prepared, complete_analysis, prepare
+from backend.diagnostics.lateral import (
+    LATERAL_BAND_HZ,
+    MODEL_SIGMA_REL,
+    classify,
+    lateral_result,
+    reference_curves,
+    w_y_curve,
+)
+from backend.diagnostics.recording_io import read_recording
+from backend.diagnostics.signals import AnalysisError, stand_signals
+from models.excitation import StandardTest
+from models.macpherson import MacPhersonCorner
+from models.platform import PlatformTest, simulate_platform_test
+from models.quarter_car import QuarterCar
+from models.recording import Recording, to_csv
+from models.simulate import SensorOptions, simulate_standard_test
+from models.vehicle import CONDITION_NAMES, load_macpherson, load_quarter_car, load_vehicle
+
+AX = "citroen-ax-front"
+BIN = Path(sys.executable).parent
+
+
+def _recording(
+    condition: str,
+    damper_scale: float = 1.0,
+    amplitude_m: float = 0.003,
+    seed: int | None = 1,
+    mode: str = "mixed",
+) -> tuple[Recording, MacPhersonCorner]:
+    corner = MacPhersonCorner.from_vehicle(load_macpherson(AX), condition, damper_scale)
+    rec, _ = simulate_platform_test(
+        corner,
+        SensorOptions(noise=seed is not None, seed=seed, wheel="FL"),
+        PlatformTest(mode, amplitude_m, "inward"),  # type: ignore[arg-type]
+        StandardTest(amplitude_m=amplitude_m),
+    )
+    return rec, corner
+
+
+def test_w_y_is_the_per_cycle_mean_lateral_force_over_the_static_load() -> None:
+    rec, corner = _recording("good", seed=None)
+    curve = w_y_curve(rec, corner.static_load_n)
+    assert curve is not None
+    # Independently: plain sample means of |F_y| between the vertical plate's upward
+    # crossings of its midline, in the run-down (no filter, no least squares).
+    t, z, fy = rec.time_s, rec.plate_displacement_m, np.abs(rec.channels["lateral_force_N"])
+    mid = 0.5 * (z.max() + z.min())
+    up = np.flatnonzero((z[:-1] < mid) & (z[1:] >= mid))
+    t_up = t[up] + (mid - z[up]) / (z[up + 1] - z[up]) * (t[up + 1] - t[up])
+    centres = 0.5 * (t_up[:-1] + t_up[1:])
+    means = np.add.reduceat(fy, up + 1)[:-1] / np.diff(up)
+    f = 1.0 / np.diff(t_up)
+    for k in np.flatnonzero(curve.in_band(LATERAL_BAND_HZ))[::10]:
+        j = int(np.argmin(np.abs(centres - curve.t_s[k])))
+        assert f[j] == pytest.approx(curve.f_hz[k], rel=0.01)
+        assert means[j] / corner.static_load_n == pytest.approx(curve.w_y[k], rel=2e-3)
+    assert curve.lateral_direction == "inward"
+    assert curve.lateral_amplitude_m == pytest.approx(0.003, rel=1e-3)
+
+
+@cache
+def _classified() -> list[tuple[str, str, float, float, str | None]]:
+    """24 seeded recordings: 6 per condition, damper and amplitude drawn, sensor noise."""
+    rng = np.random.default_rng(2026)
+    vehicle = load_vehicle(AX)
+    out = []
+    for condition in CONDITION_NAMES:
+        for _ in range(6):
+            scale = float(rng.uniform(0.7, 1.3))  # strut damper +-30 %
+            # 2.75-3.25 mm: the reader accepts 3 mm +-0.3 mm (half peak-to-peak, noisy).
+            amplitude = float(rng.uniform(2.75e-3, 3.25e-3))
+            rec, _ = _recording(condition, scale, amplitude, seed=int(rng.integers(2**31)))
+            lat = analyze_prepared(prepare(rec), vehicle).lateral
+            assert lat is not None and lat.condition is not None
+            out.append(
+                (
+                    condition,
+                    lat.condition,
+                    lat.confidence,
+                    lat.departure_from_good_sigma,
+                    lat.warning,
+                )
+            )
+    return out
+
+
+def test_classification_of_noisy_recordings_with_varied_damper_and_amplitude() -> None:
+    cases = _classified()
+    right = [truth == found for truth, found, *_ in cases]
+    # Measured: 24 of 24 right; sound corners at most 1.5 sigma from the sound reference,
+    # defects at least 5 sigma (ball-joint play is weakest at small amplitudes).
+    assert len(cases) >= 20 and np.mean(right) >= 0.9
+    for truth, found, confidence, departure, warning in cases:
+        if truth == "good":
+            assert found == "good" and warning is None and departure < 3.0
+        elif found == truth:
+            assert confidence > 0.9 and warning is not None and "joint play suspected" in warning
+
+
+def test_curve_departs_from_references_as_reported() -> None:
+    rec, _ = _recording("bush_damage", seed=3)
+    lat = analyze_prepared(prepare(rec), load_vehicle(AX)).lateral
+    assert lat is not None and lat.references is not None
+    by_name = {r.condition: r for r in lat.references}
+    assert set(by_name) == set(CONDITION_NAMES)
+    assert sum(r.probability for r in lat.references) == pytest.approx(1.0)
+    # About 6 % below the sound corner's level (tests/test_lateral_engine.py margins).
+    assert -7.5 < by_name["good"].mean_difference_pct < -4.0
+    assert by_name["bush_damage"].rms_departure_sigma < 1.5
+    n = int(np.sum((np.array(lat.w_y_curve.f_hz) >= 4) & (np.array(lat.w_y_curve.f_hz) <= 24)))
+    assert all(len(r.w_y) == n for r in lat.references)
+
+
+def test_references_reproduce_a_noise_free_curve_between_their_grid_points() -> None:
+    # Damper and amplitude off the references' grid: interpolated in the damper multiplier,
+    # simulated at the measured amplitude. The classifier's sigma floor (MODEL_SIGMA_REL)
+    # rests on this; measured: 0.055 % at most (all four conditions).
+    for condition in ("good", "ball_joint_backlash"):
+        rec, corner = _recording(condition, damper_scale=1.15, amplitude_m=3.07e-3, seed=None)
+        curve = w_y_curve(rec, corner.static_load_n)
+        assert curve is not None
+        refs, _ = classify(curve, reference_curves(load_macpherson(AX), curve))
+        fit = next(r for r in refs if r.condition == condition)
+        m = curve.in_band(LATERAL_BAND_HZ)
+        assert np.abs(curve.w_y[m] / np.array(fit.w_y) - 1).max() < MODEL_SIGMA_REL
+        assert fit.damper_scale == pytest.approx(1.15, abs=0.03)
+
+
+def test_references_are_cached_per_platform_test() -> None:
+    rec, corner = _recording("good", seed=5)
+    curve = w_y_curve(rec, corner.static_load_n)
+    assert curve is not None
+    vehicle = load_macpherson(AX)
+    assert reference_curves(vehicle, curve) is reference_curves(vehicle, curve)
+
+
+def test_without_a_corner_model_the_curve_and_level_only() -> None:
+    rec, _ = _recording("ball_joint_backlash", seed=7)
+    prep = prepare(rec)
+    for vehicle in (None, load_vehicle("opel-agila-rear")):
+        res = analyze_prepared(prep, vehicle)
+        lat = res.lateral
+        assert lat is not None
+        assert lat.condition is None and lat.confidence is None and lat.warning is None
+        assert lat.references is None and lat.model is None
+        assert 0.10 < lat.w_y_mean < 0.13 and lat.w_y_max >= lat.w_y_mean
+    assert "lateral_model_unavailable" in [w.code for w in res.warnings]
+
+
+def test_corner_model_leaves_the_quarter_car_parts_null() -> None:
+    rec, _ = _recording("good", seed=8)
+    prep = prepare(rec)
+    vehicle = load_vehicle(AX)
+    fast = analyze_prepared(prep, vehicle)
+    assert fast.theta1_estimate.linear is None and fast.theta1_estimate.nonlinear is None
+    assert "vertical_model_unavailable" in [w.code for w in fast.warnings]
+    full = complete_analysis(prep, fast, vehicle)
+    assert full.friction is None and full.lateral == fast.lateral
+
+
+def test_quarter_car_recordings_have_no_lateral_part() -> None:
+    qc = QuarterCar.from_vehicle(load_quarter_car("opel-agila-rear"), 1.0)
+    rec, _ = simulate_standard_test(qc, SensorOptions(seed=1))
+    assert analyze_prepared(prepare(rec), None).lateral is None
+
+
+def test_lateral_mode_uses_the_lateral_cycles_and_refuses_the_phase_analysis() -> None:
+    rec, _ = _recording("bush_damage", seed=9, mode="lateral")
+    with pytest.raises(AnalysisError) as err:
+        prepare(rec)
+    assert err.value.code == "lateral_mode"
+    lat, _ = lateral_result(rec, stand_signals(rec).static_load_n, load_vehicle(AX))
+    assert lat is not None and lat.mode == "lateral"
+    assert lat.vertical_amplitude_m < 1e-4 and lat.lateral_amplitude_m == pytest.approx(3e-3, 1e-2)
+    assert lat.condition == "bush_damage"
+
+
+def test_cli_simulates_and_analyses_a_corner(tmp_path: Path) -> None:
+    out = tmp_path / "corner.csv"
+    sim = subprocess.run(
+        [
+            str(BIN / "shocklab"),
+            "simulate",
+            "--vehicle",
+            AX,
+            "--condition",
+            "strut_mount_backlash",
+            "--mode",
+            "mixed",
+            "--seed",
+            "4",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert sim.returncode == 0, sim.stderr
+    rec, issues = read_recording(out.read_bytes(), filename=out.name)
+    assert issues == [] and rec.meta.mode == "mixed" and rec.meta.wheel == "FL"
+    res = subprocess.run(
+        [str(BIN / "shocklab"), "analyze", str(out), "--vehicle", AX, "--json"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    lat = doc["lateral"]
+    assert set(lat["w_y_curve"]) == {"f_hz", "w_y"}
+    assert len(lat["w_y_curve"]["f_hz"]) == len(lat["w_y_curve"]["w_y"]) > 100
+    assert lat["condition"] == "strut_mount_backlash"
+    assert 0.0 <= lat["confidence"] <= 1.0
+    assert lat["warning"].startswith("joint play suspected")
+    assert {r["condition"] for r in lat["references"]} == set(CONDITION_NAMES)
+    assert doc["friction"] is None and doc["theta1_estimate"] == {"linear": None, "nonlinear": None}
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--vehicle", AX, "--setting", "3"], "--setting cannot be used"),
+        (["--vehicle", AX, "--model", "linear"], "--model cannot be used"),
+        (["--vehicle", "opel-agila-rear", "--condition", "good"], "--condition cannot be used"),
+        (["--vehicle", "opel-agila-rear", "--mode", "mixed"], "--mode cannot be used"),
+        (["--vehicle", AX, "--mode", "sideways"], "--mode must be one of"),
+        (["--vehicle", AX, "--condition", "rusty"], "unknown condition 'rusty'"),
+    ],
+)
+def test_cli_refuses_options_of_the_other_kind(
+    tmp_path: Path, args: list[str], message: str
+) -> None:
+    res = subprocess.run(
+        [str(BIN / "shocklab"), "simulate", *args, "--out", str(tmp_path / "x.csv")],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert res.returncode == 1 and message in res.stderr
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_cli_lists_the_corner_model() -> None:
+    res = subprocess.run(
+        [str(BIN / "shocklab"), "vehicles", "--json"], capture_output=True, text=True, check=True
+    )
+    rows = {r["name"]: r for r in json.loads(res.stdout)}
+    assert rows[AX]["kind"] == "macpherson-front"
+    assert rows[AX]["conditions"] == list(CONDITION_NAMES)
+    assert rows["opel-agila-rear"]["kind"] == "quarter-car"
+
+
+def test_recording_round_trip_keeps_the_lateral_channels() -> None:
+    rec, corner = _recording("good", seed=6)
+    back, _ = read_recording(to_csv(rec).encode(), filename="x.csv")
+    a = w_y_curve(rec, corner.static_load_n)
+    b = w_y_curve(back, corner.static_load_n)
+    assert a is not None and b is not None
+    np.testing.assert_allclose(b.w_y, a.w_y, rtol=1e-5)
