@@ -265,6 +265,7 @@ def classify(
             damper_scale=fit.damper_scale,
             rms_departure_sigma=math.sqrt(fit.chi2 / n),
             mean_difference_pct=float(np.mean(w / fit.w_y - 1.0) * 100.0),
+            f_hz=measured.f_hz[m].tolist(),
             w_y=fit.w_y.tolist(),
         )
         for fit, p in zip(fits, prob, strict=True)

@@ -93,7 +93,8 @@ class LateralReference(_Model):
         description="RMS of (measured - reference) in units of the per-cycle scatter"
     )
     mean_difference_pct: float = Field(description="mean of measured / reference - 1, %")
-    w_y: list[float] = Field(description="the reference at the measured cycles' frequencies")
+    f_hz: list[float] = Field(description="the measured cycles in the band, Hz")
+    w_y: list[float] = Field(description="the reference at those cycles' frequencies")
 
 
 class LateralResult(_Model):

@@ -54,3 +54,35 @@ def phase_plot_png(wheels: list[tuple[str, AnalysisResult]], title: str) -> byte
     fig.savefig(buf, format="png")
     plt.close(fig)
     return buf.getvalue()
+
+
+CONDITION_STYLES = {
+    "good": ("#1e8449", "-"),
+    "ball_joint_backlash": ("#b35900", "--"),
+    "bush_damage": ("#8e44ad", "-."),
+    "strut_mount_backlash": ("#c0392b", ":"),
+}
+
+
+def lateral_plot_png(wheel: str, res: AnalysisResult) -> bytes:
+    """PNG of the measured W_y(f) with the simulated reference of each suspension condition."""
+    lat = res.lateral
+    assert lat is not None
+    fig, ax = plt.subplots(figsize=(7.2, 3.0), dpi=150)
+    f = lat.w_y_curve.f_hz
+    for ref in lat.references or []:
+        colour, style = CONDITION_STYLES.get(ref.condition, ("#555555", "-"))
+        label = f"{ref.condition.replace('_', ' ')} (reference, p={ref.probability:.2f})"
+        ax.plot(ref.f_hz, ref.w_y, color=colour, ls=style, lw=1.0, label=label)
+    ax.plot(f, lat.w_y_curve.w_y, color="#1f4e99", lw=1.8, marker=".", ms=3, label="measured")
+    ax.set_xlim(2.0, 25.0)
+    ax.set_xlabel("excitation frequency f [Hz]")
+    ax.set_ylabel("W_y = mean |F_y| / F_z0 [-]")
+    ax.set_title(f"{wheel}: lateral stiffness index W_y(f)", fontsize=10)
+    ax.grid(True, color="#888", lw=0.3, alpha=0.6)
+    ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    return buf.getvalue()

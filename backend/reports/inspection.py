@@ -22,7 +22,7 @@ from reportlab.platypus import (
 
 from backend.diagnostics.axle import axle_criteria
 from backend.diagnostics.result import AnalysisResult, FrictionResult
-from backend.reports.figures import phase_plot_png
+from backend.reports.figures import lateral_plot_png, phase_plot_png
 
 GRADE_COLOURS = {
     "fail": colors.HexColor("#c0392b"),
@@ -151,6 +151,37 @@ def _wheel_table(entries: list[WheelEntry], styles: dict[str, ParagraphStyle]) -
     return t
 
 
+def lateral_sentence(res: AnalysisResult) -> str:
+    """The joint-play finding of a wheel tested on the multi-purpose platform, in words."""
+    lat = res.lateral
+    assert lat is not None
+    level = f"W_y level {lat.w_y_mean:.3f} (max {lat.w_y_max:.3f} at {lat.f_at_w_y_max_hz:.1f} Hz)"
+    if lat.condition is None:
+        return f"{level}; no vehicle model to compare with, so no condition is named."
+    named = lat.condition.replace("_", " ")
+    verdict = lat.warning or "no joint play detected"
+    return f"{level}; most likely condition: {named} (confidence {lat.confidence:.2f}). {verdict}."
+
+
+def _lateral_blocks(wheels: list[WheelEntry], styles: dict[str, ParagraphStyle]) -> list[object]:
+    """Per wheel with a lateral channel: the joint-play verdict and the W_y plot."""
+    out: list[object] = []
+    for entry in wheels:
+        if entry.result.lateral is None:
+            continue
+        png = lateral_plot_png(entry.wheel, entry.result)
+        out.append(
+            KeepTogether(
+                [
+                    Paragraph(f"Joint play ({entry.wheel})", styles["h2"]),
+                    Paragraph(lateral_sentence(entry.result), styles["body"]),
+                    Image(io.BytesIO(png), width=180 * mm, height=75 * mm),
+                ]
+            )
+        )
+    return out
+
+
 def render_inspection_report(data: ReportData) -> bytes:
     """The inspection report as PDF bytes."""
     buf = io.BytesIO()
@@ -230,6 +261,7 @@ def render_inspection_report(data: ReportData) -> bytes:
         png = phase_plot_png([(e.wheel, e.result) for e in entries], f"{name}: Phi(f)")
         block.append(Image(io.BytesIO(png), width=180 * mm, height=85 * mm))
         story.append(KeepTogether(block))
+    story += _lateral_blocks(data.wheels, styles)
     story += [
         Spacer(1, 6 * mm),
         Paragraph(

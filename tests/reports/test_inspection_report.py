@@ -71,3 +71,39 @@ def test_report_text_carries_the_values() -> None:
     ):
         assert expected in text, expected
     assert "FAIL" in text  # the axle with a worn right damper fails the relative criterion
+
+
+def test_report_shows_the_joint_play_finding_of_a_platform_test() -> None:
+    from backend.diagnostics.recording_io import read_recording
+    from models.macpherson import MacPhersonCorner
+    from models.platform import simulate_platform_test
+    from models.recording import to_csv
+    from models.vehicle import load_macpherson
+
+    v = load_macpherson("citroen-ax-front")
+    rec, _ = simulate_platform_test(
+        MacPhersonCorner.from_vehicle(v, "bush_damage"), SensorOptions(seed=3, wheel="FL")
+    )
+    rec, _ = read_recording(to_csv(rec).encode())
+    res = analyze_prepared(prepare(rec), v)
+    assert res.lateral is not None and res.lateral.condition == "bush_damage"
+    data = ReportData(
+        workshop="Garage Nord",
+        vin="VF7ZAKFZ0J0000001",
+        registration=None,
+        make="Citroen",
+        model="AX",
+        odometer_km=None,
+        tested_at=datetime(2026, 12, 12, 11, 0, tzinfo=UTC),
+        stand_id="MPP-1",
+        technician=None,
+        code_version="9.9.9",
+        wheels=[WheelEntry("FL", res)],
+    )
+    text = "\n".join(
+        p.extract_text() for p in PdfReader(io.BytesIO(render_inspection_report(data))).pages
+    )
+    text = " ".join(text.split())  # lines wrap anywhere in the PDF
+    assert "Joint play (FL)" in text
+    assert "bush damage" in text and f"{res.lateral.w_y_mean:.3f}" in text
+    assert "joint play suspected" in text.lower()
