@@ -148,6 +148,17 @@ def phi_at(result: AnalysisResult, f_hz: NDArray) -> NDArray[np.float64]:
     return np.where(inside, np.interp(f_hz, f, phi), np.nan)
 
 
+def lateral_channels(
+    recording: Recording, at_s: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+    """Lateral platform displacement (0 without it) and F_y (None without it) at `at_s`."""
+    t = recording.time_s - recording.time_s[0]
+    y = recording.channels.get("plate_lateral_displacement_m")
+    f = recording.channels.get("lateral_force_N")
+    y_at = np.zeros(at_s.shape) if y is None else np.interp(at_s, t, y - y[0])
+    return y_at, None if f is None else np.interp(at_s, t, f)
+
+
 def frame_track(
     recording: Recording,
     truth: Truth | None,
@@ -176,6 +187,7 @@ def frame_track(
         np.interp(at, t, x) for x in (ch.plate_m, ch.wheel_m, ch.contact_force_n)
     )
     body = None if ch.body_m is None else np.interp(at, t, ch.body_m)
+    lateral_y, lateral_f = lateral_channels(recording, at)
     states = tuple(
         FrameState(
             plate_m=float(plate[i]),
@@ -185,6 +197,8 @@ def frame_track(
             in_contact=bool(ch.in_contact[nearest[i]]),
             f_hz=None if math.isnan(f[i]) else float(f[i]),
             phi_deg=None if math.isnan(phi[i]) else float(phi[i]),
+            plate_lateral_m=float(lateral_y[i]),
+            lateral_force_n=None if lateral_f is None else float(lateral_f[i]),
         )
         for i in range(n)
     )

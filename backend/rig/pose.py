@@ -10,6 +10,9 @@ Rgb = tuple[int, int, int]
 
 CONTACT_COLOR: Rgb = (40, 110, 230)
 LIFT_OFF_COLOR: Rgb = (220, 0, 0)
+LATERAL_FORCE_COLOR: Rgb = (240, 140, 0)
+# Lateral forces are a few hundred newtons against a few kN vertical: drawn 4x longer.
+LATERAL_FORCE_GAIN = 4.0
 
 
 @dataclass(frozen=True)
@@ -23,6 +26,8 @@ class FrameState:
     in_contact: bool
     f_hz: float | None  # excitation frequency; None while the plate is at rest
     phi_deg: float | None  # Phi(f) of the analysis at f_hz; None outside its curve
+    plate_lateral_m: float = 0.0  # lateral platform displacement (multi-purpose platform)
+    lateral_force_n: float | None = None  # F_y on the platform; None: no lateral channel
 
 
 @dataclass(frozen=True)
@@ -38,6 +43,8 @@ class RigPose:
     force_tip_z_m: float
     force_color: Rgb
     status: str
+    plate_y_m: float = 0.0  # drawn lateral offset of the plate (and of the wheel above it)
+    lateral_force_tip_dy_m: float | None = None  # F_y arrow from the contact patch, along y
 
 
 def rig_pose(geometry: RigGeometry, state: FrameState) -> RigPose:
@@ -56,6 +63,11 @@ def rig_pose(geometry: RigGeometry, state: FrameState) -> RigPose:
         body = geometry.hub_rest_z_m + geometry.body_gap_m + k * state.body_m
         spring = body - hub
     arrow = max(state.contact_force_n * geometry.force_scale_m_per_n, MIN_ARROW_M)
+    lateral = (
+        None
+        if state.lateral_force_n is None
+        else state.lateral_force_n * geometry.force_scale_m_per_n * LATERAL_FORCE_GAIN
+    )
     return RigPose(
         plate_top_z_m=plate,
         hub_z_m=hub,
@@ -66,6 +78,8 @@ def rig_pose(geometry: RigGeometry, state: FrameState) -> RigPose:
         force_tip_z_m=plate + arrow,
         force_color=CONTACT_COLOR if state.in_contact else LIFT_OFF_COLOR,
         status=status_text(state),
+        plate_y_m=k * state.plate_lateral_m,
+        lateral_force_tip_dy_m=lateral,
     )
 
 
@@ -74,5 +88,7 @@ def status_text(state: FrameState) -> str:
     f = "f --" if state.f_hz is None else f"f {state.f_hz:.2f} Hz"
     phi = "Φ --" if state.phi_deg is None else f"Φ {state.phi_deg:.1f}°"
     force = f"F {state.contact_force_n / 1000.0:.2f} kN"
+    if state.lateral_force_n is not None:
+        force += f"   F_y {state.lateral_force_n / 1000.0:+.2f} kN"
     lift = "" if state.in_contact else "  TYRE OFF THE PLATE"
     return f"{f}   {phi}   {force}{lift}"

@@ -25,7 +25,13 @@ from backend.rig.geometry import (
     TYRE_WIDTH_M,
     RigGeometry,
 )
-from backend.rig.pose import CONTACT_COLOR, FrameState, RigPose, rig_pose
+from backend.rig.pose import (
+    CONTACT_COLOR,
+    LATERAL_FORCE_COLOR,
+    FrameState,
+    RigPose,
+    rig_pose,
+)
 
 CAMERA_POSITION_M = (0.95, -1.35, 0.75)
 CAMERA_LOOK_AT_M = (0.0, 0.1, 0.38)
@@ -50,6 +56,7 @@ class RigScene:
     body: viser.FrameHandle
     damper_rod: viser.CylinderHandle
     force: viser.ArrowsHandle
+    lateral_force: viser.ArrowsHandle
     status: viser.LabelHandle
     caption: viser.LabelHandle
 
@@ -116,6 +123,15 @@ def build_rig(
         head_radius=0.04,
         head_length=0.045,
     )
+    lateral_force = scene.add_arrows(
+        "/rig/lateral_force",
+        np.zeros((1, 2, 3)),
+        LATERAL_FORCE_COLOR,
+        shaft_radius=0.012,
+        head_radius=0.03,
+        head_length=0.035,
+        visible=False,
+    )
     status = scene.add_label(
         "/rig/labels/status", "", position=(0.0, 0.0, 1.2), anchor="bottom-center"
     )
@@ -137,6 +153,7 @@ def build_rig(
         body=body,
         damper_rod=damper_rod,
         force=force,
+        lateral_force=lateral_force,
         status=status,
         caption=caption_label,
     )
@@ -161,8 +178,10 @@ def apply_frame(rig: RigScene, state: FrameState) -> RigPose:
     r = rig.geometry.tyre_radius_m
     has_body = pose.body_bottom_z_m is not None
     with rig.atomic():
-        rig.plate.position = (0.0, 0.0, pose.plate_top_z_m - PLATE_SIZE_M[2] / 2)
-        rig.wheel.position = (0.0, 0.0, pose.hub_z_m)
+        y = pose.plate_y_m
+        rig.plate.position = (0.0, y, pose.plate_top_z_m - PLATE_SIZE_M[2] / 2)
+        # Laterally the wheel is drawn following the plate (its own play is not measured).
+        rig.wheel.position = (0.0, y, pose.hub_z_m)
         rig.tyre.position = (0.0, 0.0, pose.tyre_center_dz_m)
         # The tyre's node y is the world's vertical (see AXLE_WXYZ).
         rig.tyre.scale = (r, r * pose.tyre_vertical_scale, 1.0)
@@ -170,13 +189,19 @@ def apply_frame(rig: RigScene, state: FrameState) -> RigPose:
         rig.spring.visible = has_body
         rig.damper_tube.visible = has_body
         if pose.body_bottom_z_m is not None and pose.spring_length_m is not None:
-            rig.body.position = (0.0, AXLE_Y_M, pose.body_bottom_z_m)
+            rig.body.position = (0.0, AXLE_Y_M + y, pose.body_bottom_z_m)
             rig.spring.scale = (1.0, 1.0, pose.spring_length_m)
         rig.force.points = np.array(
             [[[0.0, FORCE_Y_M, pose.plate_top_z_m], [0.0, FORCE_Y_M, pose.force_tip_z_m]]],
             dtype=np.float32,
         )
         rig.force.colors = np.array(pose.force_color, dtype=np.uint8)
+        rig.lateral_force.visible = pose.lateral_force_tip_dy_m is not None
+        if pose.lateral_force_tip_dy_m is not None:
+            z = pose.plate_top_z_m + 0.01
+            rig.lateral_force.points = np.array(
+                [[[0.0, y, z], [0.0, y + pose.lateral_force_tip_dy_m, z]]], dtype=np.float32
+            )
         rig.status.text = pose.status
     return pose
 

@@ -266,3 +266,23 @@ def test_rig_server_refuses_public_share_tunnels() -> None:
         assert server._share_tunnel is None  # no tunnel to an outside host was opened
     finally:
         server.stop()
+
+
+def test_platform_test_replay_shows_lateral_motion_and_force() -> None:
+    from models.macpherson import MacPhersonCorner
+    from models.platform import simulate_platform_test
+    from models.vehicle import load_macpherson
+
+    corner = MacPhersonCorner.from_vehicle(load_macpherson("citroen-ax-front"), "good")
+    rec, _ = simulate_platform_test(corner, SensorOptions(seed=2, wheel="FL"))
+    doc = embedded_recording(replay_html(rec, None, None, max_frames=120))
+    shown = node_messages(doc, "/rig/lateral_force", "SetSceneNodeVisibilityMessage")
+    moves = node_messages(doc, "/rig/lateral_force", "SceneNodeUpdateMessage")
+    plate = node_messages(doc, "/rig/plate", "SetPositionMessage")
+    assert shown and shown[-1][1]["visible"], "F_y arrow never shown"
+    assert len(moves) > 100 and all("points" in m["updates"] for _, m in moves)
+    lateral_offsets = {round(m["position"][1], 4) for _, m in plate}
+    assert len(lateral_offsets) > 10  # the plate moves sideways, not only up and down
+    # The readout names the lateral force.
+    pose = rig_pose(GEOMETRY, FrameState(**{**STATE.__dict__, "lateral_force_n": -420.0}))
+    assert "F_y -0.42 kN" in pose.status and pose.lateral_force_tip_dy_m < 0
