@@ -31,7 +31,7 @@ from backend.rig.scene import (
 from backend.rig.server import RigServer
 from models.quarter_car import QuarterCar
 from models.simulate import SensorOptions, simulate_standard_test
-from models.vehicle import load_vehicle, vehicle_files
+from models.vehicle import list_vehicles, load_quarter_car
 
 log = logging.getLogger(__name__)
 
@@ -60,7 +60,7 @@ class Simulation:
 
 def simulate(settings: RigSettings, exaggeration: float = DEFAULT_EXAGGERATION) -> Simulation:
     """Run the standard test without sensor noise and analyse it (friction estimate off)."""
-    vehicle = load_vehicle(settings.vehicle_name)
+    vehicle = load_quarter_car(settings.vehicle_name)
     qc = QuarterCar.from_vehicle(
         vehicle, settings.damper_scale, ats1_n=settings.ats1_n, k2_scale=settings.k2_scale
     )
@@ -113,10 +113,10 @@ class ClientSession:
         self._index = 0
         self.simulations = 0  # finished runs, for tests and logs
 
-        vehicle = load_vehicle(vehicle_name)
+        vehicle = load_quarter_car(vehicle_name)
         gui = client.gui
         self.vehicle = gui.add_dropdown(
-            "Vehicle", sorted(vehicle_files()), initial_value=vehicle_name
+            "Vehicle", [v.name for v in list_vehicles("quarter-car")], initial_value=vehicle_name
         )
         self.damper = gui.add_slider("Damper scale", 0.1, 2.0, 0.01, 1.0)
         self.ats1 = gui.add_slider("Friction Ats1 (N)", 0.0, 200.0, 1.0, vehicle.nonlinear.ats1_n)
@@ -159,7 +159,7 @@ class ClientSession:
 
     def _vehicle_changed(self) -> None:
         # A new vehicle starts from its own friction; assigning the slider requests the run.
-        self.ats1.value = load_vehicle(self.vehicle.value).nonlinear.ats1_n
+        self.ats1.value = load_quarter_car(self.vehicle.value).nonlinear.ats1_n
         self.request()
 
     def request(self) -> None:
@@ -268,7 +268,7 @@ def start_live_rig(
 ) -> LiveRig:
     """Start the live rig; port 0 takes any free port, and a taken one makes viser try the next
     ones, so read the bound port from `.port`."""
-    load_vehicle(vehicle_name)  # an unknown vehicle fails here, not in every tab
+    load_quarter_car(vehicle_name)  # an unknown vehicle fails here, not in every tab
     server = RigServer(host=host, port=port, label="ShockLab live rig", verbose=False)
     # The share button would open a public tunnel to this unauthenticated server.
     server.gui.configure_theme(show_share_button=False)
