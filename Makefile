@@ -3,8 +3,11 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+NPM_STAMP := frontend/node_modules/.installed
+HOST ?= 127.0.0.1
+PORT ?= 8000
 
-.PHONY: run test lint bench setup clean
+.PHONY: run test lint bench setup frontend frontend-test browsers clean
 
 setup: $(STAMP)
 
@@ -14,20 +17,34 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	@touch $(STAMP)
 
-run: $(STAMP)
+$(NPM_STAMP): frontend/package.json frontend/package-lock.json
+	cd frontend && npm ci --no-audit --no-fund
+	@touch $(NPM_STAMP)
+
+frontend: $(NPM_STAMP)
+	cd frontend && npm run build
+
+frontend-test: $(NPM_STAMP)
+	cd frontend && npm test
+
+# Debian's Chromium for the browser tests (installed when missing; needs root or sudo).
+browsers:
+	bash scripts/ensure-chromium.sh
+
+run: $(STAMP) frontend
 	$(BIN)/shocklab db upgrade
 	$(BIN)/shocklab seed-demo
-	$(BIN)/shocklab serve --host 127.0.0.1 --port 8000
+	$(BIN)/shocklab serve --host $(HOST) --port $(PORT)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
-test: lint
+test: lint frontend-test browsers
 	$(BIN)/python -m pytest -n 2 --dist loadgroup -q
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run_all.py
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache
+	rm -rf $(VENV) .pytest_cache .ruff_cache frontend/node_modules frontend/dist

@@ -16,6 +16,12 @@ DATABASE_FILE = "shocklab.db"
 QUEUE_FILE = "jobs-queue.db"
 
 
+def _default_dashboard_dir() -> Path:
+    """frontend/dist beside the source tree, else under the working directory (an image)."""
+    beside_code = Path(__file__).resolve().parents[1] / "frontend" / "dist"
+    return beside_code if beside_code.is_dir() else Path("frontend/dist").resolve()
+
+
 class Settings(BaseSettings):
     """Everything the service reads from its environment; nothing else reads os.environ."""
 
@@ -46,6 +52,10 @@ class Settings(BaseSettings):
         "127.0.0.1",
         description="address of the live 3D rig: viser has no authentication, keep it on "
         "loopback or behind an authenticating proxy",
+    )
+    dashboard_dir: Path | None = Field(
+        default_factory=_default_dashboard_dir,
+        description="the built dashboard (frontend/dist), served at / when the directory exists",
     )
 
     @field_validator("data_dir")

@@ -27,6 +27,7 @@ from backend.api.routers import (
     vehicle_models,
     vehicles,
 )
+from backend.api.static import mount_dashboard
 from backend.jobs.queue import BackgroundWorker, JobQueue
 from backend.settings import Settings
 
@@ -107,4 +108,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
     for module in ROUTERS:
         app.include_router(module.router)
+    if settings.dashboard_dir is not None and settings.dashboard_dir.is_dir():
+        mount_dashboard(app, settings.dashboard_dir)
     return app

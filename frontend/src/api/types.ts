@@ -1,0 +1,253 @@
+// Shapes of the ShockLab API (backend/api/schemas.py, services/views.py, diagnostics/result.py).
+
+export type Grade = "fail" | "acceptable" | "strong" | "very_good";
+export type WheelId = "FL" | "FR" | "RL" | "RR";
+export type AxleName = "front" | "rear";
+
+export interface TokenResponse {
+  access_token: string;
+  token_type: string;
+  expires_in: number;
+}
+
+export interface Page<T> {
+  items: T[];
+  total: number;
+  limit: number;
+  offset: number;
+}
+
+export interface Vehicle {
+  id: number;
+  vin: string;
+  registration: string | null;
+  make: string | null;
+  model: string | null;
+  year: number | null;
+  vehicle_model_name: string | null;
+  created_at: string;
+  updated_at: string;
+}
+
+export interface LastTest {
+  test_session_id: number;
+  tested_at: string;
+  axles: Partial<Record<AxleName, Grade>>;
+  simulated: boolean;
+}
+
+export interface VehicleListItem extends Vehicle {
+  last_test: LastTest | null;
+}
+
+export interface HistoryPoint {
+  measurement_id: number;
+  test_session_id: number;
+  tested_at: string;
+  wheel: WheelId;
+  phi_min_deg: number;
+  grade: Grade;
+  egea_pass: boolean;
+  simulated: boolean;
+  friction_warning: string | null;
+}
+
+export interface VehicleDetail extends Vehicle {
+  test_sessions: { id: number; started_at: string; odometer_km: number | null }[];
+  history: HistoryPoint[];
+}
+
+export interface VehicleModelInfo {
+  name: string;
+  kind: string;
+  description: string;
+  source: string;
+}
+
+export interface CalibrationPoint {
+  theta1: number;
+  damper_scale: number;
+  in_table: boolean;
+  phi_min_deg: number | null;
+  f_at_phi_min_hz: number | null;
+  band_edge: boolean;
+}
+
+export interface CalibrationCurve {
+  vehicle: string;
+  model: "linear" | "nonlinear";
+  points: CalibrationPoint[];
+  theta1_at_phi_min_deg: Record<string, number | null>;
+}
+
+export interface Notice {
+  code: string;
+  message: string;
+}
+
+export interface Curves {
+  f_hz: number[];
+  phi_deg: number[];
+  phi_uncorrected_deg: number[];
+  dyn_stiffness_n_per_m: number[];
+  [key: string]: (number | null)[];
+}
+
+export interface FrictionResult {
+  status: "done" | "pending" | "failed" | "unavailable";
+  estimate_n: number | null;
+  uncertainty_n: number | null;
+  damper_scale: number | null;
+  phi_min_contribution_deg: number | null;
+  damper_only_phi_min_deg: number | null;
+  damper_only_grade: Grade | null;
+  warning: string | null;
+  message: string | null;
+  job_id: number | null;
+}
+
+export interface EgeaResult {
+  source: string;
+  band_hz: [number, number];
+  threshold_deg: number;
+  phi_min_deg: number | null;
+  f_hz: number | null;
+  passed: boolean;
+}
+
+export interface AnalysisResult {
+  wheel: WheelId | null;
+  simulated: boolean;
+  phi_min_deg: number;
+  phi_min_uncertainty_deg: number | null;
+  f_at_phi_min_hz: number;
+  phi_min_uncorrected_deg: number;
+  f_at_phi_min_uncorrected_hz: number;
+  band_hz: [number, number];
+  band_edge_minimum: boolean;
+  grade: Grade;
+  grade_words: string;
+  grade_scheme: string;
+  egea_pass: boolean;
+  egea: EgeaResult;
+  eusama_adhesion_pct: number;
+  f_at_eusama_min_hz: number;
+  rfa_max_pct: number;
+  tyre_rigidity_n_per_mm: number;
+  tyre_rigidity_flag: "low" | "high" | null;
+  model: { name: string | null; identified: boolean };
+  theta1_estimate: { linear: number | null; nonlinear: number | null };
+  friction: FrictionResult | null;
+  warnings: Notice[];
+  curve: Curves;
+  static_load_n: number;
+  code_version: string;
+}
+
+export interface Measurement {
+  id: number;
+  test_session_id: number;
+  wheel: WheelId;
+  simulated: boolean;
+  filename: string;
+  sha256: string;
+  sample_rate_hz: number;
+  duration_s: number;
+  created_at: string;
+  code_version: string | null;
+  result: AnalysisResult | null;
+}
+
+export interface AxleRelative {
+  phi_min_pct: number;
+  rfa_max_pct: number;
+  rigidity_pct: number;
+  phi_min_limit_pct: number;
+  rfa_max_limit_pct: number;
+  rigidity_limit_pct: number;
+  source: string;
+  passed: boolean;
+}
+
+export interface SessionAxle {
+  axle: AxleName;
+  left_measurement_id: number | null;
+  right_measurement_id: number | null;
+  relative: AxleRelative | null;
+}
+
+export interface TestSession {
+  id: number;
+  vehicle_id: number;
+  vehicle: Omit<Vehicle, "created_at" | "updated_at">;
+  started_at: string;
+  odometer_km: number | null;
+  technician: string | null;
+  stand: string | null;
+  tyre_pressures_bar: Record<string, number>;
+  simulated: boolean;
+  measurements: Measurement[];
+  axles: SessionAxle[];
+}
+
+export interface Job {
+  id: number;
+  kind: string;
+  status: "queued" | "running" | "done" | "failed";
+  progress: number;
+  message: string | null;
+  error: string | null;
+  result: Record<string, unknown> | null;
+  attempts: number;
+  created_at: string;
+  started_at: string | null;
+  finished_at: string | null;
+}
+
+export interface UploadAnswer {
+  id: number;
+  test_session_id: number;
+  vehicle_id: number;
+  result: AnalysisResult;
+}
+
+export const EFFECTS = [
+  "sliding_friction",
+  "wheel_hop",
+  "damper_power_law",
+  "progressive_spring",
+  "tyre_nonlinearity",
+  "plate_inertia",
+] as const;
+export type Effect = (typeof EFFECTS)[number];
+
+export interface SimulationRequest {
+  vehicle_model: string;
+  model: "linear" | "nonlinear";
+  setting?: number;
+  damper_scale?: number;
+  theta1?: number;
+  without: Effect[];
+  friction_n?: number;
+  noise: boolean;
+  seed?: number;
+  wheel: WheelId;
+  store?: { vin: string; odometer_km?: number };
+}
+
+export interface SimulationAnswer {
+  simulation: {
+    vehicle_model: string;
+    damper_scale: number;
+    theta1: number;
+    theta1_source: string;
+    effects: string[];
+    ats1_n: number;
+  };
+  stored: { id: number; test_session_id: number; vehicle_id: number } | null;
+  result: AnalysisResult;
+}
+
+export interface ReplayToken {
+  url: string;
+}

@@ -1,0 +1,254 @@
+// The application shell: layout, navigation, the page lifecycle and the sign-in prompts.
+
+import { ApiClient } from "./api/client";
+import { isAbort } from "./api/errors";
+import { AuthGate, SignInCancelled, TokenStore, type AuthReason } from "./auth";
+import { errorBox } from "./components";
+import { h, replace } from "./dom";
+import { Routes, currentPath, isAppLinkClick, type RouteDef } from "./router";
+import { signInForm } from "./pages/signin";
+
+export interface PageContext {
+  app: App;
+  params: Record<string, string>;
+  query: URLSearchParams;
+  /** Aborted when the user leaves the page: stops polling and pending requests. */
+  signal: AbortSignal;
+  root: HTMLElement;
+  setTitle(title: string): void;
+}
+
+export type PageRender = (ctx: PageContext) => void | Promise<void>;
+
+export interface PageDef extends RouteDef {
+  render: PageRender;
+  nav?: string; // the nav entry it highlights
+}
+
+const NAV: { href: string; label: string; key: string }[] = [
+  { href: "/vehicles", label: "Vehicles", key: "vehicles" },
+  { href: "/upload", label: "Upload", key: "upload" },
+  { href: "/simulate", label: "Simulate", key: "simulate" },
+  { href: "/calibration", label: "Calibration", key: "calibration" },
+];
+
+const REASON_TEXT: Record<AuthReason, string> = {
+  token_expired:
+    "Your session has expired. Sign in again to go on: this page and what you entered are kept.",
+  invalid_token: "Your sign-in is no longer valid. Sign in again to go on: this page is kept.",
+  not_authenticated: "Sign in to go on: this page and what you entered are kept.",
+};
+
+export class App {
+  readonly tokens: TokenStore;
+  readonly gate: AuthGate;
+  readonly api: ApiClient;
+  private readonly routes: Routes;
+  private readonly pages: Map<string, PageDef>;
+  private readonly root: HTMLElement;
+  private main!: HTMLElement;
+  private nav!: HTMLElement;
+  private userBox!: HTMLElement;
+  private dialog: HTMLDialogElement | null = null;
+  private controller: AbortController | null = null;
+  private renderSeq = 0;
+
+  constructor(root: HTMLElement, pages: readonly PageDef[], storage: Storage = window.localStorage) {
+    this.root = root;
+    this.tokens = new TokenStore(storage);
+    this.gate = new AuthGate((reason) => this.showSignInPrompt(reason));
+    this.api = new ApiClient({ tokens: this.tokens, gate: this.gate });
+    this.routes = new Routes(pages);
+    this.pages = new Map(pages.map((p) => [p.name, p]));
+    this.tokens.onChange(() => this.renderUser());
+  }
+
+  start(): void {
+    this.layout();
+    document.addEventListener("click", (e) => {
+      const a = (e.target as Element | null)?.closest?.("a");
+      if (a && isAppLinkClick(e, a as HTMLAnchorElement, window.location.origin)) {
+        e.preventDefault();
+        this.navigate((a as HTMLAnchorElement).getAttribute("href")!);
+      }
+    });
+    window.addEventListener("popstate", () => void this.render());
+    // Another tab signed in or out: follow it.
+    window.addEventListener("storage", (e) => {
+      if (e.key === "shocklab.session") this.renderUser();
+    });
+    void this.render();
+  }
+
+  navigate(path: string, opts: { replace?: boolean } = {}): void {
+    if (opts.replace) window.history.replaceState(null, "", path);
+    else window.history.pushState(null, "", path);
+    void this.render();
+  }
+
+  /** Changes the query of the current page (e.g. a search term) without rendering it again. */
+  setQuery(params: Record<string, string | null>): void {
+    const url = new URL(window.location.href);
+    for (const [k, v] of Object.entries(params)) {
+      if (v === null || v === "") url.searchParams.delete(k);
+      else url.searchParams.set(k, v);
+    }
+    window.history.replaceState(null, "", url.pathname + url.search);
+  }
+
+  signOut(): void {
+    this.tokens.clear();
+    if (this.gate.waiting) this.gate.cancel();
+    this.closePrompt();
+    this.navigate("/signin", { replace: true });
+  }
+
+  private layout(): void {
+    this.nav = h("nav", { class: "nav", "aria-label": "Main" });
+    this.userBox = h("div", { class: "user" });
+    this.main = h("main", { id: "main", class: "main", tabindex: "-1" });
+    replace(
+      this.root,
+      h("a", { class: "skip-link", href: "#main" }, "Skip to content"),
+      h(
+        "header",
+        { class: "topbar" },
+        h(
+          "a",
+          { class: "brand", href: "/vehicles", "aria-label": "ShockLab home" },
+          h("span", { class: "brand-mark", "aria-hidden": "true" }, "\u03a6"),
+          "ShockLab",
+        ),
+        this.nav,
+        this.userBox,
+      ),
+      this.main,
+    );
+    // The skip link focuses the main region without touching the route.
+    this.root.querySelector(".skip-link")?.addEventListener("click", (e) => {
+      e.preventDefault();
+      this.main.focus();
+    });
+    this.renderUser();
+  }
+
+  private renderNav(active: string | undefined): void {
+    const signedIn = this.tokens.get() !== null;
+    replace(
+      this.nav,
+      signedIn
+        ? NAV.map((n) =>
+            h(
+              "a",
+              { href: n.href, class: "nav-link", "aria-current": n.key === active ? "page" : null },
+              n.label,
+            ),
+          )
+        : null,
+    );
+  }
+
+  private renderUser(): void {
+    if (!this.userBox) return;
+    const s = this.tokens.get();
+    replace(
+      this.userBox,
+      s
+        ? [
+            h("span", { class: "user-email", title: "Signed in" }, s.email),
+            h("button", { type: "button", class: "btn btn-quiet", onclick: () => this.signOut() }, "Sign out"),
+          ]
+        : null,
+    );
+  }
+
+  async render(): Promise<void> {
+    const seq = ++this.renderSeq;
+    this.controller?.abort();
+    const controller = new AbortController();
+    this.controller = controller;
+    const loc = window.location;
+    const match = this.routes.match(loc.pathname);
+    if (!match) {
+      if (loc.pathname === "/" || loc.pathname === "") return this.navigate("/vehicles", { replace: true });
+    }
+    const page = match ? this.pages.get(match.name) : this.pages.get("not-found");
+    if (!page) return;
+    if (!page.public && this.tokens.get() === null) {
+      const next = encodeURIComponent(currentPath());
+      return this.navigate(`/signin?next=${next}`, { replace: true });
+    }
+    this.renderNav(page.nav);
+    const container = h("div", { class: `page page-${page.name}` });
+    replace(this.main, container);
+    const ctx: PageContext = {
+      app: this,
+      params: match?.params ?? {},
+      query: new URLSearchParams(loc.search),
+      signal: controller.signal,
+      root: container,
+      setTitle: (t) => {
+        document.title = `${t} \u00b7 ShockLab`;
+      },
+    };
+    try {
+      await page.render(ctx);
+    } catch (err) {
+      if (isAbort(err) || controller.signal.aborted || err instanceof SignInCancelled) return;
+      container.appendChild(errorBox(err));
+    }
+    if (seq !== this.renderSeq) return;
+    // Keyboard and screen-reader users land on the new page's heading (unless they are
+    // already typing in it).
+    const heading = container.querySelector<HTMLElement>("h1");
+    const active = document.activeElement;
+    if (heading && !this.dialog && (!active || active === document.body || !container.contains(active))) {
+      heading.focus();
+    }
+  }
+
+  /** The sign-in prompt over the current page, for an expired token: nothing under it changes. */
+  private showSignInPrompt(reason: AuthReason): void {
+    this.closePrompt();
+    const dialog = h("dialog", {
+      class: "signin-dialog",
+      "aria-labelledby": "reauth-title",
+      "data-testid": "reauth-dialog",
+    }) as HTMLDialogElement;
+    const form = signInForm(this, {
+      email: this.tokens.get()?.email ?? this.tokens.lastEmail(),
+      submitLabel: "Sign in and go on",
+      onSignedIn: () => {
+        this.closePrompt();
+        this.gate.signedIn();
+      },
+    });
+    dialog.append(
+      h("h2", { id: "reauth-title" }, "Sign in again"),
+      h("p", { class: "dialog-lead" }, REASON_TEXT[reason]),
+      form,
+      h(
+        "p",
+        { class: "dialog-alt" },
+        h("button", { type: "button", class: "btn btn-link", onclick: () => this.signOut() }, "Sign out instead"),
+      ),
+    );
+    // Escape would leave the page's requests waiting: it does nothing here.
+    dialog.addEventListener("cancel", (e) => e.preventDefault());
+    document.body.appendChild(dialog);
+    this.dialog = dialog;
+    if (typeof dialog.showModal === "function") dialog.showModal();
+    else dialog.setAttribute("open", "");
+    const email = dialog.querySelector<HTMLInputElement>("input[type=email]");
+    const first = email?.value ? dialog.querySelector<HTMLInputElement>("input[type=password]") : email;
+    first?.focus();
+  }
+
+  private closePrompt(): void {
+    if (!this.dialog) return;
+    if (this.dialog.open && typeof this.dialog.close === "function") this.dialog.close();
+    this.dialog.remove();
+    this.dialog = null;
+  }
+}
+

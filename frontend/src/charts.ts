@@ -1,0 +1,348 @@
+// Charts (uPlot): Phi(f) of an axle, the Phi_min trend of a vehicle, calibration curves.
+// Every chart with Phi on its y axis carries the 30/60/90 deg grade bands, tinted AND
+// labelled (with the grade's symbol), the fail band also hatched.
+
+import uPlot from "uplot";
+import "uplot/dist/uPlot.min.css";
+import type { AnalysisResult, CalibrationCurve, HistoryPoint, WheelId } from "./api/types";
+import { h } from "./dom";
+import { GRADE_BANDS, GRADE_LOOK, bandLabel } from "./grades";
+import { WHEELS } from "./format";
+
+export interface ChartHandle {
+  el: HTMLElement;
+  plot: uPlot;
+  destroy(): void;
+  redraw(): void;
+}
+
+let hatch: CanvasPattern | null | undefined;
+
+function hatchPattern(ctx: CanvasRenderingContext2D): CanvasPattern | null {
+  if (hatch !== undefined) return hatch;
+  const c = document.createElement("canvas");
+  c.width = c.height = 10;
+  const g = c.getContext("2d");
+  if (!g) return (hatch = null);
+  g.strokeStyle = "rgba(165, 42, 0, 0.35)";
+  g.lineWidth = 1.5;
+  g.beginPath();
+  g.moveTo(0, 10);
+  g.lineTo(10, 0);
+  g.stroke();
+  hatch = ctx.createPattern(c, "repeat");
+  return hatch;
+}
+
+/** Draws the grade bands behind the series, on the scale `scaleKey` (Phi in degrees). */
+export function drawGradeBands(u: uPlot, scaleKey = "y"): void {
+  const ctx = u.ctx;
+  const { left, top, width, height } = u.bbox;
+  const sc = u.scales[scaleKey];
+  if (!sc || sc.min === undefined || sc.max === undefined || sc.min === null || sc.max === null) {
+    return;
+  }
+  const pxr = uPlot.pxRatio;
+  ctx.save();
+  ctx.beginPath();
+  ctx.rect(left, top, width, height);
+  ctx.clip();
+  for (const band of GRADE_BANDS) {
+    const lo = Math.max(band.from, sc.min);
+    const hi = Math.min(band.to, sc.max);
+    if (hi <= lo) continue;
+    const y0 = u.valToPos(hi, scaleKey, true);
+    const y1 = u.valToPos(lo, scaleKey, true);
+    const look = GRADE_LOOK[band.grade];
+    ctx.fillStyle = look.tint;
+    ctx.fillRect(left, y0, width, y1 - y0);
+    if (band.grade === "fail") {
+      const p = hatchPattern(ctx);
+      if (p) {
+        ctx.fillStyle = p;
+        ctx.fillRect(left, y0, width, y1 - y0);
+      }
+    }
+    if (y1 - y0 > 16 * pxr) {
+      ctx.fillStyle = look.color;
+      ctx.font = `600 ${Math.round(12 * pxr)}px system-ui, sans-serif`;
+      ctx.textAlign = "right";
+      ctx.textBaseline = "top";
+      ctx.fillText(bandLabel(band), left + width - 6 * pxr, y0 + 4 * pxr);
+    }
+  }
+  ctx.strokeStyle = "rgba(0,0,0,0.45)";
+  ctx.lineWidth = pxr;
+  ctx.setLineDash([4 * pxr, 4 * pxr]);
+  for (const bound of [30, 60, 90]) {
+    if (bound <= sc.min || bound >= sc.max) continue;
+    const y = Math.round(u.valToPos(bound, scaleKey, true)) + 0.5;
+    ctx.beginPath();
+    ctx.moveTo(left, y);
+    ctx.lineTo(left + width, y);
+    ctx.stroke();
+  }
+  ctx.restore();
+}
+
+function phiRange(_u: uPlot, min: number | null, max: number | null): uPlot.Range.MinMax {
+  const lo = min === null ? 0 : Math.min(0, Math.floor(min / 10) * 10);
+  const hi = max === null ? 120 : Math.max(120, Math.ceil(max / 10) * 10);
+  return [lo, hi];
+}
+
+/** A uPlot in `el`, resized with its container; height shrinks on small screens. */
+function mount(
+  el: HTMLElement,
+  opts: Omit<uPlot.Options, "width" | "height">,
+  data: uPlot.AlignedData,
+  height = 340,
+): ChartHandle {
+  const width = () => Math.max(280, Math.floor(el.clientWidth || 640));
+  const plot = new uPlot({ ...opts, width: width(), height } as uPlot.Options, data, el);
+  let ro: ResizeObserver | null = null;
+  if (typeof ResizeObserver !== "undefined") {
+    ro = new ResizeObserver(() => {
+      const w = width();
+      if (Math.abs(w - plot.width) > 2) plot.setSize({ width: w, height });
+    });
+    ro.observe(el);
+  }
+  return {
+    el,
+    plot,
+    destroy() {
+      ro?.disconnect();
+      plot.destroy();
+    },
+    redraw() {
+      plot.redraw(false);
+    },
+  };
+}
+
+function sortedPairs(xs: readonly number[], ys: readonly (number | null)[]): [number[], (number | null)[]] {
+  const idx = xs.map((_, i) => i).filter((i) => Number.isFinite(xs[i]));
+  idx.sort((a, b) => xs[a]! - xs[b]!);
+  return [idx.map((i) => xs[i]!), idx.map((i) => ys[i] ?? null)];
+}
+
+export interface WheelCurve {
+  wheel: WheelId;
+  result: AnalysisResult;
+}
+
+const axisStyle = {
+  stroke: "#1a1a1a",
+  grid: { stroke: "rgba(0,0,0,0.08)", width: 1 },
+  ticks: { stroke: "rgba(0,0,0,0.25)", width: 1 },
+  font: "13px system-ui, sans-serif",
+  labelFont: "600 13px system-ui, sans-serif",
+};
+
+/** Phi(f) of the wheels of an axle: corrected (solid) and uncorrected (dashed), Phi_min marked. */
+export function phiChart(el: HTMLElement, wheels: readonly WheelCurve[]): ChartHandle {
+  const tables: uPlot.AlignedData[] = [];
+  const series: uPlot.Series[] = [{ label: "f", value: (_u, v) => (v == null ? "\u2013" : `${v.toFixed(2)} Hz`) }];
+  const fmt = (_u: uPlot, v: number | null) => (v == null ? "\u2013" : `${v.toFixed(1)}\u00b0`);
+  wheels.forEach(({ wheel, result }, i) => {
+    const c = result.curve;
+    const [f, phi] = sortedPairs(c.f_hz, c.phi_deg);
+    const [, phiU] = sortedPairs(c.f_hz, c.phi_uncorrected_deg);
+    tables.push([f, phi, phiU] as uPlot.AlignedData);
+    tables.push([[result.f_at_phi_min_hz], [result.phi_min_deg]] as uPlot.AlignedData);
+    const color = i === 0 ? "#1f3f99" : "#a3206c";
+    series.push(
+      { label: `${wheel} corrected`, stroke: color, width: 2.5, spanGaps: true, value: fmt, points: { show: false } },
+      {
+        label: `${wheel} uncorrected`,
+        stroke: color,
+        width: 1.5,
+        dash: [7, 5],
+        spanGaps: true,
+        value: fmt,
+        alpha: 0.75,
+        points: { show: false },
+      },
+      {
+        label: `${wheel} \u03a6min`,
+        stroke: color,
+        paths: () => null,
+        value: fmt,
+        points: { show: true, size: 13, width: 3, stroke: color, fill: "#ffffff" },
+      },
+    );
+  });
+  const data = tables.length ? uPlot.join(tables) : ([[]] as unknown as uPlot.AlignedData);
+  return mount(
+    el,
+    {
+      scales: { x: { time: false }, y: { range: phiRange } },
+      series,
+      axes: [
+        { ...axisStyle, label: "Frequency f (Hz)" },
+        { ...axisStyle, label: "Phase angle \u03a6 (\u00b0)", size: 60 },
+      ],
+      hooks: { drawClear: [(u) => drawGradeBands(u)] },
+      cursor: { drag: { x: true, y: false } },
+    },
+    data,
+  );
+}
+
+/**
+ * A time axis with some room either side: a day either side of a single test. Read off the
+ * data (uPlot widens a single instant to ~1000 days before it asks).
+ */
+export function timeRange(u: uPlot, min: number | null, max: number | null): uPlot.Range.MinMax {
+  const xs = (u.data?.[0] ?? []) as ArrayLike<number>;
+  const lo = xs.length ? xs[0]! : min;
+  const hi = xs.length ? xs[xs.length - 1]! : max;
+  if (lo === null || hi === null) return [min, max];
+  const pad = hi - lo < 3600 ? 86400 : (hi - lo) * 0.05;
+  return [lo - pad, hi + pad];
+}
+
+/** Phi_min per wheel over time, one line per wheel, points at each test. */
+export function trendChart(el: HTMLElement, history: readonly HistoryPoint[]): ChartHandle {
+  const wheels = WHEELS.filter((w) => history.some((p) => p.wheel === w));
+  const tables: uPlot.AlignedData[] = wheels.map((w) => {
+    const pts = history
+      .filter((p) => p.wheel === w)
+      .map((p) => [Date.parse(p.tested_at) / 1000, p.phi_min_deg] as const)
+      .sort((a, b) => a[0] - b[0]);
+    // Two tests at the same instant (a wheel retested in a visit): the later one is kept.
+    const dedup = new Map<number, number>();
+    for (const [t, v] of pts) dedup.set(t, v);
+    return [[...dedup.keys()], [...dedup.values()]] as uPlot.AlignedData;
+  });
+  const colors: Record<WheelId, string> = { FL: "#1f3f99", FR: "#a3206c", RL: "#0b6b57", RR: "#6b3fa0" };
+  const dashes: Record<WheelId, number[] | undefined> = { FL: undefined, FR: [10, 5], RL: [2, 4], RR: [12, 4, 2, 4] };
+  const series: uPlot.Series[] = [{ label: "Tested" }];
+  for (const w of wheels) {
+    series.push({
+      label: w,
+      stroke: colors[w],
+      width: 2.5,
+      dash: dashes[w],
+      spanGaps: true,
+      value: (_u, v) => (v == null ? "\u2013" : `${v.toFixed(1)}\u00b0`),
+      points: { show: true, size: 9, width: 2, fill: "#ffffff" },
+    });
+  }
+  const data = tables.length ? uPlot.join(tables) : ([[]] as unknown as uPlot.AlignedData);
+  return mount(
+    el,
+    {
+      scales: {
+        x: {
+          time: true,
+          range: timeRange,
+        },
+        y: { range: phiRange },
+      },
+      series,
+      axes: [
+        { ...axisStyle, label: "Test date" },
+        { ...axisStyle, label: "\u03a6min (\u00b0)", size: 60 },
+      ],
+      hooks: { drawClear: [(u) => drawGradeBands(u)] },
+      cursor: { drag: { x: false, y: false } },
+    },
+    data,
+    300,
+  );
+}
+
+export interface CalibrationMarker {
+  phi: number | null;
+  thetas: { theta1: number; color: string }[];
+}
+
+export const CALIBRATION_STYLE = {
+  nonlinear: { color: "#1f3f99", label: "Non-linear model" },
+  linear: { color: "#a3206c", label: "Linear model", dash: [10, 5] },
+} as const;
+
+/** Phi_min(theta1) of the linear and the non-linear model; a chosen Phi_min and its theta1 marked. */
+export function calibrationChart(
+  el: HTMLElement,
+  curves: readonly CalibrationCurve[],
+  marker: () => CalibrationMarker,
+): ChartHandle {
+  const tables: uPlot.AlignedData[] = curves.map((c) => {
+    const [x, y] = sortedPairs(
+      c.points.map((p) => p.theta1),
+      c.points.map((p) => p.phi_min_deg),
+    );
+    return [x, y] as uPlot.AlignedData;
+  });
+  const series: uPlot.Series[] = [{ label: "\u03b81", value: (_u, v) => (v == null ? "\u2013" : v.toFixed(3)) }];
+  for (const c of curves) {
+    const st = CALIBRATION_STYLE[c.model];
+    series.push({
+      label: st.label,
+      stroke: st.color,
+      width: 2.5,
+      dash: "dash" in st ? [...st.dash] : undefined,
+      spanGaps: true,
+      value: (_u, v) => (v == null ? "\u2013" : `${v.toFixed(1)}\u00b0`),
+      points: { show: true, size: 7, width: 2, fill: "#ffffff" },
+    });
+  }
+  const drawMarker = (u: uPlot) => {
+    const m = marker();
+    if (m.phi === null) return;
+    const ctx = u.ctx;
+    const { left, top, width, height } = u.bbox;
+    const pxr = uPlot.pxRatio;
+    ctx.save();
+    ctx.beginPath();
+    ctx.rect(left, top, width, height);
+    ctx.clip();
+    ctx.lineWidth = 2 * pxr;
+    ctx.setLineDash([6 * pxr, 4 * pxr]);
+    ctx.strokeStyle = "#111";
+    const y = u.valToPos(m.phi, "y", true);
+    ctx.beginPath();
+    ctx.moveTo(left, y);
+    ctx.lineTo(left + width, y);
+    ctx.stroke();
+    for (const t of m.thetas) {
+      const x = u.valToPos(t.theta1, "x", true);
+      ctx.strokeStyle = t.color;
+      ctx.beginPath();
+      ctx.moveTo(x, y);
+      ctx.lineTo(x, top + height);
+      ctx.stroke();
+      ctx.setLineDash([]);
+      ctx.fillStyle = t.color;
+      ctx.beginPath();
+      ctx.arc(x, y, 6 * pxr, 0, Math.PI * 2);
+      ctx.fill();
+      ctx.setLineDash([6 * pxr, 4 * pxr]);
+    }
+    ctx.restore();
+  };
+  const data = tables.length ? uPlot.join(tables) : ([[]] as unknown as uPlot.AlignedData);
+  return mount(
+    el,
+    {
+      scales: { x: { time: false }, y: { range: phiRange } },
+      series,
+      axes: [
+        { ...axisStyle, label: "Relative damping \u03b81" },
+        { ...axisStyle, label: "\u03a6min (\u00b0)", size: 60 },
+      ],
+      hooks: { drawClear: [(u) => drawGradeBands(u)], draw: [drawMarker] },
+    },
+    data,
+  );
+}
+
+/** A figure around a chart: a caption and a text alternative for screen readers. */
+export function figure(caption: string, summary: string): { fig: HTMLElement; box: HTMLElement } {
+  const box = h("div", { class: "chart", role: "img", "aria-label": summary });
+  const fig = h("figure", { class: "chart-figure" }, box, h("figcaption", null, caption));
+  return { fig, box };
+}

@@ -1,0 +1,100 @@
+// Numbers, dates and names as the dashboard prints them.
+
+import type { AxleName, WheelId } from "./api/types";
+
+export const DASH = "\u2013";
+
+export function num(x: number | null | undefined, digits = 1): string {
+  if (x === null || x === undefined || !Number.isFinite(x)) return DASH;
+  return x.toFixed(digits);
+}
+
+export function deg(x: number | null | undefined, digits = 1): string {
+  return x === null || x === undefined || !Number.isFinite(x) ? DASH : `${num(x, digits)}\u00b0`;
+}
+
+export function hz(x: number | null | undefined, digits = 2): string {
+  return x === null || x === undefined || !Number.isFinite(x) ? DASH : `${num(x, digits)}\u00a0Hz`;
+}
+
+export function pct(x: number | null | undefined, digits = 0): string {
+  return x === null || x === undefined || !Number.isFinite(x) ? DASH : `${num(x, digits)}\u00a0%`;
+}
+
+export function dateTime(iso: string | null | undefined): string {
+  if (!iso) return DASH;
+  const d = new Date(iso);
+  if (Number.isNaN(d.getTime())) return iso;
+  return d.toLocaleString(undefined, {
+    year: "numeric",
+    month: "short",
+    day: "numeric",
+    hour: "2-digit",
+    minute: "2-digit",
+  });
+}
+
+/** Compact local date and time for tables: "2026-12-12 15:11". */
+export function shortDateTime(iso: string | null | undefined): string {
+  if (!iso) return DASH;
+  const d = new Date(iso);
+  if (Number.isNaN(d.getTime())) return iso;
+  const p = (n: number) => String(n).padStart(2, "0");
+  return `${d.getFullYear()}-${p(d.getMonth() + 1)}-${p(d.getDate())} ${p(d.getHours())}:${p(d.getMinutes())}`;
+}
+
+export function date(iso: string | null | undefined): string {
+  if (!iso) return DASH;
+  const d = new Date(iso);
+  if (Number.isNaN(d.getTime())) return iso;
+  return d.toLocaleDateString(undefined, { year: "numeric", month: "short", day: "numeric" });
+}
+
+export const WHEEL_NAMES: Record<WheelId, string> = {
+  FL: "Front left",
+  FR: "Front right",
+  RL: "Rear left",
+  RR: "Rear right",
+};
+
+export const WHEELS: readonly WheelId[] = ["FL", "FR", "RL", "RR"];
+
+export function wheelName(w: WheelId | string | null | undefined): string {
+  if (!w) return "Wheel";
+  return WHEEL_NAMES[w as WheelId] ?? w;
+}
+
+export function axleOf(w: WheelId): AxleName {
+  return w === "FL" || w === "FR" ? "front" : "rear";
+}
+
+export function axleName(a: AxleName): string {
+  return a === "front" ? "Front axle" : "Rear axle";
+}
+
+export function bytes(n: number): string {
+  if (n < 1024) return `${n} B`;
+  if (n < 1024 * 1024) return `${(n / 1024).toFixed(0)} kB`;
+  return `${(n / 1024 / 1024).toFixed(1)} MB`;
+}
+
+/** ISO 3779 VIN: 17 characters, no I, O or Q. */
+export function vinProblem(vin: string): string | null {
+  const v = vin.trim().toUpperCase();
+  if (!v) return "Enter the VIN";
+  if (/[IOQ]/.test(v)) return "A VIN never contains I, O or Q";
+  if (!/^[A-HJ-NPR-Z0-9]*$/.test(v)) return "A VIN has only letters and digits";
+  if (v.length !== 17) return `A VIN has 17 characters (this one has ${v.length})`;
+  return null;
+}
+
+export function vehicleTitle(v: {
+  registration: string | null;
+  make?: string | null;
+  model?: string | null;
+  vin: string;
+}): string {
+  const name = [v.make, v.model].filter(Boolean).join(" ");
+  if (v.registration) return name ? `${v.registration} \u00b7 ${name}` : v.registration;
+  return name ? `${name} \u00b7 ${v.vin}` : v.vin;
+}

@@ -1,0 +1,121 @@
+// Grades of Phi_min (phase-angle scheme, 30/60/90 deg) and how each one looks: colour, words,
+// an icon shape and a pattern, so that no grade is told by its colour alone.
+
+import type { Grade } from "./api/types";
+
+export const GRADES: readonly Grade[] = ["fail", "acceptable", "strong", "very_good"];
+
+/** Lower bounds, highest first; a value on a boundary belongs to the higher grade. */
+export const GRADE_BOUNDS: readonly { bound: number; grade: Grade }[] = [
+  { bound: 90, grade: "very_good" },
+  { bound: 60, grade: "strong" },
+  { bound: 30, grade: "acceptable" },
+];
+
+export interface GradeBand {
+  grade: Grade;
+  from: number; // deg, inclusive
+  to: number; // deg, exclusive (Infinity for the top band)
+}
+
+export const GRADE_BANDS: readonly GradeBand[] = [
+  { grade: "fail", from: -Infinity, to: 30 },
+  { grade: "acceptable", from: 30, to: 60 },
+  { grade: "strong", from: 60, to: 90 },
+  { grade: "very_good", from: 90, to: Infinity },
+];
+
+export type IconShape = "octagon-cross" | "triangle-bang" | "circle-check" | "star";
+
+export interface GradeLook {
+  label: string; // short
+  words: string; // the service's words (GRADE_WORDS)
+  icon: IconShape;
+  /** Text symbol for places without SVG (chart labels, plain text). */
+  symbol: string;
+  cssClass: string;
+  /** Band tint in charts. */
+  tint: string;
+  /** Solid colour (charts' text and markers). */
+  color: string;
+}
+
+export const GRADE_LOOK: Record<Grade, GradeLook> = {
+  fail: {
+    label: "Fail",
+    words: "Fail: damping insufficient",
+    icon: "octagon-cross",
+    symbol: "\u2716", // heavy multiplication x
+    cssClass: "grade-fail",
+    tint: "rgba(196, 52, 0, 0.16)",
+    color: "#a52a00",
+  },
+  acceptable: {
+    label: "Acceptable",
+    words: "Acceptable",
+    icon: "triangle-bang",
+    symbol: "!",
+    cssClass: "grade-acceptable",
+    tint: "rgba(230, 159, 0, 0.20)",
+    color: "#7a5100",
+  },
+  strong: {
+    label: "Strong",
+    words: "Strong (good)",
+    icon: "circle-check",
+    symbol: "\u2714", // heavy check mark
+    cssClass: "grade-strong",
+    tint: "rgba(0, 158, 115, 0.16)",
+    color: "#00684c",
+  },
+  very_good: {
+    label: "Very good",
+    words: "Very good",
+    icon: "star",
+    symbol: "\u2605", // black star
+    cssClass: "grade-very-good",
+    tint: "rgba(0, 114, 178, 0.16)",
+    color: "#005a8c",
+  },
+};
+
+export function isGrade(x: unknown): x is Grade {
+  return typeof x === "string" && (GRADES as readonly string[]).includes(x);
+}
+
+/** Grade of a corrected Phi_min in degrees (as backend/diagnostics/grading.py). */
+export function gradeOf(phiMinDeg: number): Grade {
+  for (const { bound, grade } of GRADE_BOUNDS) {
+    if (phiMinDeg >= bound) return grade;
+  }
+  return "fail";
+}
+
+const RANK: Record<Grade, number> = { fail: 0, acceptable: 1, strong: 2, very_good: 3 };
+
+/** The worst of some grades (an axle's grade is its worse wheel's), null for none. */
+export function worstGrade(grades: Iterable<Grade | null | undefined>): Grade | null {
+  let worst: Grade | null = null;
+  for (const g of grades) {
+    if (!g) continue;
+    if (worst === null || RANK[g] < RANK[worst]) worst = g;
+  }
+  return worst;
+}
+
+/** The band label as the charts print it: "Fail < 30°", "Acceptable 30–60°", "Very good ≥ 90°". */
+export function bandLabel(band: GradeBand): string {
+  const look = GRADE_LOOK[band.grade];
+  if (band.from === -Infinity) return `${look.symbol} ${look.label} < ${band.to}\u00b0`;
+  if (band.to === Infinity) return `${look.symbol} ${look.label} \u2265 ${band.from}\u00b0`;
+  return `${look.symbol} ${look.label} ${band.from}\u2013${band.to}\u00b0`;
+}
+
+/** How far a value is from the next grade up, for the technician ("12.3° below strong"). */
+export function marginToNext(phiMinDeg: number): { grade: Grade; deg: number } | null {
+  const g = gradeOf(phiMinDeg);
+  const band = GRADE_BANDS.find((b) => b.grade === g);
+  if (!band || band.to === Infinity) return null;
+  const next = GRADE_BANDS[GRADE_BANDS.indexOf(band) + 1];
+  return next ? { grade: next.grade, deg: band.to - phiMinDeg } : null;
+}

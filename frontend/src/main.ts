@@ -1,0 +1,38 @@
+// Entry point: the pages and their paths (history routing; the service serves index.html for them).
+
+import "./styles.css";
+import { App, type PageDef } from "./app";
+import { h } from "./dom";
+import { renderCalibration } from "./pages/calibration";
+import { renderSession } from "./pages/session";
+import { renderSignIn } from "./pages/signin";
+import { renderSimulate } from "./pages/simulate";
+import { renderUpload } from "./pages/upload";
+import { renderVehicle } from "./pages/vehicle";
+import { renderVehicles } from "./pages/vehicles";
+
+const pages: PageDef[] = [
+  { name: "signin", pattern: "/signin", public: true, render: renderSignIn },
+  { name: "vehicles", pattern: "/vehicles", nav: "vehicles", render: renderVehicles },
+  { name: "vehicle", pattern: "/vehicles/:id", nav: "vehicles", render: renderVehicle },
+  { name: "session", pattern: "/sessions/:id", nav: "vehicles", render: renderSession },
+  { name: "upload", pattern: "/upload", nav: "upload", render: renderUpload },
+  { name: "simulate", pattern: "/simulate", nav: "simulate", render: renderSimulate },
+  { name: "calibration", pattern: "/calibration", nav: "calibration", render: renderCalibration },
+  {
+    name: "not-found",
+    pattern: "/404",
+    public: true,
+    render: (ctx) => {
+      ctx.setTitle("Not found");
+      ctx.root.append(
+        h("h1", { tabindex: "-1" }, "Page not found"),
+        h("p", null, "There is no page at ", h("code", null, window.location.pathname), "."),
+        h("p", null, h("a", { href: "/vehicles" }, "Go to the vehicles")),
+      );
+    },
+  },
+];
+
+const root = document.getElementById("app");
+if (root) new App(root, pages).start();

@@ -1,0 +1,179 @@
+// A test session: every wheel's diagnosis, Phi(f) of each axle, the axle criteria, the report.
+
+import type { PageContext } from "../app";
+import type { AxleName, AxleRelative, Measurement, TestSession, WheelId } from "../api/types";
+import { figure, phiChart, type ChartHandle, type WheelCurve } from "../charts";
+import { errorBox, facts, loading, pageHeader, passBadge, simulatedBadge } from "../components";
+import { h, replace } from "../dom";
+import { downloadButton } from "../download";
+import { DASH, axleName, dateTime, num, pct, vehicleTitle, wheelName } from "../format";
+import { wheelCard } from "../result";
+
+const AXLE_WHEELS: Record<AxleName, [WheelId, WheelId]> = { front: ["FL", "FR"], rear: ["RL", "RR"] };
+
+/** The newest measurement of each wheel (a wheel retested in a visit counts once). */
+export function latestPerWheel(ms: readonly Measurement[]): Map<WheelId, Measurement> {
+  const out = new Map<WheelId, Measurement>();
+  for (const m of [...ms].sort((a, b) => a.id - b.id)) out.set(m.wheel, m);
+  return out;
+}
+
+export function relativeRows(rel: AxleRelative): { label: string; value: number; limit: number; ok: boolean }[] {
+  return [
+    { label: "\u03a6min left/right difference", value: rel.phi_min_pct, limit: rel.phi_min_limit_pct },
+    { label: "RFAmax left/right difference", value: rel.rfa_max_pct, limit: rel.rfa_max_limit_pct },
+    { label: "Tyre rigidity left/right difference", value: rel.rigidity_pct, limit: rel.rigidity_limit_pct },
+  ].map((r) => ({ ...r, ok: r.value <= r.limit }));
+}
+
+function relativeTable(rel: AxleRelative | null): HTMLElement {
+  if (!rel) {
+    return h("p", { class: "muted" }, "Axle criteria need both wheels of the axle.");
+  }
+  return h(
+    "div",
+    { class: "relative" },
+    h(
+      "div",
+      { class: "relative-head" },
+      h("h4", null, "Axle criteria (left against right)"),
+      passBadge(rel.passed, "Axle"),
+    ),
+    h(
+      "table",
+      { class: "table table-compact" },
+      h(
+        "thead",
+        null,
+        h("tr", null, h("th", { scope: "col" }, "Criterion"), h("th", { scope: "col" }, "D"), h("th", { scope: "col" }, "Limit"), h("th", { scope: "col" }, "Verdict")),
+      ),
+      h(
+        "tbody",
+        null,
+        relativeRows(rel).map((r) =>
+          h(
+            "tr",
+            null,
+            h("th", { scope: "row" }, r.label),
+            h("td", { class: "num" }, pct(r.value, 1)),
+            h("td", { class: "num" }, `\u2264 ${pct(r.limit, 0)}`),
+            h("td", null, passBadge(r.ok)),
+          ),
+        ),
+      ),
+    ),
+    h("p", { class: "muted small" }, `D = |V1 \u2212 V2| / max(V1, V2); ${rel.source}.`),
+  );
+}
+
+export async function renderSession(ctx: PageContext): Promise<void> {
+  const id = Number(ctx.params.id);
+  ctx.setTitle(`Test session ${id}`);
+  const body = h("div", null, loading());
+  ctx.root.append(body);
+  const charts: ChartHandle[] = [];
+  ctx.signal.addEventListener("abort", () => charts.forEach((c) => c.destroy()));
+
+  const ts = await ctx.app.api.get<TestSession>(`/api/v1/test-sessions/${id}`, { signal: ctx.signal });
+  const status = h("div", { class: "page-status", "aria-live": "polite" });
+  const setStatus = (msg: string | null, err?: unknown) => {
+    replace(status, err ? errorBox(err) : msg ? h("span", { class: "muted" }, msg) : null);
+  };
+  const v = ts.vehicle;
+  ctx.setTitle(`Test ${dateTime(ts.started_at)} \u00b7 ${v.registration ?? v.vin}`);
+  const header = pageHeader(
+    `Test of ${vehicleTitle(v)}`,
+    ts.simulated ? simulatedBadge() : null,
+    h(
+      "div",
+      { class: "header-actions" },
+      downloadButton(ctx.app.api, "Download PDF report", `/api/v1/test-sessions/${id}/report.pdf`, `inspection-${id}.pdf`, setStatus),
+    ),
+  );
+  const info = facts(
+    [
+      ["Vehicle", h("a", { href: `/vehicles/${ts.vehicle_id}` }, v.registration ?? v.vin)],
+      ["VIN", h("span", { class: "mono" }, v.vin)],
+      ["Tested", dateTime(ts.started_at)],
+      ["Odometer", ts.odometer_km !== null ? `${ts.odometer_km.toLocaleString()} km` : DASH],
+      ["Technician", ts.technician ?? DASH],
+      ["Stand", ts.stand ?? DASH],
+      ["Vehicle model", v.vehicle_model_name ?? h("span", { class: "muted" }, "none assigned")],
+      ...Object.entries(ts.tyre_pressures_bar).map(
+        ([w, p]) => [`Tyre pressure ${w}`, `${num(p, 1)} bar`] as [string, string],
+      ),
+    ],
+    "facts facts-inline",
+  );
+
+  const latest = latestPerWheel(ts.measurements);
+  const axles = (["front", "rear"] as AxleName[]).filter((a) => AXLE_WHEELS[a].some((w) => latest.has(w)));
+  const axleSections = axles.map((axle) =>
+    h("section", { class: "axle", "aria-labelledby": `axle-${axle}`, "data-axle": axle }),
+  );
+
+  function renderAxle(section: HTMLElement, axle: AxleName): void {
+    const [lw, rw] = AXLE_WHEELS[axle];
+    const rel = ts.axles.find((a) => a.axle === axle)?.relative ?? null;
+    const cards = [lw, rw].map((w) => {
+      const m = latest.get(w);
+      if (!m) {
+        return h(
+          "article",
+          { class: "wheel-card no-result", "data-wheel": w },
+          h("h3", null, `${wheelName(w)} (${w})`),
+          h("p", { class: "muted" }, "Not tested in this session."),
+        );
+      }
+      return wheelCard({
+        app: ctx.app,
+        signal: ctx.signal,
+        wheel: w,
+        result: m.result,
+        measurement: m,
+        simulated: m.simulated,
+        onUpdated: (fresh) => {
+          latest.set(w, fresh);
+          const i = ts.measurements.findIndex((x) => x.id === fresh.id);
+          if (i >= 0) ts.measurements[i] = fresh;
+          renderAxleAgain(section, axle);
+        },
+      });
+    });
+    const curves: WheelCurve[] = [lw, rw]
+      .map((w) => latest.get(w))
+      .filter((m): m is Measurement => !!m && !!m.result)
+      .map((m) => ({ wheel: m.wheel, result: m.result! }));
+    const { fig, box } = figure(
+      `\u03a6(f) of the ${axle} axle: corrected (solid) and uncorrected (dashed); the ring marks \u03a6min. Bands: grades at 30/60/90\u00b0.`,
+      `Phase angle against frequency for ${curves.map((c) => `${c.wheel}: minimum ${num(c.result.phi_min_deg, 1)} degrees`).join(", ")}`,
+    );
+    replace(
+      section,
+      h("h2", { id: `axle-${axle}` }, axleName(axle)),
+      h("div", { class: "wheel-grid" }, cards),
+      curves.length ? fig : null,
+      relativeTable(rel),
+    );
+    if (curves.length) charts.push(phiChart(box, curves));
+  }
+
+  function renderAxleAgain(section: HTMLElement, axle: AxleName): void {
+    // Only this axle's chart is rebuilt; the others keep theirs.
+    const own = charts.filter((c) => section.contains(c.el));
+    own.forEach((c) => {
+      c.destroy();
+      charts.splice(charts.indexOf(c), 1);
+    });
+    renderAxle(section, axle);
+  }
+
+  replace(
+    body,
+    header,
+    status,
+    h("section", { class: "card session-info", "aria-label": "Session details" }, info),
+    axleSections.length ? axleSections : h("p", { class: "empty" }, "No measurements in this session."),
+  );
+  axles.forEach((axle, i) => renderAxle(axleSections[i]!, axle));
+}

@@ -1,0 +1,284 @@
+// Simulate: a stand test from the embedded engine, seen like a measured one; store it if wanted.
+
+import type { PageContext } from "../app";
+import { isAbort } from "../api/errors";
+import {
+  EFFECTS,
+  type CalibrationCurve,
+  type Effect,
+  type Measurement,
+  type SimulationAnswer,
+  type SimulationRequest,
+  type VehicleModelInfo,
+  type WheelId,
+} from "../api/types";
+import { tableSettings } from "../calibration";
+import { figure, phiChart, type ChartHandle } from "../charts";
+import { errorBox, facts, infoBox, loading, pageHeader, progressBar, simulatedBadge } from "../components";
+import { h, replace, uid } from "../dom";
+import { WHEELS, num, vinProblem, wheelName } from "../format";
+import { wheelCard } from "../result";
+
+export const EFFECT_LABELS: Record<Effect, string> = {
+  sliding_friction: "Sliding (Coulomb) friction of the suspension",
+  wheel_hop: "Wheel hop (tyre leaves the plate)",
+  damper_power_law: "Damper power law (non-linear damper force)",
+  progressive_spring: "Progressive spring",
+  tyre_nonlinearity: "Tyre non-linearity",
+  plate_inertia: "Plate inertia (and its correction)",
+};
+
+/** Effects available to a model kind: all for non-linear, plate inertia only for linear. */
+export function switchableEffects(model: "linear" | "nonlinear"): readonly Effect[] {
+  return model === "linear" ? ["plate_inertia"] : EFFECTS;
+}
+
+export interface SimForm {
+  vehicle_model: string;
+  model: "linear" | "nonlinear";
+  damper: "setting" | "scale" | "theta1";
+  setting_scale: string; // the chosen table row's damper scale
+  damper_scale: string;
+  theta1: string;
+  effectsOn: Effect[];
+  friction_n: string;
+  noise: boolean;
+  seed: string;
+  wheel: WheelId;
+}
+
+/** The request body for the form (a table setting is sent as its exact damper scale). */
+export function simulationRequest(f: SimForm, seed: number): SimulationRequest {
+  const allowed = switchableEffects(f.model);
+  const req: SimulationRequest = {
+    vehicle_model: f.vehicle_model,
+    model: f.model,
+    without: allowed.filter((e) => !f.effectsOn.includes(e)),
+    noise: f.noise,
+    seed,
+    wheel: f.wheel,
+  };
+  const n = (s: string) => (s.trim() === "" ? undefined : Number(s));
+  if (f.damper === "setting") req.damper_scale = n(f.setting_scale);
+  if (f.damper === "scale") req.damper_scale = n(f.damper_scale);
+  if (f.damper === "theta1") req.theta1 = n(f.theta1);
+  const fr = n(f.friction_n);
+  if (fr !== undefined && f.model === "nonlinear" && f.effectsOn.includes("sliding_friction")) req.friction_n = fr;
+  return req;
+}
+
+export async function renderSimulate(ctx: PageContext): Promise<void> {
+  ctx.setTitle("Simulate");
+  const api = ctx.app.api;
+  ctx.root.append(pageHeader("Simulate a stand test", simulatedBadge()));
+  const holder = h("div", null, loading("Loading the vehicle models\u2026"));
+  ctx.root.append(holder);
+  const all = await api.get<VehicleModelInfo[]>("/api/v1/vehicle-models", { signal: ctx.signal });
+  const models = all.filter((m) => m.kind === "quarter-car");
+  const others = all.filter((m) => m.kind !== "quarter-car");
+
+  const ids = {
+    vm: uid("vm"), setting: uid("setting"), scale: uid("scale"), theta: uid("theta"),
+    fr: uid("fr"), seed: uid("seed"), wheel: uid("wheel"), noise: uid("noise"),
+  };
+  const vm = h("select", { id: ids.vm, name: "vehicle_model" },
+    models.map((m) => h("option", { value: m.name }, `${m.name} \u2014 ${m.description}`)));
+  const preset = ctx.query.get("vehicle");
+  if (preset && models.some((m) => m.name === preset)) vm.value = preset;
+  const radio = (name: string, value: string, label: string, checked = false) => {
+    const id = uid(name);
+    const input = h("input", { type: "radio", name, value, id, checked });
+    return { input, el: h("div", { class: "choice" }, input, h("label", { for: id }, label)) };
+  };
+  const mNon = radio("model", "nonlinear", "Non-linear", true);
+  const mLin = radio("model", "linear", "Linear");
+  const dSet = radio("damper", "setting", "Table setting", true);
+  const dScale = radio("damper", "scale", "Damper scale");
+  const dTheta = radio("damper", "theta1", "Damping \u03b81");
+  const setting = h("select", { id: ids.setting, "aria-label": "Damper setting from the table" });
+  const scale = h("input", { id: ids.scale, type: "number", step: "0.01", min: "0.01", max: "10", value: "1", "aria-label": "Damper scale value" });
+  const theta = h("input", { id: ids.theta, type: "number", step: "0.005", min: "0.005", max: "2.9", value: "0.2", "aria-label": "Relative damping \u03b81 value" });
+  const effectBoxes = new Map<Effect, HTMLInputElement>();
+  const effectList = h("div", { class: "checks" }, EFFECTS.map((e) => {
+    const id = uid(e);
+    const box = h("input", { type: "checkbox", id, checked: true, value: e });
+    effectBoxes.set(e, box);
+    return h("div", { class: "choice" }, box, h("label", { for: id }, EFFECT_LABELS[e]));
+  }));
+  const friction = h("input", { id: ids.fr, type: "number", min: "0", max: "2000", step: "1", placeholder: "the model's own" });
+  const noise = h("input", { id: ids.noise, type: "checkbox", checked: true });
+  const seed = h("input", { id: ids.seed, type: "number", min: "0", max: "4294967295", step: "1", placeholder: "random" });
+  const wheel = h("select", { id: ids.wheel }, WHEELS.map((w) => h("option", { value: w, selected: w === "RL" }, `${w} \u2013 ${wheelName(w)}`)));
+  const settingsNote = h("p", { class: "hint", "aria-live": "polite" });
+  const run = h("button", { type: "submit", class: "btn btn-primary btn-wide" }, "Run simulation");
+  const out = h("div", { class: "sim-result", "aria-live": "polite" });
+
+  const form = h("form", { class: "form sim-form card" },
+    h("div", { class: "field" }, h("label", { for: ids.vm }, "Vehicle model"), vm,
+      others.length ? h("p", { class: "hint" }, `Only quarter-car models are simulated here (${others.map((o) => o.name).join(", ")} is for the lateral analysis).`) : null),
+    h("fieldset", null, h("legend", null, "Model"), h("div", { class: "choices-inline" }, mNon.el, mLin.el)),
+    h("fieldset", null, h("legend", null, "Damper"),
+      h("div", { class: "damper-grid" },
+        dSet.el, setting,
+        dScale.el, scale,
+        dTheta.el, theta),
+      settingsNote),
+    h("fieldset", null, h("legend", null, "Effects (switch off to see what each does)"), effectList,
+      h("div", { class: "field field-narrow" }, h("label", { for: ids.fr }, "Suspension friction Ats1 (N)"), friction)),
+    h("fieldset", null, h("legend", null, "Stand"),
+      h("div", { class: "field-row" },
+        h("div", { class: "field" }, h("label", { for: ids.wheel }, "Wheel"), wheel),
+        h("div", { class: "field" }, h("label", { for: ids.seed }, "Noise seed"), seed),
+        h("div", { class: "choice choice-top" }, noise, h("label", { for: ids.noise }, "Sensor noise")))),
+    h("div", { class: "actions" }, run),
+  );
+  replace(holder, h("div", { class: "sim-layout" }, form, out));
+
+  const damperMode = (): SimForm["damper"] =>
+    dScale.input.checked ? "scale" : dTheta.input.checked ? "theta1" : "setting";
+  const modelKind = (): "linear" | "nonlinear" => (mLin.input.checked ? "linear" : "nonlinear");
+  const syncEnabled = () => {
+    const mode = damperMode();
+    setting.disabled = mode !== "setting";
+    scale.disabled = mode !== "scale";
+    theta.disabled = mode !== "theta1";
+    const allowed = switchableEffects(modelKind());
+    for (const [e, box] of effectBoxes) box.disabled = !allowed.includes(e);
+    friction.disabled = modelKind() === "linear" || !effectBoxes.get("sliding_friction")!.checked;
+  };
+  for (const r of [mNon, mLin, dSet, dScale, dTheta]) r.input.addEventListener("change", syncEnabled);
+  effectBoxes.get("sliding_friction")!.addEventListener("change", syncEnabled);
+
+  let settingsSeq = 0;
+  async function loadSettings(): Promise<void> {
+    const my = ++settingsSeq;
+    setting.disabled = true;
+    replace(setting, h("option", null, "loading\u2026"));
+    replace(settingsNote);
+    try {
+      // The linear curve is quick and has the same table points as the non-linear one.
+      const cal = await api.get<CalibrationCurve>(`/api/v1/vehicle-models/${encodeURIComponent(vm.value)}/calibration`, {
+        query: { model: "linear" },
+        signal: ctx.signal,
+      });
+      if (my !== settingsSeq) return;
+      const rows = tableSettings(cal.points);
+      replace(setting, rows.map((r) => h("option", { value: String(r.damper_scale), selected: r.damper_scale === 1 },
+        `Setting ${r.setting} (\u03b81 ${num(r.theta1, 3)})`)));
+      replace(settingsNote, `${rows.length} settings from the model's damper table.`);
+    } catch (err) {
+      if (isAbort(err)) return;
+      replace(setting);
+      replace(settingsNote, errorBox(err, "The damper settings could not be read"));
+    }
+    syncEnabled();
+  }
+  vm.addEventListener("change", () => void loadSettings());
+  syncEnabled();
+  void loadSettings();
+
+  const charts: ChartHandle[] = [];
+  ctx.signal.addEventListener("abort", () => charts.forEach((c) => c.destroy()));
+
+  const readForm = (): SimForm => ({
+    vehicle_model: vm.value,
+    model: modelKind(),
+    damper: damperMode(),
+    setting_scale: setting.value,
+    damper_scale: scale.value,
+    theta1: theta.value,
+    effectsOn: EFFECTS.filter((e) => effectBoxes.get(e)!.checked),
+    friction_n: friction.value,
+    noise: noise.checked,
+    seed: seed.value,
+    wheel: wheel.value as WheelId,
+  });
+
+  form.addEventListener("submit", async (e) => {
+    e.preventDefault();
+    const f = readForm();
+    const seedValue = f.seed.trim() === "" ? Math.floor(Math.random() * 2 ** 31) : Number(f.seed);
+    const req = simulationRequest(f, seedValue);
+    run.disabled = true;
+    replace(out, h("div", { class: "card" }, h("p", { class: "loading", role: "status" }, h("span", { class: "spinner" }), "Simulating the run-down and analysing it\u2026"), progressBar(null, "Simulation running")));
+    try {
+      const answer = await api.post<SimulationAnswer>("/api/v1/simulations", { json: req, signal: ctx.signal });
+      showResult(req, answer);
+    } catch (err) {
+      if (!isAbort(err)) replace(out, errorBox(err, "The simulation failed"));
+    } finally {
+      run.disabled = false;
+    }
+  });
+
+  function showResult(req: SimulationRequest, answer: SimulationAnswer, stored?: Measurement): void {
+    charts.splice(0).forEach((c) => c.destroy());
+    const s = answer.simulation;
+    const result = stored?.result ?? answer.result;
+    const card = wheelCard({
+      app: ctx.app,
+      signal: ctx.signal,
+      wheel: req.wheel,
+      result,
+      measurement: stored,
+      simulated: true,
+      onUpdated: (fresh) => showResult(req, answer, fresh),
+    });
+    const { fig, box } = figure(
+      "\u03a6(f) of the simulated test: corrected (solid) and uncorrected (dashed); the ring marks \u03a6min.",
+      `Phase angle against frequency, minimum ${num(result.phi_min_deg, 1)} degrees`,
+    );
+    const what = facts([
+      ["Vehicle model", s.vehicle_model],
+      ["Model", req.model === "linear" ? "Linear" : "Non-linear"],
+      ["Damper scale", num(s.damper_scale, 3)],
+      ["\u03b81", `${num(s.theta1, 3)} (${s.theta1_source})`],
+      ["Effects on", s.effects.length ? s.effects.join(", ") : "none"],
+      ["Friction Ats1", `${num(s.ats1_n, 0)} N`],
+      ["Noise", req.noise ? `on, seed ${req.seed}` : "off"],
+    ], "facts facts-inline");
+    const storeArea = h("div", { class: "store-area" });
+    if (stored || answer.stored) {
+      const sid = stored?.test_session_id ?? answer.stored!.test_session_id;
+      replace(storeArea, infoBox("\u2714 Stored as a simulated test. ", h("a", { href: `/sessions/${sid}` }, `Open test session ${sid}`)));
+    } else {
+      replace(storeArea, storeForm(req, answer));
+    }
+    replace(out, h("section", { class: "card", "aria-labelledby": "sim-h" },
+      h("h2", { id: "sim-h" }, "Result ", simulatedBadge()), what, card, fig, storeArea));
+    charts.push(phiChart(box, [{ wheel: req.wheel, result }]));
+  }
+
+  function storeForm(req: SimulationRequest, answer: SimulationAnswer): HTMLElement {
+    const id = uid("store-vin");
+    const vin = h("input", { id, class: "mono", maxlength: "17", autocomplete: "off", spellcheck: "false", value: ctx.query.get("vin") ?? "" });
+    const status = h("div", { "aria-live": "polite" });
+    const btn = h("button", { type: "submit", class: "btn" }, "Store as a test");
+    const f = h("form", { class: "form store-form" },
+      h("h3", null, "Store this simulated test"),
+      h("p", { class: "hint" }, "The same simulation (same seed) is stored as a measurement of the vehicle, marked simulated."),
+      h("div", { class: "search-row" }, h("div", { class: "field" }, h("label", { for: id }, "VIN"), vin), btn),
+      status);
+    f.addEventListener("submit", async (e) => {
+      e.preventDefault();
+      const v = vin.value.trim().toUpperCase();
+      const problem = vinProblem(v);
+      if (problem) {
+        replace(status, h("p", { class: "msg msg-error", role: "alert" }, `${problem}.`));
+        vin.focus();
+        return;
+      }
+      btn.disabled = true;
+      replace(status, loading("Storing\u2026"));
+      try {
+        const stored = await api.post<SimulationAnswer>("/api/v1/simulations", { json: { ...req, store: { vin: v } }, signal: ctx.signal });
+        const m = await api.get<Measurement>(`/api/v1/measurements/${stored.stored!.id}`, { signal: ctx.signal });
+        showResult(req, { ...answer, stored: stored.stored, result: stored.result }, m);
+      } catch (err) {
+        if (!isAbort(err)) replace(status, errorBox(err, "Not stored"));
+        btn.disabled = false;
+      }
+    });
+    return f;
+  }
+}

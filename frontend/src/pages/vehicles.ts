@@ -1,0 +1,182 @@
+// Vehicles: search by VIN or registration, the last test's grade per axle.
+
+import type { PageContext } from "../app";
+import { isAbort } from "../api/errors";
+import type { Page, VehicleListItem } from "../api/types";
+import { errorBox, gradeBadge, loading, pageHeader, simulatedBadge } from "../components";
+import { h, replace, uid } from "../dom";
+import { DASH, shortDateTime } from "../format";
+
+const PAGE_SIZE = 25;
+
+export function renderVehicles(ctx: PageContext): void {
+  ctx.setTitle("Vehicles");
+  let offset = Math.max(0, Number(ctx.query.get("offset") ?? 0) || 0);
+  const inputId = uid("q");
+  const input = h("input", {
+    id: inputId,
+    type: "search",
+    name: "q",
+    value: ctx.query.get("q") ?? "",
+    placeholder: "e.g. W0L0XCF08 or B-SL 123",
+    autocomplete: "off",
+    maxlength: "64",
+    spellcheck: "false",
+  });
+  const results = h("div", { class: "results", "aria-live": "polite" });
+  const form = h(
+    "form",
+    { class: "search-form", role: "search" },
+    h("label", { for: inputId }, "Search by VIN or registration"),
+    h("div", { class: "search-row" }, input, h("button", { type: "submit", class: "btn btn-primary" }, "Search")),
+  );
+  ctx.root.append(
+    pageHeader("Vehicles", h("a", { class: "btn", href: "/upload" }, "Upload a test")),
+    form,
+    results,
+  );
+
+  let seq = 0;
+  let inflight: AbortController | null = null;
+  async function load(): Promise<void> {
+    const my = ++seq;
+    inflight?.abort();
+    inflight = new AbortController();
+    const signal = AbortSignal.any([ctx.signal, inflight.signal]);
+    const q = input.value.trim();
+    ctx.app.setQuery({ q: q || null, offset: offset ? String(offset) : null });
+    replace(results, loading("Searching\u2026"));
+    try {
+      const page = await ctx.app.api.get<Page<VehicleListItem>>("/api/v1/vehicles", {
+        query: { q: q || undefined, limit: PAGE_SIZE, offset },
+        signal,
+      });
+      if (my !== seq) return;
+      replace(results, table(page, q));
+    } catch (err) {
+      if (isAbort(err) || my !== seq) return;
+      replace(results, errorBox(err, "The search failed"));
+    }
+  }
+
+  function table(page: Page<VehicleListItem>, q: string): HTMLElement {
+    if (page.items.length === 0) {
+      return h(
+        "p",
+        { class: "empty" },
+        q ? `No vehicle matches \u201c${q}\u201d.` : "No vehicles yet: upload a test to add one.",
+      );
+    }
+    const from = page.offset + 1;
+    const to = page.offset + page.items.length;
+    const pager = h(
+      "div",
+      { class: "pager" },
+      h("span", { class: "muted" }, `${from}\u2013${to} of ${page.total}`),
+      h(
+        "button",
+        {
+          type: "button",
+          class: "btn",
+          disabled: page.offset === 0,
+          onclick: () => {
+            offset = Math.max(0, offset - PAGE_SIZE);
+            void load();
+          },
+        },
+        "Previous",
+      ),
+      h(
+        "button",
+        {
+          type: "button",
+          class: "btn",
+          disabled: to >= page.total,
+          onclick: () => {
+            offset += PAGE_SIZE;
+            void load();
+          },
+        },
+        "Next",
+      ),
+    );
+    return h(
+      "div",
+      null,
+      h(
+        "div",
+        { class: "table-wrap" },
+        h(
+          "table",
+          { class: "table vehicles-table" },
+          h("caption", { class: "sr-only" }, "Vehicles and their last test's grade per axle"),
+          h(
+            "thead",
+            null,
+            h(
+              "tr",
+              null,
+              h("th", { scope: "col" }, "Vehicle"),
+              h("th", { scope: "col", class: "col-vin" }, "VIN"),
+              h("th", { scope: "col" }, "Last test"),
+              h("th", { scope: "col" }, "Front axle"),
+              h("th", { scope: "col" }, "Rear axle"),
+            ),
+          ),
+          h(
+            "tbody",
+            null,
+            page.items.map((v) => {
+              const lt = v.last_test;
+              const name = [v.make, v.model, v.year].filter(Boolean).join(" ");
+              return h(
+                "tr",
+                { "data-vehicle-id": String(v.id) },
+                h(
+                  "td",
+                  null,
+                  h("a", { href: `/vehicles/${v.id}`, class: "strong-link nowrap" }, v.registration ?? v.vin),
+                  name ? h("div", { class: "muted" }, name) : null,
+                  v.registration ? h("div", { class: "mono small vin-inline" }, v.vin) : null,
+                  v.vehicle_model_name ? h("div", { class: "muted small" }, `model ${v.vehicle_model_name}`) : null,
+                ),
+                h("td", { class: "mono col-vin" }, v.vin),
+                h(
+                  "td",
+                  null,
+                  lt
+                    ? [
+                        h("a", { href: `/sessions/${lt.test_session_id}`, class: "nowrap" }, shortDateTime(lt.tested_at)),
+                        lt.simulated ? [" ", simulatedBadge()] : null,
+                      ]
+                    : h("span", { class: "muted" }, "never tested"),
+                ),
+                h("td", null, lt?.axles.front ? gradeBadge(lt.axles.front, { size: "s" }) : DASH),
+                h("td", null, lt?.axles.rear ? gradeBadge(lt.axles.rear, { size: "s" }) : DASH),
+              );
+            }),
+          ),
+        ),
+      ),
+      page.total > PAGE_SIZE ? pager : null,
+    );
+  }
+
+  let timer: ReturnType<typeof setTimeout> | undefined;
+  input.addEventListener("input", () => {
+    clearTimeout(timer);
+    timer = setTimeout(() => {
+      offset = 0;
+      void load();
+    }, 300);
+  });
+  ctx.signal.addEventListener("abort", () => clearTimeout(timer));
+  form.addEventListener("submit", (e) => {
+    e.preventDefault();
+    clearTimeout(timer);
+    offset = 0;
+    void load();
+  });
+  input.focus();
+  void load();
+}

@@ -1,0 +1,402 @@
+"""The dashboard in a real browser (Debian's Chromium) against a real `shocklab serve`.
+
+Each test leaves full-page screenshots in test-artifacts/screenshots/.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from datetime import UTC, datetime, timedelta
+from typing import Any
+
+import jwt
+import pytest
+from playwright.sync_api import expect
+
+from tests.browser.conftest import (
+    EMAIL,
+    PASSWORD,
+    REGISTRATION,
+    UPLOAD_VIN,
+    VIN,
+    Service,
+    screenshot,
+    sign_in,
+)
+
+# One worker runs them all (pytest-xdist --dist loadgroup): one server, one build.
+pytestmark = pytest.mark.xdist_group("browser")
+
+
+def _deg(x: float) -> str:
+    return f"{x:.1f}\u00b0"
+
+
+def test_sign_in_search_and_vehicle_page(open_page: Any, service: Service) -> None:
+    page = open_page()
+    page.goto("/")
+    page.wait_for_url("**/signin?next=*")
+    screenshot(page, "01-signin")
+    page.get_by_label("Email").fill(EMAIL)
+    page.get_by_label("Password").fill("not-the-password")
+    page.get_by_role("button", name="Sign in").click()
+    page.get_by_role("alert").filter(has_text="Wrong email or password.").wait_for()
+
+    page.get_by_label("Password").fill(PASSWORD)
+    page.get_by_role("button", name="Sign in").click()
+    page.wait_for_url("**/vehicles")
+    page.get_by_label("Search by VIN or registration").fill("sl-ag")
+    page.wait_for_url("**/vehicles?q=sl-ag")
+    row = page.locator(f"tr[data-vehicle-id='{service.seed['vehicle_id']}']")
+    row.wait_for()
+    assert VIN in row.inner_text()
+    # The last test's grade per axle: rear only, the worse wheel (RR, setting 5).
+    rear = service.seed["measurements"]["RR"]["result"]
+    assert row.locator("td").nth(4).inner_text().strip() == rear["grade_words"]
+    assert row.locator("td").nth(3).inner_text().strip() == "\u2013"
+    assert row.get_by_text("Simulated").count() == 1
+    screenshot(page, "02-vehicles")
+
+    page.get_by_label("Search by VIN or registration").fill("NOSUCHCAR")
+    page.get_by_text("No vehicle matches").wait_for()
+    page.get_by_label("Search by VIN or registration").fill("")
+    page.get_by_role("link", name=REGISTRATION).click()
+    page.wait_for_url(f"**/vehicles/{service.seed['vehicle_id']}")
+    page.get_by_role("heading", name="Test history").wait_for()
+    assert page.locator(".history-table tbody.history-item").count() == 2
+    seeded = service.seed["measurements"].values()
+    warned = [m for m in seeded if m["result"]["friction"]["warning"]]
+    assert page.locator(".history-table .history-note").count() == len(warned)
+    assert page.locator(".chart canvas").count() >= 1
+    # The vehicle model is editable; the change is saved through PATCH.
+    page.get_by_label("Make").fill("Opel (edited)")
+    page.get_by_role("button", name="Save").click()
+    page.get_by_text("Saved.").wait_for()
+    with service.client(service.token()) as c:
+        v = c.get(f"/api/v1/vehicles/{service.seed['vehicle_id']}").json()
+    assert v["make"] == "Opel (edited)"
+    assert v["vehicle_model_name"] == "opel-agila-rear"
+    screenshot(page, "03-vehicle")
+
+    page.get_by_role("button", name="Sign out").click()
+    page.wait_for_url("**/signin")
+    assert page.evaluate("localStorage.getItem('shocklab.session')") is None
+
+
+def test_test_session_reads_phi_min_and_grade_and_downloads(
+    open_page: Any, service: Service, tmp_path: Any
+) -> None:
+    page = open_page()
+    sign_in(page)
+    sid = service.seed["session_id"]
+    # A deep link, loaded afresh: the service answers it with the dashboard.
+    page.goto(f"/sessions/{sid}")
+    page.reload()
+    for wheel in ("RL", "RR"):
+        expected = service.seed["measurements"][wheel]["result"]
+        card = page.get_by_test_id(f"wheel-{wheel}")
+        card.get_by_test_id("phi-min").wait_for()
+        assert card.get_by_test_id("phi-min").inner_text() == _deg(expected["phi_min_deg"])
+        assert card.get_by_test_id("grade").inner_text().strip() == expected["grade_words"]
+        assert card.locator("svg.grade-icon").count() == 1
+        friction = card.get_by_test_id("friction").inner_text()
+        assert "being computed" not in friction
+        assert expected["friction"]["status"] == "done"
+        if expected["friction"]["warning"]:
+            assert expected["friction"]["warning"] in friction
+        assert "Simulated" in card.inner_text()
+        assert "\u03b81 (non-linear model)" in card.inner_text()
+    assert page.locator("[data-axle=rear] .chart canvas").count() >= 1
+    assert page.get_by_text("Axle criteria (left against right)").count() == 1
+    screenshot(page, "04-session")
+
+    with page.expect_download() as dl:
+        page.get_by_role("button", name="Download PDF report").click()
+    pdf = tmp_path / "report.pdf"
+    dl.value.save_as(pdf)
+    assert dl.value.suggested_filename == f"inspection-{sid}.pdf"
+    assert pdf.read_bytes().startswith(b"%PDF")
+
+    with page.expect_download() as dl:
+        page.get_by_test_id("wheel-RL").get_by_role("button", name="Download recording").click()
+    rec = tmp_path / "rl.csv"
+    dl.value.save_as(rec)
+    assert rec.read_bytes() == service.seed["recording_csv"]
+
+
+def test_tablet_portrait_and_keyboard(open_page: Any, service: Service) -> None:
+    page = open_page(800, 1280)
+    sign_in(page)
+    page.goto(f"/sessions/{service.seed['session_id']}")
+    page.get_by_test_id("wheel-RL").get_by_test_id("phi-min").wait_for()
+    assert page.evaluate("document.documentElement.scrollWidth") <= 800
+    # The big number is large enough to read from a distance.
+    size = (
+        page.get_by_test_id("wheel-RL")
+        .get_by_test_id("phi-min")
+        .evaluate("el => parseFloat(getComputedStyle(el).fontSize)")
+    )
+    assert size >= 48
+    screenshot(page, "05-session-tablet")
+    # Keyboard: after a page change the focus is on its heading; Tab goes on into the
+    # page, Shift+Tab back through the navigation to the skip link, each with a focus ring.
+    assert page.evaluate("document.activeElement.tagName") == "H1"
+    page.keyboard.press("Tab")
+    assert page.evaluate("document.activeElement.textContent") == "Download PDF report"
+    assert page.evaluate("getComputedStyle(document.activeElement).boxShadow") != "none"
+    seen = []
+    for _ in range(10):
+        page.keyboard.press("Shift+Tab")
+        seen.append(page.evaluate("document.activeElement.textContent.trim()"))
+        assert page.evaluate("getComputedStyle(document.activeElement).boxShadow") != "none"
+        if seen[-1] == "Skip to content":
+            break
+    assert seen == [
+        "Sign out",
+        "Calibration",
+        "Simulate",
+        "Upload",
+        "Vehicles",
+        "\u03a6ShockLab",
+        "Skip to content",
+    ]
+    page.keyboard.press("Enter")
+    assert page.evaluate("document.activeElement.id") == "main"
+    page.keyboard.press("Tab")
+    assert page.evaluate("document.activeElement.textContent") == "Download PDF report"
+    with page.expect_download() as dl:
+        page.keyboard.press("Enter")
+    assert dl.value.suggested_filename.endswith(".pdf")
+    page.goto("/upload")
+    page.get_by_text("Drop recordings here").wait_for()
+    assert page.evaluate("document.documentElement.scrollWidth") <= 800
+    screenshot(page, "06-upload-tablet")
+
+
+def test_upload_good_and_bad_files(open_page: Any, service: Service) -> None:
+    page = open_page()
+    sign_in(page)
+    page.goto("/upload")
+    page.get_by_label("VIN for all files").fill(UPLOAD_VIN)
+    # Without the VIN in its metadata, the file takes the VIN typed for all files.
+    good = service.seed["recording_csv_no_vin"]
+    lines = good.decode().splitlines()
+    header = next(i for i, line in enumerate(lines) if line.startswith("time_s"))
+    bad_line = header + 40  # 0-based index; the server counts lines from 1
+    fields = lines[bad_line].split(",")
+    fields[2] = "12x4.5"
+    lines[bad_line] = ",".join(fields)
+    bad = ("\n".join(lines) + "\n").encode()
+
+    # One file dropped on the drop zone, the other chosen with the file dialog's input.
+    page.evaluate(
+        """([name, text]) => {
+            const dt = new DataTransfer();
+            dt.items.add(new File([text], name, { type: "text/csv" }));
+            const zone = document.querySelector("[data-testid=dropzone]");
+            zone.dispatchEvent(new DragEvent("dragover", { dataTransfer: dt, bubbles: true }));
+            zone.dispatchEvent(new DragEvent("drop", { dataTransfer: dt, bubbles: true }));
+        }""",
+        ["good-rl.csv", good.decode()],
+    )
+    page.locator("input[type=file]").set_input_files(
+        files=[{"name": "bad-rl.csv", "mimeType": "text/csv", "buffer": bad}]
+    )
+    good_row = page.locator("li[data-file='good-rl.csv']")
+    bad_row = page.locator("li[data-file='bad-rl.csv']")
+    good_row.wait_for()
+    bad_row.wait_for()
+    # The wheel is read from the recording's metadata.
+    expect(good_row.locator("select")).to_have_value("RL")
+    page.get_by_role("button", name="Upload 2 files").click()
+    good_row.get_by_text("Stored.").wait_for()
+    bad_row.get_by_test_id("recording-error").wait_for()
+
+    expected = service.seed["measurements"]["RL"]["result"]
+    assert _deg(expected["phi_min_deg"]) in good_row.inner_text()
+    assert expected["grade_words"] in good_row.inner_text()
+    err = bad_row.get_by_test_id("recording-error")
+    assert err.get_by_test_id("error-line").inner_text() == str(bad_line + 1)
+    text = err.inner_text()
+    assert "plate_force_N" in text and "12x4.5" in text
+    assert "12x4.5" in err.locator(".excerpt-line.bad").inner_text()
+    assert page.get_by_text("1 stored, 1 rejected.").count() == 1
+    screenshot(page, "07-upload")
+
+    page.get_by_role("link", name=re.compile("Open test session")).first.click()
+    page.wait_for_url(re.compile(r"/sessions/\d+$"))
+    page.get_by_test_id("wheel-RL").get_by_test_id("phi-min").wait_for()
+
+
+def test_friction_shows_progress_and_fills_in_when_its_job_ends(
+    open_page: Any, service: Service
+) -> None:
+    token = service.token()
+    with service.client(token) as c:
+        r = c.post(
+            "/api/v1/measurements",
+            files={"file": ("rl.csv", service.seed["recording_csv_no_vin"], "text/csv")},
+            data={"vin": "W0L0FRC0811111111"},
+        )
+        r.raise_for_status()
+        up = r.json()
+    assert up["result"]["friction"]["status"] == "pending"
+    page = open_page()
+    sign_in(page)
+    page.goto(f"/sessions/{up['test_session_id']}")
+    friction = page.get_by_test_id("wheel-RL").get_by_test_id("friction")
+    friction.get_by_text("being computed").wait_for()
+    assert friction.locator("progress").count() == 1
+    screenshot(page, "08-friction-pending")
+    service.start_worker()
+    try:
+        expect(friction).to_have_class(re.compile(r"friction-(ok|warning)"), timeout=60_000)
+    finally:
+        service.stop_worker()
+    with service.client(token) as c:
+        done = c.get(f"/api/v1/measurements/{up['id']}").json()["result"]["friction"]
+    assert done["status"] == "done"
+    sentence = friction.inner_text()
+    assert "being computed" not in sentence
+    if done["warning"]:
+        assert done["warning"] in sentence
+
+
+def test_simulation_and_storing_it(open_page: Any, service: Service) -> None:
+    page = open_page()
+    sign_in(page)
+    page.goto("/simulate")
+    setting = page.get_by_label("Damper setting from the table")
+    expect(setting.locator("option")).to_have_count(19)
+    setting.select_option(label="Setting 10 (\u03b81 0.120)")
+    page.get_by_label("Noise seed").fill("7")
+    page.get_by_label("Sliding (Coulomb) friction of the suspension").uncheck()
+    page.get_by_label("Wheel", exact=True).select_option("RL")
+    page.get_by_role("button", name="Run simulation").click()
+    result = page.locator(".sim-result")
+    card = result.get_by_test_id("wheel-RL")
+    card.get_by_test_id("phi-min").wait_for(timeout=60_000)
+    with service.client(service.token()) as c:
+        expected = c.post(
+            "/api/v1/simulations",
+            json={
+                "vehicle_model": "opel-agila-rear",
+                "model": "nonlinear",
+                "damper_scale": 0.27,
+                "without": ["sliding_friction"],
+                "noise": True,
+                "seed": 7,
+                "wheel": "RL",
+            },
+        ).json()["result"]
+    assert card.get_by_test_id("phi-min").inner_text() == _deg(expected["phi_min_deg"])
+    assert card.get_by_test_id("grade").inner_text().strip() == expected["grade_words"]
+    assert "Simulated" in card.inner_text()
+    assert "on, seed 7" in result.inner_text()
+    assert result.locator(".chart canvas").count() >= 1
+    screenshot(page, "09-simulate")
+
+    result.get_by_label("VIN").fill("W0L0SMX0800000001")
+    result.get_by_role("button", name="Store as a test").click()
+    link = result.get_by_role("link", name=re.compile(r"Open test session \d+"))
+    link.wait_for()
+    link.click()
+    page.wait_for_url(re.compile(r"/sessions/\d+$"))
+    stored = page.get_by_test_id("wheel-RL")
+    assert stored.get_by_test_id("phi-min").inner_text() == _deg(expected["phi_min_deg"])
+    assert page.locator(".page-header").get_by_text("Simulated").count() == 1
+
+
+def test_calibration_inversion(open_page: Any, service: Service) -> None:
+    page = open_page()
+    sign_in(page)
+    page.goto("/calibration?vehicle=opel-agila-rear&phi=45")
+    inversion = page.get_by_test_id("inversion")
+    inversion.locator("[data-model=nonlinear]").wait_for(timeout=60_000)
+    assert inversion.locator("[data-model=nonlinear]").inner_text() == (
+        "Non-linear model: \u03b81 = 0.140"
+    )
+    assert re.fullmatch(
+        r"Linear model: \u03b81 = 0\.1\d\d", inversion.locator("[data-model=linear]").inner_text()
+    )
+    screenshot(page, "10-calibration")
+    page.get_by_label("Measured \u03a6min (\u00b0)").fill("95")
+    assert "outside the curve" in inversion.locator("[data-model=nonlinear]").inner_text()
+    assert "outside the curve" in inversion.locator("[data-model=linear]").inner_text()
+    assert "phi=95" in page.url
+
+
+def test_expired_token_keeps_the_page_and_its_input(open_page: Any, service: Service) -> None:
+    page = open_page()
+    sign_in(page)
+    page.goto("/simulate")
+    page.get_by_label("Noise seed").fill("4242")
+    page.get_by_label("Wheel", exact=True).select_option("RR")
+    key = (service.data_dir / "secret_key").read_text().strip()
+    now = datetime.now(UTC)
+    expired = jwt.encode(
+        {
+            "sub": str(service.user_id),
+            "wid": service.workshop_id,
+            "iat": now - timedelta(hours=9),
+            "exp": now - timedelta(hours=1),
+        },
+        key,
+        algorithm="HS256",
+    )
+    page.evaluate(
+        """(token) => {
+            const s = JSON.parse(localStorage.getItem("shocklab.session"));
+            localStorage.setItem("shocklab.session", JSON.stringify({ ...s, token }));
+        }""",
+        expired,
+    )
+    url = page.url
+    page.get_by_role("button", name="Run simulation").click()
+    dialog = page.get_by_test_id("reauth-dialog")
+    dialog.get_by_text("Your session has expired").wait_for()
+    assert page.url == url
+    assert page.get_by_label("Noise seed").input_value() == "4242"
+    assert dialog.get_by_label("Email").input_value() == EMAIL
+    screenshot(page, "11-session-expired", full_page=False)
+    dialog.get_by_label("Password").fill(PASSWORD)
+    dialog.get_by_role("button", name="Sign in and go on").click()
+    card = page.locator(".sim-result").get_by_test_id("wheel-RR")
+    card.get_by_test_id("phi-min").wait_for(timeout=60_000)
+    assert "on, seed 4242" in page.locator(".sim-result").inner_text()
+    assert page.get_by_test_id("reauth-dialog").count() == 0
+    assert page.url == url
+
+
+def test_replay_opens_the_viser_scene(open_page: Any, service: Service) -> None:
+    page = open_page()
+    # The viser client calls eval(), which the replay page's CSP blocks; the scene loads anyway.
+    page.allow_problem("script-src 'self' 'unsafe-inline' 'wasm-unsafe-eval'")
+    sign_in(page)
+    page.goto(f"/sessions/{service.seed['session_id']}")
+    card = page.get_by_test_id("wheel-RL")
+    card.get_by_test_id("phi-min").wait_for()
+    card.get_by_role("button", name="3D view").click()
+    frame_el = page.get_by_test_id("replay-frame")
+    frame_el.wait_for()
+    src = frame_el.get_attribute("src") or ""
+    assert src.startswith("/replay/")
+    frame = frame_el.element_handle().content_frame()
+    assert frame is not None
+    # The viser client builds its three.js canvas from the scene embedded in the page.
+    largest = 0.0
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        largest = frame.evaluate(
+            """() => Math.max(0, ...[...document.querySelectorAll("canvas")].map((c) => {
+                const r = c.getBoundingClientRect();
+                return r.width * r.height;
+            }))"""
+        )
+        if largest > 600 * 400:
+            break
+        time.sleep(0.25)
+    assert largest > 600 * 400, "no viser canvas in the replay frame"
+    time.sleep(4)  # the scene fades in: a few seconds of the replay for the screenshot
+    screenshot(page, "12-replay", full_page=False)
