@@ -56,8 +56,10 @@ def _stand_principal(session: Session, key: str) -> Principal:
     stand_key = stand_key_for_request(session, key) if looks_like_stand_key(key) else None
     if stand_key is None:
         raise _unauthorized("invalid_api_key", "the X-API-Key is unknown or revoked")
-    StandKeyRepository(session, stand_key.workshop_id).touch(stand_key)
-    session.commit()
+    if StandKeyRepository(session, stand_key.workshop_id).touch(stand_key):
+        session.commit()
+    else:
+        session.rollback()  # ends the read: no lock is held while the request works
     return Principal(stand_key.workshop_id, None, stand_key.stand_id, "stand")
 
 

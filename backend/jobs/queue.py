@@ -8,6 +8,7 @@ a job it cannot see yet.
 from __future__ import annotations
 
 import logging
+import os
 import threading
 from functools import cached_property
 from typing import Any
@@ -52,6 +53,26 @@ def _libpq_dsn(url: str) -> str:
     return make_url(url).set(drivername="postgresql").render_as_string(hide_password=False)
 
 
+# Niceness of job threads: inside `shocklab serve` a friction fit (a third of a second of
+# CPU) must not slow the upload answers that run beside it.
+JOB_THREAD_NICENESS = 10
+
+
+def _yield_to_requests() -> None:
+    """Lower this worker thread's scheduling priority (Linux: per thread), once."""
+    if getattr(_thread_state, "niced", False):
+        return
+    _thread_state.niced = True
+    if hasattr(os, "setpriority"):
+        try:
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), JOB_THREAD_NICENESS)
+        except OSError:
+            log.info("could not lower the job thread's priority")
+
+
+_thread_state = threading.local()
+
+
 class JobQueue:
     """The queue of one database; attaches itself to the database's sessions."""
 
@@ -84,6 +105,7 @@ class JobQueue:
         return self._task.huey
 
     def _execute(self, workshop_id: int, job_id: int) -> None:
+        _yield_to_requests()
         run_job(self.database, workshop_id, job_id)
 
     def send_after_commit(self, session: Session, job: Job) -> None:

@@ -121,6 +121,7 @@ def seed_demo(session: Session, data_dir: Path, progress: Callable[[str], None])
                 technician_id=user.id,
                 stand_id=stand.id,
             )
+            session.commit()  # ingest works in transactions of its own
             progress(f"demo: {car.make} {car.model}, visit {i + 1} of {n} (setting {setting})")
             for wheel, seed in (("RL", 2 * i + 1), ("RR", 2 * i + 2)):
                 req = SimulationRequest(

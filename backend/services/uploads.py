@@ -11,7 +11,7 @@ from sqlalchemy.orm import Session
 
 from backend import __version__
 from backend.diagnostics.analysis import analyze_prepared, pending_friction, prepare
-from backend.diagnostics.recording_io import RecordingError, read_recording
+from backend.diagnostics.recording_io import RecordingError, RecordingIssue, read_recording
 from backend.diagnostics.result import Notice
 from backend.diagnostics.signals import AnalysisError
 from backend.jobs import enqueue
@@ -24,12 +24,12 @@ from backend.storage.repositories import (
     StandRepository,
     TestSessionRepository,
     VehicleRepository,
+    compress_recording,
 )
 from backend.storage.types import utcnow
+from models.recording import Recording
 
 SESSION_JOIN_WINDOW = timedelta(minutes=30)
-# Fast enough for the answer's budget; the recording is stored losslessly either way.
-_GZIP_LEVEL = 3
 
 
 class UploadError(Exception):
@@ -110,6 +110,14 @@ def _replay(session: Session, caller: Caller, up: Upload) -> Outcome | None:
     return Outcome(answer(session, caller.workshop_id, m), created=False)
 
 
+def _stand_for_reading(session: Session, caller: Caller, stand_name: str | None) -> Stand | None:
+    """The stand whose self-test fills missing metadata, if it is registered already."""
+    stands = StandRepository(session, caller.workshop_id)
+    if caller.stand_id is not None:
+        return stands.get(caller.stand_id)
+    return stands.by_name(stand_name) if stand_name else None
+
+
 def _stand(session: Session, caller: Caller, stand_name: str | None) -> Stand | None:
     stands = StandRepository(session, caller.workshop_id)
     if caller.stand_id is not None:
@@ -164,7 +172,9 @@ def _record_pressure(ts: TestSession, wheel: str, pressure: float | None) -> Non
 def ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
     """Store and analyse one upload, or return the first answer of a repeated one.
 
-    Raises UploadError (nothing stored) for a bad recording or an inconsistent request.
+    The session must have nothing pending: ingest ends its transactions itself, so that no
+    lock is held while it analyses. Raises UploadError (nothing stored) for a bad
+    recording or an inconsistent request.
     """
     try:
         return _ingest(session, caller, up)
@@ -179,10 +189,8 @@ def ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
         return replayed
 
 
-def _ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
-    replayed = _replay(session, caller, up)
-    if replayed is not None:
-        return replayed
+def _parse(up: Upload) -> tuple[Recording, list[RecordingIssue], str]:
+    """Read and validate the file and check it against the form; the wheel it is of."""
     try:
         rec, issues = read_recording(up.data, up.filename)
     except RecordingError as exc:
@@ -201,26 +209,63 @@ def _ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
             "vin_mismatch",
             f"the form says VIN {up.vin} but the recording's metadata says {rec.meta.vehicle_vin}",
         )
-    vehicle = _vehicle(session, caller, up.vin)
-    sha = hashlib.sha256(up.data).hexdigest()
+    assert wheel is not None  # the reader requires it
+    return rec, issues, wheel
+
+
+def _earlier(
+    session: Session, caller: Caller, vehicle: Vehicle | None, wheel: str, sha: str
+) -> Outcome | None:
+    """The first answer for byte-identical content of the same vehicle and wheel, if any."""
+    if vehicle is None:
+        return None
     measurements = MeasurementRepository(session, caller.workshop_id, stand_id=caller.stand_id)
     earlier = measurements.same_recording(vehicle.id, Wheel(wheel), sha)
+    return None if earlier is None else Outcome(answer(session, caller.workshop_id, earlier), False)
+
+
+def _ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
+    # Three steps, so that no database lock is held while the CPU works: a short read
+    # (replays, the vehicle's model, the stand's self-test), the analysis and compression
+    # outside any transaction, then one short write that checks the read again.
+    rec, issues, wheel = _parse(up)
+    sha = hashlib.sha256(up.data).hexdigest()
+    replayed = _replay(session, caller, up)
+    if replayed is not None:
+        return replayed
+    known = VehicleRepository(session, caller.workshop_id).by_vin(up.vin)
+    earlier = _earlier(session, caller, known, wheel, sha)
     if earlier is not None:
-        return Outcome(answer(session, caller.workshop_id, earlier), created=False)
-    stand = _stand(session, caller, rec.meta.stand_id)
+        return earlier
+    model_name = None if known is None else known.vehicle_model_name
+    stand = _stand_for_reading(session, caller, rec.meta.stand_id)
     plate_mass, delay = stand_defaults(stand)
+    session.rollback()  # ends the read transaction (on SQLite: releases the write lock)
     notices = [Notice(code=i.code, message=i.message) for i in issues]
     try:
         prep = prepare(rec, plate_mass, delay, notices)
-        result = analyze_prepared(prep, vehicle_model_of(vehicle.vehicle_model_name))
+        result = analyze_prepared(prep, vehicle_model_of(model_name))
     except AnalysisError as exc:
         raise UploadError(422, "invalid_recording", exc.message, detail=exc.to_dict()) from None
+    compressed = compress_recording(up.data)
+    replayed = _replay(session, caller, up)
+    if replayed is not None:
+        return replayed
+    vehicle = _vehicle(session, caller, up.vin)
+    if vehicle.vehicle_model_name != model_name:
+        # The vehicle's model changed meanwhile: analyse with the new one (rare).
+        result = analyze_prepared(prep, vehicle_model_of(vehicle.vehicle_model_name))
+    earlier = _earlier(session, caller, vehicle, wheel, sha)
+    if earlier is not None:
+        return earlier
+    stand = _stand(session, caller, rec.meta.stand_id)
     ts = _test_session(session, caller, up, vehicle, stand)
     _record_pressure(ts, wheel, up.tyre_pressure_bar or rec.meta.tyre_pressure_bar)
     m = MeasurementRepository(session, caller.workshop_id).add(
         ts.id,
         Wheel(wheel),
         up.data,
+        compressed=compressed,
         filename=up.filename,
         content_type=up.content_type,
         sample_rate_hz=rec.sample_rate_hz,
@@ -230,7 +275,6 @@ def _ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
         request_hash=up.request_hash(),
         uploaded_by_stand_id=caller.stand_id,
         uploaded_by_user_id=caller.user_id,
-        compresslevel=_GZIP_LEVEL,
     )
     job = enqueue(
         session,

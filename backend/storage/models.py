@@ -183,7 +183,11 @@ class Measurement(TenantOwned, Base):
     """One wheel's raw stand recording, kept losslessly as gzip bytes."""
 
     __tablename__ = "measurements"
-    __table_args__ = (UniqueConstraint("workshop_id", "idempotency_key"),)
+    __table_args__ = (
+        UniqueConstraint("workshop_id", "idempotency_key"),
+        # A repeated upload is found by its content's digest, before any blob is read.
+        Index("ix_measurements_workshop_sha256", "workshop_id", "sha256"),
+    )
 
     test_session_id: Mapped[int] = mapped_column(
         ForeignKey("test_sessions.id", ondelete="CASCADE"), index=True

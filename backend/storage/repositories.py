@@ -10,7 +10,7 @@ import gzip
 import hashlib
 import re
 from collections.abc import Sequence
-from datetime import datetime
+from datetime import datetime, timedelta
 from typing import Any, ClassVar, Generic, TypeVar
 
 from sqlalchemy import Select, false, func, or_, select, update
@@ -27,6 +27,7 @@ from backend.storage.errors import ConflictError, NotFoundError
 from backend.storage.models import (
     STAND_NAME_PATTERN,
     Analysis,
+    DiscrepancyRun,
     Job,
     JobStatus,
     Measurement,
@@ -43,6 +44,15 @@ from backend.storage.models import (
 from backend.storage.types import utcnow
 
 M = TypeVar("M", bound=TenantOwned)
+KEY_TOUCH_INTERVAL = timedelta(minutes=1)
+
+
+def compress_recording(recording: bytes, level: int = 1) -> bytes:
+    """A recording gzipped for storage: lossless, and the same bytes for the same recording.
+
+    Level 1: 3x faster than level 3 on a 20 s recording, for 2 % more bytes.
+    """
+    return gzip.compress(recording, compresslevel=level, mtime=0)
 
 
 def _flush(session: Session, code: str, message: str) -> None:
@@ -244,10 +254,17 @@ class StandKeyRepository(Scoped[StandKey]):
             raise ConflictError("ambiguous_prefix", f"{len(keys)} stand keys start with {prefix!r}")
         return keys[0]
 
-    def touch(self, key: StandKey) -> None:
-        """Record that the key was just used."""
-        key.last_used_at = utcnow()
+    def touch(self, key: StandKey) -> bool:
+        """Record that the key was just used (at most once a minute); True if it wrote."""
+        now = utcnow()
+        last = key.last_used_at
+        if last is not None and last.tzinfo is None:
+            last = last.replace(tzinfo=now.tzinfo)
+        if last is not None and now - last < KEY_TOUCH_INTERVAL:
+            return False  # every upload would otherwise be one more write transaction
+        key.last_used_at = now
         self.session.flush()
+        return True
 
 
 class VehicleRepository(Scoped[Vehicle]):
@@ -336,17 +353,21 @@ class MeasurementRepository(Scoped[Measurement]):
         test_session_id: int,
         wheel: Wheel,
         recording: bytes,
-        compresslevel: int = 6,
+        compressed: bytes | None = None,
         **fields: Any,
     ) -> Measurement:
-        """Store one wheel's recording exactly as uploaded, compressed."""
+        """Store one wheel's recording exactly as uploaded, compressed.
+
+        `compressed` is the recording already gzipped (callers do it outside the write
+        transaction); it must decompress to `recording`.
+        """
         TestSessionRepository(self.session, self.workshop_id).get(test_session_id)
         measurement = Measurement(
             workshop_id=self.workshop_id,
             test_session_id=test_session_id,
             wheel=wheel,
             # mtime=0: the same recording always compresses to the same bytes.
-            recording_gz=gzip.compress(recording, compresslevel=compresslevel, mtime=0),
+            recording_gz=compressed if compressed is not None else compress_recording(recording),
             sha256=hashlib.sha256(recording).hexdigest(),
             **fields,
         )
@@ -509,3 +530,23 @@ class JobRepository(Scoped[Job]):
         job.finished_at = None
         self.session.flush()
         return job
+
+
+class DiscrepancyRunRepository(Scoped[DiscrepancyRun]):
+    """Model-discrepancy runs of a workshop's vehicles (invisible to stand keys)."""
+
+    model = DiscrepancyRun
+    resource = "discrepancy run"
+
+    def add(self, vehicle_id: int, request: dict[str, Any]) -> DiscrepancyRun:
+        """A new run of a vehicle of this workshop, without a result yet."""
+        VehicleRepository(self.session, self.workshop_id).get(vehicle_id)
+        run = DiscrepancyRun(workshop_id=self.workshop_id, vehicle_id=vehicle_id, request=request)
+        self.session.add(run)
+        self.session.flush()
+        return run
+
+    def for_vehicle(self, vehicle_id: int) -> Sequence[DiscrepancyRun]:
+        """The runs of a vehicle, oldest first."""
+        stmt = self._select().where(DiscrepancyRun.vehicle_id == vehicle_id)
+        return self.session.scalars(stmt.order_by(DiscrepancyRun.id)).all()
