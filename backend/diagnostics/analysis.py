@@ -252,7 +252,13 @@ def complete_analysis(
 ) -> AnalysisResult:
     """The slow part: model identification (no vehicle model) and the friction separation."""
     if isinstance(vehicle, MacPhersonVehicle):
-        return fast  # no quarter car to separate friction on (the fast part says so)
+        # No quarter car to separate friction on (the fast part's notice says so).
+        unavailable = FrictionResult(
+            status="unavailable",
+            message=f"{vehicle.name} is a MacPherson corner model: friction separation needs a "
+            "quarter-car model",
+        )
+        return fast.model_copy(update={"friction": unavailable if friction else None})
     from backend.diagnostics.friction import separate_friction
     from backend.diagnostics.identification import identify_model
 

@@ -4,7 +4,7 @@
 
 import uPlot from "uplot";
 import "uplot/dist/uPlot.min.css";
-import type { AnalysisResult, CalibrationCurve, HistoryPoint, WheelId } from "./api/types";
+import type { AnalysisResult, CalibrationCurve, HistoryPoint, LateralResult, WheelId } from "./api/types";
 import { h } from "./dom";
 import { GRADE_BANDS, GRADE_LOOK, bandLabel } from "./grades";
 import { WHEELS } from "./format";
@@ -345,4 +345,48 @@ export function figure(caption: string, summary: string): { fig: HTMLElement; bo
   const box = h("div", { class: "chart", role: "img", "aria-label": summary });
   const fig = h("figure", { class: "chart-figure" }, box, h("figcaption", null, caption));
   return { fig, box };
+}
+
+const CONDITION_COLORS: Record<string, string> = {
+  good: "#1e8449",
+  ball_joint_backlash: "#b35900",
+  bush_damage: "#8e44ad",
+  strut_mount_backlash: "#c0392b",
+};
+
+/** W_y(f) of one wheel (measured, thick) with each condition's simulated reference (dashed). */
+export function lateralChart(el: HTMLElement, lat: LateralResult): ChartHandle {
+  const fmt = (_u: uPlot, v: number | null) => (v == null ? "\u2013" : v.toFixed(3));
+  const [f, w] = sortedPairs(lat.w_y_curve.f_hz, lat.w_y_curve.w_y);
+  const tables: uPlot.AlignedData[] = [[f, w] as uPlot.AlignedData];
+  const series: uPlot.Series[] = [
+    { label: "f", value: (_u, v) => (v == null ? "\u2013" : `${v.toFixed(2)} Hz`) },
+    { label: "measured", stroke: "#1f3f99", width: 2.5, spanGaps: true, value: fmt, points: { show: false } },
+  ];
+  for (const ref of lat.references ?? []) {
+    const [rf, rw] = sortedPairs(ref.f_hz, ref.w_y);
+    tables.push([rf, rw] as uPlot.AlignedData);
+    series.push({
+      label: `${ref.condition.replace(/_/g, " ")} (p ${ref.probability.toFixed(2)})`,
+      stroke: CONDITION_COLORS[ref.condition] ?? "#555555",
+      width: 1.5,
+      dash: [6, 4],
+      spanGaps: true,
+      value: fmt,
+      points: { show: false },
+    });
+  }
+  return mount(
+    el,
+    {
+      scales: { x: { time: false } },
+      series,
+      axes: [
+        { ...axisStyle, label: "Frequency f (Hz)" },
+        { ...axisStyle, label: "W_y = mean |F_y| / F_z0", size: 70 },
+      ],
+      cursor: { drag: { x: true, y: false } },
+    },
+    uPlot.join(tables),
+  );
 }

@@ -400,3 +400,37 @@ def test_replay_opens_the_viser_scene(open_page: Any, service: Service) -> None:
     assert largest > 600 * 400, "no viser canvas in the replay frame"
     time.sleep(4)  # the scene fades in: a few seconds of the replay for the screenshot
     screenshot(page, "12-replay", full_page=False)
+
+
+def test_platform_test_shows_joint_play_with_the_w_y_chart(
+    open_page: Any, service: Service, tmp_path: Any
+) -> None:
+    from models.macpherson import MacPhersonCorner
+    from models.platform import simulate_platform_test
+    from models.recording import to_csv
+    from models.simulate import SensorOptions
+    from models.vehicle import load_macpherson
+
+    corner = MacPhersonCorner.from_vehicle(load_macpherson("citroen-ax-front"), "bush_damage")
+    rec, _ = simulate_platform_test(corner, SensorOptions(seed=5, wheel="FL"))
+    vin = "VF7ZAKFZ0J0000077"
+    with service.client(service.token()) as c:
+        v = c.post("/api/v1/vehicles", json={"vin": vin, "vehicle_model_name": "citroen-ax-front"})
+        assert v.status_code == 201, v.text
+        up = c.post(
+            "/api/v1/measurements",
+            files={"file": ("fl.csv", to_csv(rec).encode(), "text/csv")},
+            data={"vin": vin},
+        )
+        assert up.status_code == 201, up.text
+    sid = up.json()["test_session_id"]
+    page = open_page()
+    sign_in(page)
+    page.goto(f"/sessions/{sid}")
+    section = page.get_by_test_id("lateral-FL")
+    section.wait_for()
+    text = section.inner_text()
+    assert "Joint play (FL)" in text
+    assert "bush damage" in text and "Joint play suspected" in text
+    assert section.locator(".chart canvas").count() >= 1
+    screenshot(page, "13-joint-play")

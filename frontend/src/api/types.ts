@@ -142,6 +142,30 @@ export interface AnalysisResult {
   curve: Curves;
   static_load_n: number;
   code_version: string;
+  lateral?: LateralResult | null;
+}
+
+/** One suspension condition's simulated W_y reference against the measured curve. */
+export interface LateralReference {
+  condition: string;
+  probability: number;
+  damper_scale: number;
+  f_hz: number[];
+  w_y: number[];
+}
+
+/** Lateral stiffness index W_y(f) and the joint-play verdict (multi-purpose platform). */
+export interface LateralResult {
+  mode: "vertical" | "lateral" | "mixed";
+  w_y_curve: { f_hz: number[]; w_y: number[] };
+  w_y_mean: number;
+  w_y_max: number;
+  f_at_w_y_max_hz: number;
+  model: string | null;
+  condition: string | null;
+  confidence: number | null;
+  warning: string | null;
+  references: LateralReference[] | null;
 }
 
 export interface Measurement {

@@ -2,7 +2,7 @@
 
 import type { PageContext } from "../app";
 import type { AxleName, AxleRelative, Measurement, TestSession, WheelId } from "../api/types";
-import { figure, phiChart, type ChartHandle, type WheelCurve } from "../charts";
+import { figure, lateralChart, phiChart, type ChartHandle, type WheelCurve } from "../charts";
 import { errorBox, facts, loading, pageHeader, passBadge, simulatedBadge } from "../components";
 import { h, replace } from "../dom";
 import { downloadButton } from "../download";
@@ -148,14 +148,39 @@ export async function renderSession(ctx: PageContext): Promise<void> {
       `\u03a6(f) of the ${axle} axle: corrected (solid) and uncorrected (dashed); the ring marks \u03a6min. Bands: grades at 30/60/90\u00b0.`,
       `Phase angle against frequency for ${curves.map((c) => `${c.wheel}: minimum ${num(c.result.phi_min_deg, 1)} degrees`).join(", ")}`,
     );
+    // Platform tests: the joint-play verdict in words and W_y(f) with the condition references.
+    const lateral = curves
+      .filter((c) => c.result.lateral)
+      .map((c) => {
+        const lat = c.result.lateral!;
+        const verdict =
+          lat.condition === null
+            ? "No vehicle model to compare with: the curve and its level only."
+            : `Most likely: ${lat.condition.replace(/_/g, " ")} (confidence ${num(lat.confidence ?? 0, 2)}). ` +
+              (lat.warning ? "Joint play suspected." : "No joint play detected.");
+        const chart = figure(
+          `W_y(f) of ${c.wheel}: measured (solid) and the simulated reference of each condition (dashed).`,
+          `Lateral stiffness index of ${c.wheel}, level ${num(lat.w_y_mean, 3)}; ${verdict}`,
+        );
+        return { lat, chart, node: h(
+          "section",
+          { class: "card lateral", "data-testid": `lateral-${c.wheel}` },
+          h("h3", null, `Joint play (${c.wheel})`),
+          h("p", { class: lat.warning ? "warning" : "muted" }, verdict),
+          h("p", null, `W_y level ${num(lat.w_y_mean, 3)}, max ${num(lat.w_y_max, 3)} at ${num(lat.f_at_w_y_max_hz, 1)} Hz`),
+          chart.fig,
+        ) };
+      });
     replace(
       section,
       h("h2", { id: `axle-${axle}` }, axleName(axle)),
       h("div", { class: "wheel-grid" }, cards),
       curves.length ? fig : null,
       relativeTable(rel),
+      ...lateral.map((l) => l.node),
     );
     if (curves.length) charts.push(phiChart(box, curves));
+    for (const l of lateral) charts.push(lateralChart(l.chart.box, l.lat));
   }
 
   function renderAxleAgain(section: HTMLElement, axle: AxleName): void {
