@@ -15,7 +15,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 
-@nb.njit(cache=True)
+# nogil: model fits extract several simulated recordings' curves in threads at once.
+@nb.njit(cache=True, nogil=True)
 def _crossings(t: NDArray, x: NDArray, level: float, hyst: float) -> NDArray:
     """Times of upward crossings of `level`, armed only after x fell below level - hyst."""
     n = x.shape[0]
@@ -33,7 +34,7 @@ def _crossings(t: NDArray, x: NDArray, level: float, hyst: float) -> NDArray:
     return out[:k]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _fit_cycles(
     t: NDArray, y: NDArray, edges: NDArray, n_harm: int
 ) -> tuple[NDArray, NDArray, NDArray]:

@@ -83,7 +83,8 @@ def _accel(
     return f_susp / p[P_M1] - p[P_G], (n - f_susp) / p[P_M2] - p[P_G]
 
 
-@nb.njit(cache=True)
+# nogil: fits evaluate several recordings' cars in threads at once.
+@nb.njit(cache=True, nogil=True)
 def integrate(
     p: NDArray, zeta_half: NDArray, zeta_dot_half: NDArray, h: float, y0: NDArray, every: int
 ) -> tuple[NDArray, NDArray]:

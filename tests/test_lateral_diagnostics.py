@@ -169,7 +169,8 @@ def test_corner_model_leaves_the_quarter_car_parts_null() -> None:
     assert fast.theta1_estimate.linear is None and fast.theta1_estimate.nonlinear is None
     assert "vertical_model_unavailable" in [w.code for w in fast.warnings]
     full = complete_analysis(prep, fast, vehicle)
-    assert full.friction is None and full.lateral == fast.lateral
+    assert full.friction is not None and full.friction.status == "unavailable"
+    assert full.lateral == fast.lateral
 
 
 def test_quarter_car_recordings_have_no_lateral_part() -> None:
@@ -228,7 +229,8 @@ def test_cli_simulates_and_analyses_a_corner(tmp_path: Path) -> None:
     assert 0.0 <= lat["confidence"] <= 1.0
     assert lat["warning"].startswith("joint play suspected")
     assert {r["condition"] for r in lat["references"]} == set(CONDITION_NAMES)
-    assert doc["friction"] is None and doc["theta1_estimate"] == {"linear": None, "nonlinear": None}
+    assert doc["friction"]["status"] == "unavailable"
+    assert doc["theta1_estimate"] == {"linear": None, "nonlinear": None}
 
 
 @pytest.mark.parametrize(

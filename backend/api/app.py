@@ -15,6 +15,7 @@ from backend.api.errors import install_error_handlers
 from backend.api.limits import BodySizeLimit
 from backend.api.routers import (
     auth,
+    discrepancy_runs,
     health,
     jobs,
     measurements,
@@ -49,6 +50,7 @@ ROUTERS = (
     test_sessions,
     simulations,
     replay,
+    discrepancy_runs,
 )
 
 

@@ -7,6 +7,7 @@ import typer
 from backend.cli import (
     analysis_commands,
     client_commands,
+    discrepancy_commands,
     engine_commands,
     selftest_commands,
     service_commands,
@@ -25,3 +26,4 @@ analysis_commands.register(app)
 selftest_commands.register(app)
 service_commands.register(app)
 client_commands.register(app)
+discrepancy_commands.register(app)

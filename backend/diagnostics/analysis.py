@@ -10,7 +10,7 @@ import numpy as np
 from backend import __version__
 from backend.diagnostics import grading
 from backend.diagnostics.calibration_cache import curves_for, matched_test
-from backend.diagnostics.curves import SweepCurves, sweep_curves
+from backend.diagnostics.curves import SweepCurves, eusama_adhesion, sweep_curves
 from backend.diagnostics.result import (
     AnalysisResult,
     Curves,
@@ -168,9 +168,7 @@ def analyze_prepared(
         passed=egea_phi is not None and grading.EGEA.passes(egea_phi),
     )
     band = c.in_band(band_hz)
-    fop = np.where(band, c.f_op_min_n, np.nan)
-    k_adh = int(np.nanargmin(fop))
-    adhesion = max(0.0, float(fop[k_adh] / sig.static_load_n * 100.0))
+    adhesion, k_adh = eusama_adhesion(c, band_hz)
     rfa = float(np.max(c.f_dz_amplitude_n[band]) / sig.static_load_n * 100.0)
     ep_mm = c.hold_zeta_amplitude_m * 1000.0
     rigidity = 0.571 * c.hold_f_dz_amplitude_n / ep_mm + 46.0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,6 +32,9 @@ class SweepCurves:
     zeta_amplitude_m: NDArray[np.float64]
     harmonic2_rel: NDArray[np.float64]  # |2nd| / |1st| of F_dz
     harmonic3_rel: NDArray[np.float64]
+    # (cycle, harmonic 2..N): c_n of F_dz relative to its fundamental, phase taken from the
+    # fundamental's (so the value describes the waveform, not where the cycle starts).
+    harmonics_dz: NDArray[np.complex128]
     f_op_min_n: NDArray[np.float64]  # per-cycle minimum of the low-passed contact force
     contact_loss_fraction: NDArray[np.float64]
     hold_f_dz_amplitude_n: float  # H25: F_dz fundamental amplitude in the 25 Hz hold
@@ -80,6 +84,9 @@ def sweep_curves(sig: StandSignals) -> SweepCurves:
     phi_m = uncorrected_phase_angle_deg(phi, ratio_dz, ratio_md)
     f_dz_h = down.coef[1]
     a1 = np.abs(f_dz_h[:, 0])
+    turn = np.conj(f_dz_h[:, :1]) / a1[:, None]
+    n = np.arange(2, N_HARMONICS + 1)
+    harmonics = f_dz_h[:, 1:] * turn**n / a1[:, None]
     f_op = _lowpass(sig.f_dz_n, sig.sample_rate_hz) + sig.static_load_n
     f_op_min = _per_cycle_min(f_op, sig.t_s, down.t_start_s, down.t_end_s)
     lost = (f_op < CONTACT_LOST_FRACTION_OF_LOAD * sig.static_load_n).astype(float)
@@ -96,6 +103,7 @@ def sweep_curves(sig: StandSignals) -> SweepCurves:
         zeta_amplitude_m=np.abs(z1),
         harmonic2_rel=np.abs(f_dz_h[:, 1]) / a1,
         harmonic3_rel=np.abs(f_dz_h[:, 2]) / a1,
+        harmonics_dz=harmonics,
         f_op_min_n=f_op_min,
         contact_loss_fraction=loss,
         hold_f_dz_amplitude_n=h_amp,
@@ -105,9 +113,14 @@ def sweep_curves(sig: StandSignals) -> SweepCurves:
     )
 
 
+@cache
+def _lowpass_sos(fs: float) -> NDArray:
+    # Designed once per sample rate: the design costs as much as the filtering.
+    return butter(4, ADHESION_LOWPASS_HZ, fs=fs, output="sos")
+
+
 def _lowpass(x: NDArray, fs: float) -> NDArray:
-    sos = butter(4, ADHESION_LOWPASS_HZ, fs=fs, output="sos")
-    return sosfiltfilt(sos, x)
+    return sosfiltfilt(_lowpass_sos(fs), x)
 
 
 def _hold(full: CycleFit, down: CycleFit) -> tuple[float, float, float]:
@@ -124,3 +137,17 @@ def _hold(full: CycleFit, down: CycleFit) -> tuple[float, float, float]:
         float(np.median(np.abs(full.coef[0, idx, 0]))),
         float(np.median(full.f_hz[idx])),
     )
+
+
+def eusama_adhesion(curves: SweepCurves, band_hz: tuple[float, float]) -> tuple[float, int]:
+    """EUSAMA adhesion (domain.md section 8) and the cycle where it occurs.
+
+    Returns
+    -------
+    tuple of (float, int)
+        The smallest per-cycle minimum of F_op in `band_hz` over N_st, %, never below 0;
+        and the index of that cycle in the curves.
+    """
+    fop = np.where(curves.in_band(band_hz), curves.f_op_min_n, np.nan)
+    k = int(np.nanargmin(fop))
+    return max(0.0, float(fop[k] / curves.static_load_n * 100.0)), k

@@ -40,8 +40,12 @@ Method
 from __future__ import annotations
 
 import math
+import os
+import threading
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -125,6 +129,18 @@ def integrated_autocorrelation(r: NDArray[np.float64], max_lag: int = 50) -> flo
     return max(tau, 1.0)
 
 
+class Target(Protocol):
+    """Measured curves a model is fitted to: what the replay fit needs of them."""
+
+    def residuals(self, c: SweepCurves | None) -> NDArray[np.float64]:
+        """Normalised residuals (model - measurement) / scatter of simulated curves `c`."""
+        ...
+
+    def autocorrelation_time(self, r: NDArray[np.float64]) -> float:
+        """Integrated autocorrelation time of a residual vector from `residuals`."""
+        ...
+
+
 @dataclass(frozen=True)
 class MeasuredCurves:
     """The measured per-cycle curves the model is fitted to, with their scatter."""
@@ -136,6 +152,35 @@ class MeasuredCurves:
     sigma_log_mag: NDArray[np.float64]
     mask: NDArray[np.bool_]  # which cycles of the full run-down are in the fit band
     n_cycles: int  # run-down cycles of the measurement
+
+    def on_target(self, c: SweepCurves) -> tuple[NDArray, NDArray]:
+        """Model Phi and ln|F_dz/zeta| at the measured cycles of the fit band."""
+        phi, lm = c.phi_deg, np.log(np.abs(c.ratio_dz))
+        if c.f_hz.size == self.n_cycles and np.allclose(
+            c.f_hz[self.mask], self.f_hz, rtol=2e-3, atol=0.0
+        ):
+            return phi[self.mask], lm[self.mask]
+        # Different cycle counts: interpolate the model on f (run-down: f falls with time).
+        order = np.argsort(c.f_hz)
+        return (
+            np.interp(self.f_hz, c.f_hz[order], phi[order]),
+            np.interp(self.f_hz, c.f_hz[order], lm[order]),
+        )
+
+    def residuals(self, c: SweepCurves | None) -> NDArray[np.float64]:
+        """Normalised residuals (model - measurement) / scatter, Phi then ln|F_dz/zeta|."""
+        if c is None:
+            return np.full(2 * self.f_hz.size, 1e3)
+        phi, lm = self.on_target(c)
+        r = np.concatenate(
+            [(phi - self.phi_deg) / self.sigma_phi_deg, (lm - self.log_mag) / self.sigma_log_mag]
+        )
+        return np.where(np.isfinite(r), r, 1e3)
+
+    def autocorrelation_time(self, r: NDArray[np.float64]) -> float:
+        """The larger of the Phi and the ln|F_dz/zeta| residuals' autocorrelation times."""
+        half = r.size // 2
+        return max(integrated_autocorrelation(r[:half]), integrated_autocorrelation(r[half:]))
 
 
 def measured_curves(curves: SweepCurves, band_hz: tuple[float, float]) -> MeasuredCurves:
@@ -160,10 +205,20 @@ class ReplayModel:
     """A model of the measured wheel on the recording's own plate motion.
 
     Built once per analysis: the replayed excitation and the measured targets are
-    prepared here and reused by every model evaluation.
+    prepared here and reused by every model evaluation. Simulated curves are kept per
+    car for the model's lifetime, so a car met again (a start point, a Jacobian column
+    of another recording's parameter) is not simulated twice.
+
+    The cars' `plate_mass_kg` is the plate's true moving mass; the simulated stand
+    corrects its force with the recording's plate mass, as the measuring stand did.
     """
 
-    def __init__(self, prep: PreparedRecording, band_hz: tuple[float, float] = FIT_BAND_HZ):
+    def __init__(
+        self,
+        prep: PreparedRecording,
+        band_hz: tuple[float, float] = FIT_BAND_HZ,
+        target: Target | None = None,
+    ):
         self.prep = prep
         self.band_hz = band_hz
         self.exc = replay_excitation(prep.recording)
@@ -175,159 +230,142 @@ class ReplayModel:
             plate_mass_meta_kg=self.plate_mass_kg,
             accelerometer=prep.signals.acceleration_source == "accelerometer",
         )
-        self.target = measured_curves(prep.curves, band_hz)
+        self.target: Target = measured_curves(prep.curves, band_hz) if target is None else target
         self.n_evaluations = 0
+        self._seen: dict[QuarterCar, tuple[SweepCurves | None, NDArray[np.float64]]] = {}
+        self._count_lock = threading.Lock()  # threads may simulate cars of one model
+
+    def pending(self, cars: Sequence[QuarterCar]) -> list[QuarterCar]:
+        """The cars (once each) whose curves are not known yet."""
+        return list(dict.fromkeys(qc for qc in cars if qc not in self._seen))
+
+    def simulate(self, cars: Sequence[QuarterCar], parallel: bool = True) -> None:
+        """Simulate the cars not seen yet, in parallel unless the caller runs several models.
+
+        With `parallel` False each car runs on the calling thread (the caller spreads
+        several models over threads instead).
+        """
+        todo = self.pending(cars)
+        if not todo:
+            return
+        if parallel and len(todo) > 1:
+            truths: list[Truth] = run_many(todo, self.exc)
+        else:
+            truths = [run(qc, self.exc) for qc in todo]
+        with self._count_lock:
+            self.n_evaluations += len(todo)
+        for qc, tr in zip(todo, truths, strict=True):
+            c: SweepCurves | None = None
+            if np.all(np.isfinite(tr.contact_force_n)):
+                try:
+                    c = prepare(to_recording(qc, tr, self.sensors)).curves
+                except AnalysisError:
+                    c = None
+            self._seen[qc] = (c, self.target.residuals(c))
 
     def curves(self, cars: Sequence[QuarterCar]) -> list[SweepCurves | None]:
         """Simulated per-cycle curves of each car through the measurement's extraction."""
-        cars = [qc.with_(plate_mass_kg=self.plate_mass_kg) for qc in cars]
-        truths: list[Truth] = (
-            [run(cars[0], self.exc)] if len(cars) == 1 else run_many(list(cars), self.exc)
-        )
-        self.n_evaluations += len(cars)
-        out: list[SweepCurves | None] = []
-        for qc, tr in zip(cars, truths, strict=True):
-            if not np.all(np.isfinite(tr.contact_force_n)):
-                out.append(None)
-                continue
-            rec = to_recording(qc, tr, self.sensors)
-            try:
-                out.append(prepare(rec).curves)
-            except AnalysisError:
-                out.append(None)
-        return out
+        self.simulate(cars)
+        return [self._seen[qc][0] for qc in cars]
 
-    def on_target(self, c: SweepCurves) -> tuple[NDArray, NDArray]:
-        """Model Phi and ln|F_dz/zeta| at the measured cycles of the fit band."""
-        t = self.target
-        phi, lm = c.phi_deg, np.log(np.abs(c.ratio_dz))
-        if c.f_hz.size == t.n_cycles and np.allclose(c.f_hz[t.mask], t.f_hz, rtol=2e-3, atol=0.0):
-            return phi[t.mask], lm[t.mask]
-        # Different cycle counts: interpolate the model on f (run-down: f falls with time).
-        order = np.argsort(c.f_hz)
-        return (
-            np.interp(t.f_hz, c.f_hz[order], phi[order]),
-            np.interp(t.f_hz, c.f_hz[order], lm[order]),
-        )
+    def residuals(self, cars: Sequence[QuarterCar]) -> list[NDArray[np.float64]]:
+        """The target's normalised residuals of each car's simulated curves."""
+        self.simulate(cars)
+        return [self._seen[qc][1] for qc in cars]
 
-    def residuals(self, c: SweepCurves | None) -> NDArray[np.float64]:
-        """Normalised residuals (model - measurement) / scatter, Phi then ln|F_dz/zeta|."""
-        t = self.target
-        if c is None:
-            return np.full(2 * t.f_hz.size, 1e3)
-        phi, lm = self.on_target(c)
-        r = np.concatenate(
-            [(phi - t.phi_deg) / t.sigma_phi_deg, (lm - t.log_mag) / t.sigma_log_mag]
-        )
-        return np.where(np.isfinite(r), r, 1e3)
+
+def simulate_models(models: Sequence[ReplayModel], cars: Sequence[Sequence[QuarterCar]]) -> None:
+    """Simulate each model's new cars; several models with work run on parallel threads."""
+    busy = [(m, c) for m, c in zip(models, cars, strict=True) if m.pending(c)]
+    if len(busy) == 1:
+        busy[0][0].simulate(busy[0][1])
+    elif busy:
+        # One thread per core, each taking one (model, car) at a time and simulating and
+        # extracting it serially (the kernel and the curve extraction release the GIL).
+        tasks = [(m, qc) for m, c in busy for qc in m.pending(c)]
+        with ThreadPoolExecutor(max_workers=min(len(tasks), os.cpu_count() or 1)) as pool:
+            list(pool.map(lambda t: t[0].simulate([t[1]], parallel=False), tasks))
 
 
 @dataclass(frozen=True)
 class FitOutcome:
-    """A bounded least-squares fit on the replayed excitation."""
+    """A bounded least-squares fit on the replayed excitation of one or more recordings."""
 
     x: NDArray[np.float64]
     sigma: NDArray[np.float64]
     cost: float
     residual_variance: float  # per degree of freedom
     autocorrelation_time: float
-    curves: SweepCurves | None
+    curves: tuple[SweepCurves | None, ...]  # per model, at the solution
+    residuals: tuple[NDArray[np.float64], ...]  # per model, at the solution
+    jacobian: NDArray[np.float64]  # of the concatenated residuals, at the solution
     nfev: int
     success: bool
     message: str
 
 
-def fit_on_replay(
-    model: ReplayModel,
-    make_car: Callable[[NDArray[np.float64]], QuarterCar],
-    starts: Sequence[NDArray[np.float64]],
-    lower: NDArray[np.float64],
+CarsFn = Callable[[NDArray[np.float64]], Sequence[QuarterCar]]
+
+
+def evaluate_on_replay(
+    models: Sequence[ReplayModel], make_cars: CarsFn, xs: Sequence[NDArray[np.float64]]
+) -> list[NDArray[np.float64]]:
+    """The concatenated residuals of all models at each parameter vector of `xs`."""
+    cars = [make_cars(x) for x in xs]
+    simulate_models(models, [[c[i] for c in cars] for i in range(len(models))])
+    per_model = [m.residuals([c[i] for c in cars]) for i, m in enumerate(models)]
+    return [np.concatenate([r[k] for r in per_model]) for k in range(len(xs))]
+
+
+def forward_jacobian(
+    models: Sequence[ReplayModel],
+    make_cars: CarsFn,
+    x: NDArray[np.float64],
+    h: NDArray[np.float64],
     upper: NDArray[np.float64],
-    steps: Callable[[NDArray[np.float64]], NDArray[np.float64]],
-    x_scale: NDArray[np.float64],
-    progress: ProgressFn | None = None,
-    label: str = "fit",
-    max_nfev: int = MAX_NFEV,
-) -> FitOutcome:
-    """Bounded least squares of the model's curves to the measured ones.
+    columns: Sequence[int] | None = None,
+) -> NDArray[np.float64]:
+    """Finite-difference Jacobian columns at `x` (all, or `columns`), simulated together.
 
-    Parameters
-    ----------
-    model : ReplayModel
-        The measured wheel and its replayed excitation.
-    make_car : callable
-        Parameter vector -> QuarterCar.
-    starts : sequence of ndarray
-        Start vectors; all are simulated in one parallel batch and the best one starts
-        the fit.
-    lower, upper : ndarray
-        Bounds of the parameters.
-    steps : callable
-        Parameter vector -> finite-difference steps (positive), per parameter.
-    x_scale : ndarray
-        Characteristic scale of each parameter for the trust region.
+    Each parameter steps forward by `h` unless that leaves the upper bound.
     """
-    cache: dict[bytes, tuple[NDArray, SweepCurves | None]] = {}
-
-    def evaluate(xs: Sequence[NDArray]) -> list[NDArray]:
-        todo = [x for x in xs if x.tobytes() not in cache]
-        if todo:
-            for x, c in zip(todo, model.curves([make_car(x) for x in todo]), strict=True):
-                cache[x.tobytes()] = (model.residuals(c), c)
-        return [cache[x.tobytes()][0] for x in xs]
-
-    x_starts = [np.clip(np.asarray(s, float), lower, upper) for s in starts]
-    r_starts = evaluate(x_starts)
-    best = int(np.argmin([float(r @ r) for r in r_starts]))
-    x0 = x_starts[best]
-    iteration = [0]
-
-    def fun(x: NDArray) -> NDArray:
-        return evaluate([np.asarray(x, float)])[0]
-
-    def jac(x: NDArray) -> NDArray:
-        x = np.asarray(x, float)
-        h = steps(x)
-        shifted = []
-        for j in range(x.size):
-            xj = x.copy()
-            # Step forward unless that leaves the bounds.
-            xj[j] = x[j] + h[j] if x[j] + h[j] <= upper[j] else x[j] - h[j]
-            shifted.append(xj)
-        r0 = fun(x)
-        cols = evaluate(shifted)
-        iteration[0] += 1
-        if progress:
-            progress(f"{label}: iteration {iteration[0]}, cost {0.5 * float(r0 @ r0):.1f}")
-        return np.column_stack(
-            [
-                (rj - r0) / (xj[j] - x[j])
-                for j, (rj, xj) in enumerate(zip(cols, shifted, strict=True))
-            ]
-        )
-
-    sol = least_squares(
-        fun,
-        x0,
-        jac=jac,
-        bounds=(lower, upper),
-        method="trf",
-        x_scale=x_scale,
-        xtol=1e-4,
-        ftol=1e-4,
-        gtol=1e-8,
-        max_nfev=max_nfev,
+    cols = range(x.size) if columns is None else columns
+    shifted = []
+    for j in cols:
+        xj = x.copy()
+        xj[j] = x[j] + h[j] if x[j] + h[j] <= upper[j] else x[j] - h[j]
+        shifted.append(xj)
+    r0, *rs = evaluate_on_replay(models, make_cars, [x, *shifted])
+    return np.column_stack(
+        [(rj - r0) / (xj[j] - x[j]) for j, rj, xj in zip(cols, rs, shifted, strict=True)]
     )
-    x = np.asarray(sol.x, float)
-    r = fun(x)
-    J = jac(x)
+
+
+def outcome_at(
+    models: Sequence[ReplayModel],
+    make_cars: CarsFn,
+    x: NDArray[np.float64],
+    jacobian: NDArray[np.float64],
+    nfev: int,
+    success: bool,
+    message: str,
+) -> FitOutcome:
+    """The fit's outcome at `x`: residuals, curves, autocorrelation and 1-sigma uncertainty.
+
+    Uncertainty: covariance (J^T J)^-1 of the normalised residuals, multiplied by the
+    residual variance per degree of freedom (never less than 1) and by the residuals'
+    integrated autocorrelation time (each model's, weighted by its share of the cost).
+    """
+    cars = make_cars(x)
+    per_model = [m.residuals([qc])[0] for m, qc in zip(models, cars, strict=True)]
+    r = np.concatenate(per_model)
     n, p = r.size, x.size
-    dof = max(n - p, 1)
-    s2 = float(r @ r) / dof
-    half = n // 2
-    tau = max(integrated_autocorrelation(r[:half]), integrated_autocorrelation(r[half:]))
+    s2 = float(r @ r) / max(n - p, 1)
+    taus = [m.target.autocorrelation_time(rm) for m, rm in zip(models, per_model, strict=True)]
+    weights = [float(rm @ rm) for rm in per_model]
+    tau = float(np.average(taus, weights=weights)) if sum(weights) > 0 else 1.0
     try:
-        cov = np.linalg.pinv(J.T @ J) * max(s2, 1.0) * tau
+        cov = np.linalg.pinv(jacobian.T @ jacobian) * max(s2, 1.0) * tau
         sigma = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     except np.linalg.LinAlgError:
         sigma = np.full(p, np.inf)
@@ -337,10 +375,82 @@ def fit_on_replay(
         cost=0.5 * float(r @ r),
         residual_variance=s2,
         autocorrelation_time=tau,
-        curves=cache[x.tobytes()][1],
-        nfev=int(sol.nfev),
-        success=bool(sol.status > 0),
-        message=str(sol.message),
+        curves=tuple(m.curves([qc])[0] for m, qc in zip(models, cars, strict=True)),
+        residuals=tuple(per_model),
+        jacobian=jacobian,
+        nfev=nfev,
+        success=success,
+        message=message,
+    )
+
+
+def fit_on_replay(
+    models: Sequence[ReplayModel],
+    make_cars: CarsFn,
+    starts: Sequence[NDArray[np.float64]],
+    lower: NDArray[np.float64],
+    upper: NDArray[np.float64],
+    steps: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+    x_scale: NDArray[np.float64],
+    progress: ProgressFn | None = None,
+    label: str = "fit",
+    max_nfev: int = MAX_NFEV,
+    tol: float = 1e-4,
+) -> FitOutcome:
+    """Bounded least squares of the models' curves to the measured ones, jointly.
+
+    Parameters
+    ----------
+    models : sequence of ReplayModel
+        The measured wheels (recordings) and their replayed excitations; their
+        residuals are concatenated.
+    make_cars : callable
+        Parameter vector -> one QuarterCar per model. A parameter that leaves a model's
+        car unchanged costs that model no simulation (its curves are kept per car).
+    starts : sequence of ndarray
+        Start vectors; all are simulated in one parallel batch and the best one starts
+        the fit.
+    lower, upper : ndarray
+        Bounds of the parameters.
+    steps : callable
+        Parameter vector -> finite-difference steps (positive), per parameter.
+    x_scale : ndarray
+        Characteristic scale of each parameter for the trust region.
+    tol : float
+        Relative tolerance on the parameters and on the cost (`xtol`, `ftol`).
+    """
+    x_starts = [np.clip(np.asarray(s, float), lower, upper) for s in starts]
+    r_starts = evaluate_on_replay(models, make_cars, x_starts)
+    x0 = x_starts[int(np.argmin([float(r @ r) for r in r_starts]))]
+    iteration = [0]
+
+    def fun(x: NDArray) -> NDArray:
+        return evaluate_on_replay(models, make_cars, [np.asarray(x, float)])[0]
+
+    def jac(x: NDArray) -> NDArray:
+        x = np.asarray(x, float)
+        J = forward_jacobian(models, make_cars, x, steps(x), upper)
+        iteration[0] += 1
+        if progress:
+            r0 = fun(x)
+            progress(f"{label}: iteration {iteration[0]}, cost {0.5 * float(r0 @ r0):.1f}")
+        return J
+
+    sol = least_squares(
+        fun,
+        x0,
+        jac=jac,
+        bounds=(lower, upper),
+        method="trf",
+        x_scale=x_scale,
+        xtol=tol,
+        ftol=tol,
+        gtol=1e-8,
+        max_nfev=max_nfev,
+    )
+    x = np.asarray(sol.x, float)
+    return outcome_at(
+        models, make_cars, x, jac(x), int(sol.nfev), bool(sol.status > 0), str(sol.message)
     )
 
 
@@ -448,7 +558,15 @@ def _separate(
 
     x_scale = np.array([max(0.1 * s0, 0.02), 10.0])
     fit = fit_on_replay(
-        model, make_car, starts, lower, upper, steps, x_scale, progress, "friction fit"
+        [model],
+        lambda x: [make_car(x)],
+        starts,
+        lower,
+        upper,
+        steps,
+        x_scale,
+        progress,
+        "friction fit",
     )
     notes = []
     if fit.residual_variance > POOR_FIT_VARIANCE and not result.model.identified:
@@ -458,8 +576,8 @@ def _separate(
             progress("friction fit: poor fit, refitting with the tyre stiffness free")
         starts3 = [np.r_[fit.x, 1.0]] + [np.r_[fit.x, k] for k in START_K2_SCALES]
         fit3 = fit_on_replay(
-            model,
-            make_car,
+            [model],
+            lambda x: [make_car(x)],
             starts3,
             np.r_[lower, K2_SCALE_BOUNDS[0]],
             np.r_[upper, K2_SCALE_BOUNDS[1]],
@@ -468,7 +586,7 @@ def _separate(
             progress,
             "friction fit with tyre stiffness",
         )
-        if fit3.curves is not None and fit3.cost < fit.cost:
+        if fit3.curves[0] is not None and fit3.cost < fit.cost:
             fit = fit3
         if fit.x.size > 2 and abs(fit.x[2] - 1.0) >= 0.03:
             notes.append(
@@ -483,14 +601,15 @@ def _separate(
         )
     if not fit.success:
         notes.append(f"fit stopped early: {fit.message}")
-    if fit.curves is None:
+    fitted = fit.curves[0]
+    if fitted is None:
         return FrictionResult(status="failed", message="the fitted model could not be simulated")
     scale, ats1 = float(fit.x[0]), float(fit.x[1])
     band = result.band_hz
     x_zero = fit.x.copy()
     x_zero[1] = 0.0
     (zero_curves,) = model.curves([make_car(x_zero)])
-    m_fit = find_phi_min(fit.curves.f_hz, fit.curves.phi_deg, band, REFINE_HALFWIDTH_HZ)
+    m_fit = find_phi_min(fitted.f_hz, fitted.phi_deg, band, REFINE_HALFWIDTH_HZ)
     m_zero = (
         None
         if zero_curves is None

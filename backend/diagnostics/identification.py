@@ -445,8 +445,8 @@ def _identify(prep: PreparedRecording, progress: ProgressFn | None) -> Identifie
         progress("identification: non-linear fit on the recording's plate motion")
     model = ReplayModel(prep, REFINE_BAND_HZ)
     fit = fit_on_replay(
-        model,
-        make_car,
+        [model],
+        lambda x: [make_car(x)],
         starts,
         lower,
         upper,

@@ -12,7 +12,10 @@ from sqlalchemy.orm import Session
 
 # Modules whose import registers job kinds. The worker imports them before taking jobs, so a
 # module that defines a kind must be listed here (the API imports it anyway to enqueue).
-KIND_MODULES: tuple[str, ...] = ("backend.services.analysis_jobs",)
+KIND_MODULES: tuple[str, ...] = (
+    "backend.services.analysis_jobs",
+    "backend.services.discrepancy_jobs",
+)
 
 
 class UnknownJobKindError(LookupError):

@@ -1,0 +1,156 @@
+"""Model-discrepancy runs: which physical effect a vehicle's model misses, as a job."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated, Any, Literal
+
+from fastapi import APIRouter, Depends, Query
+from pydantic import BaseModel, ConfigDict, Field
+
+from backend.api.deps import SessionDep, SettingsDep, UserPrincipal, repository
+from backend.api.errors import ApiError
+from backend.api.schemas import ERROR_RESPONSES
+from backend.diagnostics.discrepancy.workflow import base_structure
+from backend.jobs import enqueue
+from backend.services.discrepancy_jobs import DISCREPANCY_RUN
+from backend.storage.models import DiscrepancyRun
+from backend.storage.repositories import (
+    DiscrepancyRunRepository,
+    JobRepository,
+    MeasurementRepository,
+    TestSessionRepository,
+    VehicleRepository,
+)
+from models.vehicle import VehicleModel, VehicleModelError, load_vehicle
+
+router = APIRouter(
+    prefix="/api/v1/discrepancy-runs", tags=["discrepancy runs"], responses=ERROR_RESPONSES
+)
+
+Runs = Annotated[DiscrepancyRunRepository, Depends(repository(DiscrepancyRunRepository))]
+MAX_MEASUREMENTS = 12
+
+
+class BaseIn(BaseModel):
+    """The base model: its kind and the structural effects switched off."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    model: Literal["linear", "nonlinear"] = "nonlinear"
+    without: list[str] = Field(default_factory=list, max_length=5)
+
+
+class DiscrepancyRunCreate(BaseModel):
+    """Which recordings to compare with which base model."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    measurement_ids: list[int] = Field(min_length=1, max_length=MAX_MEASUREMENTS)
+    base: BaseIn = Field(default_factory=BaseIn)
+
+
+class DiscrepancyRunOut(BaseModel):
+    """A run: what was asked, how far its job is, and the result once done."""
+
+    id: int
+    vehicle_id: int
+    job_id: int | None
+    request: dict[str, Any]
+    status: str
+    progress: float
+    message: str | None
+    error: str | None
+    result: dict[str, Any] | None
+    created_at: datetime
+
+
+def _out(run: DiscrepancyRun, jobs: JobRepository) -> DiscrepancyRunOut:
+    job = jobs.get(run.job_id) if run.job_id is not None else None
+    return DiscrepancyRunOut(
+        id=run.id,
+        vehicle_id=run.vehicle_id,
+        job_id=run.job_id,
+        request=run.request,
+        status="unknown" if job is None else job.status.value,
+        progress=1.0 if job is None else job.progress,
+        message=None if job is None else job.message,
+        error=None if job is None else job.error,
+        result=run.result,
+        created_at=run.created_at,
+    )
+
+
+def _vehicle_of(session: SessionDep, workshop_id: int, ids: list[int]) -> int:
+    """The one vehicle all measurements belong to (404 for ids not visible, else 422)."""
+    measurements = MeasurementRepository(session, workshop_id)
+    sessions = TestSessionRepository(session, workshop_id)
+    vehicles = {sessions.get(measurements.get(i).test_session_id).vehicle_id for i in ids}
+    if len(vehicles) > 1:
+        raise ApiError(
+            422,
+            "several_vehicles",
+            f"the measurements belong to {len(vehicles)} vehicles; a run compares one vehicle's",
+        )
+    return vehicles.pop()
+
+
+@router.post("", status_code=202)
+def create_discrepancy_run(
+    body: DiscrepancyRunCreate,
+    principal: UserPrincipal,
+    session: SessionDep,
+    settings: SettingsDep,
+) -> DiscrepancyRunOut:
+    """Queue a comparison of one vehicle's recordings with its vehicle model."""
+    ids = list(dict.fromkeys(body.measurement_ids))
+    vehicle_id = _vehicle_of(session, principal.workshop_id, ids)
+    vehicle = VehicleRepository(session, principal.workshop_id).get(vehicle_id)
+    if not vehicle.vehicle_model_name:
+        raise ApiError(
+            422, "no_vehicle_model", f"vehicle {vehicle.vin} has no vehicle model to compare with"
+        )
+    try:
+        model = load_vehicle(vehicle.vehicle_model_name)
+    except VehicleModelError as exc:
+        raise ApiError(422, "unknown_vehicle_model", str(exc)) from None
+    if not isinstance(model, VehicleModel):
+        raise ApiError(
+            422,
+            "not_a_quarter_car",
+            f"vehicle model {model.name!r} is of kind {model.kind!r}: the discrepancy "
+            "workflow needs a quarter-car model",
+        )
+    try:
+        base_structure(model, body.base.model, body.base.without)
+    except ValueError as exc:
+        raise ApiError(422, "invalid_base", str(exc)) from None
+    request = {"measurement_ids": ids, "base": body.base.model_dump()}
+    run = DiscrepancyRunRepository(session, principal.workshop_id).add(vehicle_id, request)
+    models_dir = str(settings.models_dir) if settings.models_dir else None
+    job = enqueue(
+        session,
+        principal.workshop_id,
+        DISCREPANCY_RUN,
+        {"run_id": run.id, "models_dir": models_dir},
+    )
+    run.job_id = job.id
+    session.commit()
+    return _out(run, JobRepository(session, principal.workshop_id))
+
+
+@router.get("")
+def list_discrepancy_runs(
+    runs: Runs,
+    principal: UserPrincipal,
+    vehicle_id: Annotated[int, Query(ge=1, description="the vehicle whose runs to list")],
+) -> list[DiscrepancyRunOut]:
+    """A vehicle's runs, oldest first."""
+    jobs = JobRepository(runs.session, principal.workshop_id)
+    return [_out(r, jobs) for r in runs.for_vehicle(vehicle_id)]
+
+
+@router.get("/{run_id}")
+def get_discrepancy_run(run_id: int, runs: Runs, principal: UserPrincipal) -> DiscrepancyRunOut:
+    """A run with its job's progress and, once done, the same result as the CLI prints."""
+    return _out(runs.get(run_id), JobRepository(runs.session, principal.workshop_id))

@@ -1,0 +1,137 @@
+"""Model-discrepancy command: which physical effect the vehicle model misses on recordings."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated
+
+import typer
+
+from backend.cli.output import fail, invalid_input, print_json, progress
+
+if TYPE_CHECKING:
+    from backend.diagnostics.analysis import PreparedRecording
+    from backend.diagnostics.discrepancy.result import DiscrepancyResult
+
+NAME_PATTERN = r"^[a-z0-9][a-z0-9._-]{0,63}$"
+
+
+def register(app: typer.Typer) -> None:
+    """Add the discrepancy command to the CLI."""
+    app.command("discrepancy")(discrepancy)
+
+
+def _prepared(path: Path, json_out: bool) -> PreparedRecording:
+    """Read, validate and prepare one file; invalid input exits 2 with the structured error."""
+    from backend.diagnostics.analysis import prepare
+    from backend.diagnostics.discrepancy.features import measured_features
+    from backend.diagnostics.recording_io import RecordingError, read_recording_file
+    from backend.diagnostics.result import Notice
+    from backend.diagnostics.signals import AnalysisError
+
+    try:
+        rec, issues = read_recording_file(path)
+        prep = prepare(rec, notices=[Notice(code=i.code, message=i.message) for i in issues])
+        measured_features(prep)  # the features the comparison needs exist
+        return prep
+    except (RecordingError, AnalysisError) as exc:
+        invalid_input(exc.to_dict(), path, json_out)
+    except OSError as exc:
+        fail(f"{path}: {exc.strerror or exc}")
+
+
+def _summary(res: DiscrepancyResult) -> str:
+    lines = [
+        f"{res.vehicle}: {res.base.model} base ({', '.join(res.base.effects) or 'no effects'}),"
+        f" {len(res.recordings)} recording(s)",
+        f"  gap before {res.gap_before:.2f}, after {res.gap_after:.2f}"
+        + (
+            f" ({res.gap_reduction_pct:.0f} % smaller)" if res.gap_reduction_pct is not None else ""
+        ),
+    ]
+    lines += [f"  where: {w.message}" for w in res.where[:8]]
+    for s in res.steps:
+        params = ", ".join(
+            f"{k} {v:.4g} +/- {s.uncertainty.get(k, float('nan')):.2g}" for k, v in s.params.items()
+        )
+        lines.append(
+            f"  named {s.effect}"
+            + (f" ({params})" if params else "")
+            + f": BIC -{s.score_delta:.0f}, gap {s.gap_after:.2f}"
+        )
+    if res.removed_effects:
+        lines.append(f"  dropped again as redundant: {', '.join(res.removed_effects)}")
+    lines.append(f"  {res.message}")
+    if res.saved_model:
+        lines.append(f"  saved as {res.saved_model} ({res.saved_model_path})")
+    elif res.saved_model_reason:
+        lines.append(f"  not saved: {res.saved_model_reason}")
+    return "\n".join(lines)
+
+
+def discrepancy(
+    files: Annotated[list[Path], typer.Argument(help="stand recordings of the vehicle")],
+    vehicle: Annotated[str, typer.Option("--vehicle", help="quarter-car vehicle model name")],
+    base: Annotated[str, typer.Option("--base", help="base model: linear or nonlinear")] = (
+        "nonlinear"
+    ),
+    without: Annotated[
+        list[str] | None,
+        typer.Option("--without", help="structural effect off in the base (repeatable)"),
+    ] = None,
+    save_as: Annotated[
+        str | None,
+        typer.Option("--save-as", help="save the enlarged model in SHOCKLAB_MODELS_DIR as NAME"),
+    ] = None,
+    json_out: Annotated[bool, typer.Option("--json", help="print JSON")] = False,
+) -> None:
+    """Compare recordings with a base model and name the physical effects it misses."""
+    from backend.diagnostics.discrepancy.workflow import base_structure, run_discrepancy
+    from models.vehicle import (
+        PACKAGE_DATA_DIR,
+        VehicleModel,
+        VehicleModelError,
+        load_vehicle,
+        model_dirs,
+        vehicle_files,
+    )
+
+    if base not in ("linear", "nonlinear"):
+        fail(f"--base must be linear or nonlinear, got {base!r}")
+    try:
+        v = load_vehicle(vehicle)
+    except VehicleModelError as exc:
+        fail(str(exc))
+    if not isinstance(v, VehicleModel):
+        fail(f"vehicle model {vehicle!r} is of kind {v.kind!r}: this needs a quarter-car model")
+    try:
+        base_structure(v, base, without or [])  # type: ignore[arg-type]
+    except ValueError as exc:
+        fail(str(exc))
+    models_dir = next((d for d in model_dirs() if d != PACKAGE_DATA_DIR), None)
+    if save_as is not None:
+        if not re.fullmatch(NAME_PATTERN, save_as):
+            fail(f"--save-as must be lower-case letters, digits, '.', '_' or '-', got {save_as!r}")
+        if models_dir is None or not models_dir.is_dir():
+            fail("--save-as needs SHOCKLAB_MODELS_DIR set to an existing directory")
+        if save_as in vehicle_files():
+            fail(f"a vehicle model named {save_as!r} exists already")
+    preps = [(str(f), _prepared(f, json_out)) for f in files]
+
+    def report(fraction: float, message: str) -> None:
+        progress(f"{fraction:4.0%} {message}")
+
+    res = run_discrepancy(
+        preps,
+        v,
+        base,
+        without or [],
+        save_as,
+        models_dir,
+        report,  # type: ignore[arg-type]
+    )
+    if json_out:
+        print_json(res.model_dump(mode="json"))
+    else:
+        typer.echo(_summary(res))

@@ -1,0 +1,115 @@
+"""The enlarged model as a new vehicle data file, with its lineage (written with tomli-w)."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from datetime import UTC, datetime
+from pathlib import Path
+
+import tomli_w
+
+from models.vehicle import (
+    Lineage,
+    VehicleModel,
+    VehicleModelError,
+    load_vehicle_file,
+    vehicle_files,
+)
+
+
+class ModelFileError(ValueError):
+    """The enlarged model cannot be saved under that name or in that directory."""
+
+
+def enlarged_vehicle(
+    base: VehicleModel,
+    name: str,
+    params: dict[str, float],
+    effects_added: list[str],
+    recordings: list[str],
+    description: str,
+) -> VehicleModel:
+    """The base vehicle with the fitted parameters written into its tables.
+
+    ats1_n -> nonlinear.ats1_n; k2_scale -> linear k2 and the non-linear tyre
+    coefficients (as the engine scales them); m1_kg, m2_kg -> linear masses; m3_kg ->
+    stand.plate_mass_kg. The published check values no longer apply and are dropped.
+    """
+    lin, nl, stand = base.linear, base.nonlinear, base.stand
+    k = params.get("k2_scale", 1.0)
+    linear = lin.model_copy(
+        update={
+            "m1_kg": params.get("m1_kg", lin.m1_kg),
+            "m2_kg": params.get("m2_kg", lin.m2_kg),
+            "k2_n_per_m": lin.k2_n_per_m * k,
+        }
+    )
+    nonlinear = nl.model_copy(
+        update={
+            "ats1_n": params.get("ats1_n", nl.ats1_n),
+            "as2_n_per_m3": nl.as2_n_per_m3 * k,
+            "bs2_n_per_m2": nl.bs2_n_per_m2 * k,
+            "cs2_n_per_m": nl.cs2_n_per_m * k,
+        }
+    )
+    data = base.model_dump(mode="json", exclude={"published", "lineage"})
+    data.update(
+        name=name,
+        description=description,
+        linear=linear.model_dump(mode="json"),
+        nonlinear=nonlinear.model_dump(mode="json"),
+        stand=stand.model_copy(
+            update={"plate_mass_kg": params.get("m3_kg", stand.plate_mass_kg)}
+        ).model_dump(mode="json"),
+        lineage=Lineage(
+            base=base.name,
+            effects_added=tuple(effects_added),
+            recordings=tuple(recordings),
+            created_at=datetime.now(UTC).replace(microsecond=0).isoformat(),
+        ).model_dump(mode="json"),
+    )
+    # Validated here, so an impossible fitted value fails before anything is written.
+    return VehicleModel.model_validate(data)
+
+
+def free_name(name: str, directory: Path) -> str:
+    """`name`, or `name-2`, `name-3`... : the first no vehicle model has yet."""
+    taken = set(vehicle_files()) | {p.stem for p in directory.glob("*.toml")}
+    candidate, k = name, 1
+    while candidate in taken:
+        k += 1
+        candidate = f"{name}-{k}"
+    return candidate
+
+
+def save_vehicle(vehicle: VehicleModel, directory: Path) -> Path:
+    """Write `vehicle` as `<name>.toml` in `directory`; it must load back unchanged.
+
+    Raises
+    ------
+    ModelFileError
+        When a model of that name exists (shipped or in a models directory) or the
+        directory cannot be written.
+    """
+    if vehicle.name in vehicle_files() or (directory / f"{vehicle.name}.toml").exists():
+        raise ModelFileError(f"a vehicle model named {vehicle.name!r} exists already")
+    path = directory / f"{vehicle.name}.toml"
+    text = tomli_w.dumps(vehicle.model_dump(mode="json", exclude_none=True))
+    try:
+        # Written beside the target and renamed: a reader never sees half a file.
+        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{vehicle.name}.", suffix=".tmp")
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise ModelFileError(f"cannot write {path}: {exc.strerror or exc}") from exc
+    try:
+        loaded = load_vehicle_file(path)
+    except VehicleModelError as exc:
+        path.unlink(missing_ok=True)
+        raise ModelFileError(f"the written model does not load back: {exc}") from exc
+    if loaded != vehicle:
+        path.unlink(missing_ok=True)
+        raise ModelFileError("the written model does not load back unchanged")
+    return path

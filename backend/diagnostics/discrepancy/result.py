@@ -1,0 +1,151 @@
+"""The discrepancy run's result: the one JSON shape the CLI and the service share."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class BaseRef(_Model):
+    """The base model the recordings were compared with."""
+
+    model: Literal["linear", "nonlinear"]
+    effects: list[str] = Field(description="engine effects switched on")
+    without: list[str] = Field(default_factory=list, description="effects switched off")
+
+
+class WhereItem(_Model):
+    """A feature's significant residual in a band, in numbers and words."""
+
+    feature: str
+    f_lo_hz: float
+    f_hi_hz: float
+    difference: float = Field(description="model - measured, in `unit`")
+    unit: str = Field(description="deg; % of the measured (stiffness); points (fractions, %)")
+    significance: float = Field(description="excess chi^2 in its standard deviations")
+    measured: float
+    model: float
+    message: str
+
+
+class CandidateTrial(_Model):
+    """A candidate scored against the model of its round."""
+
+    effect: str
+    score_delta: float = Field(description="BIC(current) - BIC(with the candidate)")
+    params: dict[str, float]
+    gap_after: float
+    screened: bool = Field(description="only one Gauss-Newton step, not fitted to convergence")
+
+
+class Step(_Model):
+    """An effect named by forward selection, with the round's trials."""
+
+    effect: str
+    kind: Literal["structural", "parametric"]
+    params: dict[str, float] = Field(description="the effect's own fitted parameter")
+    uncertainty: dict[str, float] = Field(description="1 sigma, same keys as params")
+    score_delta: float
+    gap_after: float
+    variance_after: float
+    trials: list[CandidateTrial]
+
+
+class Contribution(_Model):
+    """How much a named effect closes: the enlarged model refitted without it."""
+
+    effect: str
+    gap_without: float
+    score_delta: float = Field(description="BIC(without it) - BIC(enlarged)")
+
+
+class FeatureGap(_Model):
+    """One feature's gap before and after, and its normalised residual variance."""
+
+    feature: str
+    label: str
+    gap_before: float
+    gap_after: float
+    variance_before: float
+    variance_after: float
+
+
+class FittedParameter(_Model):
+    """A fitted parameter of the enlarged model."""
+
+    value: float
+    uncertainty: float
+    unit: str
+
+
+class CurveSet(_Model):
+    """One feature of one recording: measured, base and enlarged model on f (null: failed)."""
+
+    recording: str
+    f_hz: list[float]
+    measured: list[float]
+    base: list[float] | None
+    enlarged: list[float] | None
+
+
+class ScalarSet(_Model):
+    """One scalar feature of one recording: measured, base and enlarged model."""
+
+    recording: str
+    measured: float
+    base: float | None
+    enlarged: float | None
+
+
+class Criterion(_Model):
+    """How candidates are scored and when one is named."""
+
+    name: Literal["BIC"] = "BIC"
+    margin: float
+    definition: str
+
+
+class DiscrepancyResult(_Model):
+    """Which physical effects the base model misses on a vehicle's recordings."""
+
+    vehicle: str
+    recordings: list[str]
+    base: BaseRef
+    where: list[WhereItem] = Field(description="residual regions of the base model")
+    gap_definition: str
+    gap_before: float
+    steps: list[Step]
+    named_effects: list[str] = Field(description="effects of the enlarged model, as added")
+    removed_effects: list[str] = Field(
+        description="named by a step, then dropped as redundant by the backward pass"
+    )
+    gap_after: float
+    gap_reduction_pct: float | None = Field(description="null when there was no gap")
+    variance_before: float = Field(description="normalised residual variance (1 = noise)")
+    variance_after: float
+    verdict: Literal["nothing_missing", "explained", "partly_explained", "unexplained"]
+    message: str
+    stop_reason: Literal["noise_level", "no_candidate_passes", "no_candidates_left"]
+    last_trials: list[CandidateTrial] = Field(description="the round that named nothing, if any")
+    where_after: list[WhereItem] = Field(description="residual regions of the enlarged model")
+    features: list[FeatureGap]
+    contributions: list[Contribution]
+    parameters: dict[str, FittedParameter] = Field(description="of the enlarged model")
+    damper_scales: dict[str, list[float]] = Field(description="per recording: base, enlarged")
+    damper_scale_uncertainty: list[float] = Field(description="enlarged model, 1 sigma")
+    theta1: dict[str, list[float]] = Field(
+        description="relative damping of the fitted damper scales, per recording"
+    )
+    curves: dict[str, list[CurveSet]] = Field(description="per curve feature, per recording")
+    scalars: dict[str, list[ScalarSet]] = Field(description="per scalar feature, per recording")
+    criterion: Criterion
+    saved_model: str | None = None
+    saved_model_path: str | None = None
+    saved_model_reason: str | None = None
+    evaluations: int = Field(description="model simulations run")
+    elapsed_s: float

@@ -1,0 +1,209 @@
+"""Where a fitted model misses the measurement: residuals localised by feature and band.
+
+Curve features: the normalised residuals of all recordings are pooled on frequency and
+binned (`BIN_HZ`); a bin is off when its chi^2 exceeds the noise's by `Z_BIN` standard
+deviations ((chi^2 - E) / sqrt(2 E), E its value at the noise level). Each cycle's chi^2
+is capped at `CYCLE_CHI2_CAP` per residual: a model that misses shows it over several
+cycles, while one cycle's outlier must not make a region. Neighbouring off
+bins with the same sign of difference form a region, reported when the region's own
+excess is at least `Z_REGION` standard deviations. Scalar features are off when one
+recording's normalised residual exceeds `Z_SCALAR`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from backend.diagnostics.curves import SweepCurves
+from backend.diagnostics.discrepancy.features import (
+    CURVE_FEATURES,
+    FEATURE_BY_NAME,
+    FIT_BAND_HZ,
+    HARMONIC_FEATURES,
+    SCALAR_FEATURES,
+    SEARCH_BAND_HZ,
+    FeatureTarget,
+    display_values,
+    scalar_values,
+)
+
+BIN_HZ = 1.0
+Z_BIN = 4.0
+Z_REGION = 10.0
+Z_SCALAR = 4.0
+CYCLE_CHI2_CAP = 9.0  # (3 sigma)^2
+# Difference units: stiffness in percent of the measured, fractions in percentage points.
+DIFFERENCE_UNITS = {
+    "phi": "deg",
+    "phi_m": "deg",
+    "dyn_stiffness": "%",
+    "harmonic2": "points",
+    "harmonic3": "points",
+    "contact_loss": "points",
+    "eusama": "points",
+    "phi_min": "deg",
+}
+
+
+@dataclass(frozen=True)
+class Region:
+    """A feature's significant residual in a frequency band, in numbers and in words."""
+
+    feature: str
+    f_lo_hz: float
+    f_hi_hz: float
+    difference: float  # model - measured, in DIFFERENCE_UNITS
+    unit: str
+    significance: float  # excess chi^2 in its standard deviations
+    measured: float  # mean displayed value in the band
+    model: float
+    message: str
+
+
+@dataclass(frozen=True)
+class _Pooled:
+    f: NDArray[np.float64]
+    chi2: NDArray[np.float64]  # per cycle
+    expected: NDArray[np.float64]
+    measured: NDArray[np.float64]
+    model: NDArray[np.float64]
+
+
+def _pool(name: str, targets: list[FeatureTarget], curves: list[SweepCurves | None]) -> _Pooled:
+    parts = []
+    for t, c in zip(targets, curves, strict=True):
+        if c is None:
+            continue
+        r = t.normalised(c)[name]
+        if name in HARMONIC_FEATURES:
+            re, im = np.split(r, 2)
+            chi2 = np.minimum(re**2, CYCLE_CHI2_CAP) + np.minimum(im**2, CYCLE_CHI2_CAP)
+            e = np.full(re.size, 2.0)
+        else:
+            chi2 = np.minimum(r**2, CYCLE_CHI2_CAP)
+            e = (t.values[name] > 0).astype(float) if name == "contact_loss" else np.ones(r.size)
+        meas = display_values(t.values)[name]
+        model = display_values(t.on_target(c))[name]
+        parts.append((t.f_hz, chi2, e, meas, model))
+    if not parts:
+        empty = np.empty(0)
+        return _Pooled(empty, empty, empty, empty, empty)
+    cols = [np.concatenate(p) for p in zip(*parts, strict=True)]
+    order = np.argsort(cols[0])
+    return _Pooled(*(col[order] for col in cols))
+
+
+def _z(chi2: float, expected: float) -> float:
+    return (chi2 - expected) / math.sqrt(2.0 * max(expected, 1.0))
+
+
+def _difference(name: str, meas: NDArray, model: NDArray) -> float:
+    if name == "dyn_stiffness":
+        return float(100.0 * (np.mean(model / meas) - 1.0))
+    if name in (*HARMONIC_FEATURES, "contact_loss"):
+        return float(100.0 * (np.mean(model) - np.mean(meas)))
+    return float(np.mean(model - meas))
+
+
+def _words(name: str, d: float, lo: float, hi: float, meas: float, model: float) -> str:
+    band = f"at {lo:g}-{hi:g} Hz"
+    more = "higher" if d > 0 else "lower"
+    label = FEATURE_BY_NAME[name].label
+    if name in ("phi", "phi_m"):
+        return f"{label} is {abs(d):.1f} deg {more} in the model {band}"
+    if name == "dyn_stiffness":
+        return f"the {label} is {abs(d):.1f} % {more} in the model {band}"
+    if name in HARMONIC_FEATURES:
+        if model < 0.5 * meas:
+            return (
+                f"measured {label} {band} ({meas:.1%} of the fundamental) that the model lacks"
+                f" ({model:.1%})"
+            )
+        if meas < 0.5 * model:
+            return (
+                f"the model has a {label} {band} ({model:.1%} of the fundamental) that the "
+                f"measurement lacks ({meas:.1%})"
+            )
+        return (
+            f"the {label} differs in the model {band} ({model:.1%} of the fundamental, "
+            f"measured {meas:.1%})"
+        )
+    if name == "contact_loss":
+        return (
+            f"the tyre leaves the plate for {meas:.0%} of each cycle {band} in the "
+            f"measurement, for {model:.0%} in the model"
+        )
+    raise ValueError(f"no words for feature {name!r}")
+
+
+def _curve_regions(name: str, pooled: _Pooled) -> list[Region]:
+    edges = np.arange(FIT_BAND_HZ[0], FIT_BAND_HZ[1] + BIN_HZ, BIN_HZ)
+    k = np.clip(np.searchsorted(edges, pooled.f, side="right") - 1, 0, edges.size - 2)
+    sign = np.sign(pooled.model - pooled.measured)
+    regions: list[tuple[float, list[int]]] = []  # (sign of the mean difference, bins)
+    for b in range(edges.size - 1):
+        sel = k == b
+        if not sel.any() or _z(pooled.chi2[sel].sum(), pooled.expected[sel].sum()) <= Z_BIN:
+            continue
+        s = float(np.sign(np.mean(sign[sel])))
+        if regions and regions[-1][1][-1] == b - 1 and regions[-1][0] == s:
+            regions[-1][1].append(b)
+        else:
+            regions.append((s, [b]))
+    out = []
+    for _, bins in regions:
+        sel = np.isin(k, bins)
+        z = _z(pooled.chi2[sel].sum(), pooled.expected[sel].sum())
+        if z < Z_REGION:
+            continue
+        lo, hi = float(edges[bins[0]]), float(edges[bins[-1] + 1])
+        meas, model = pooled.measured[sel], pooled.model[sel]
+        d = _difference(name, meas, model)
+        mm, mo = float(np.mean(meas)), float(np.mean(model))
+        out.append(
+            Region(
+                name, lo, hi, d, DIFFERENCE_UNITS[name], z, mm, mo, _words(name, d, lo, hi, mm, mo)
+            )
+        )
+    return out
+
+
+def _scalar_region(
+    name: str, targets: list[FeatureTarget], curves: list[SweepCurves | None]
+) -> Region | None:
+    meas, model, z = [], [], []
+    for t, c in zip(targets, curves, strict=True):
+        if c is None:
+            continue
+        v = scalar_values(c)[name]
+        meas.append(t.scalars[name])
+        model.append(v)
+        z.append(abs(v - t.scalars[name]) / t.scalar_sigma[name])
+    if not z or max(z) <= Z_SCALAR:
+        return None
+    mm, mo = float(np.mean(meas)), float(np.mean(model))
+    d = mo - mm
+    more = "higher" if d > 0 else "lower"
+    label = FEATURE_BY_NAME[name].label
+    if name == "eusama":
+        text = f"{label} is {abs(d):.0f} points {more} in the model ({mo:.0f} % vs {mm:.0f} %)"
+    else:
+        text = f"{label} is {abs(d):.1f} deg {more} in the model ({mo:.1f} vs {mm:.1f} deg)"
+    lo, hi = SEARCH_BAND_HZ
+    return Region(name, lo, hi, d, DIFFERENCE_UNITS[name], max(z), mm, mo, text)
+
+
+def localise(targets: list[FeatureTarget], curves: list[SweepCurves | None]) -> list[Region]:
+    """The significant residual regions of a model's curves, most significant first."""
+    out: list[Region] = []
+    for name in CURVE_FEATURES:
+        out += _curve_regions(name, _pool(name, targets, curves))
+    for name in SCALAR_FEATURES:
+        reg = _scalar_region(name, targets, curves)
+        if reg is not None:
+            out.append(reg)
+    return sorted(out, key=lambda r: -r.significance)

@@ -1,0 +1,174 @@
+"""Discrepancy runs over HTTP: a background job per run, results stored per vehicle."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+
+from backend.settings import Settings
+from models.vehicle import VehicleModel, load_vehicle_file
+from tests.service.conftest import (
+    LiveServer,
+    Tenant,
+    make_tenant,
+    random_vin,
+    running_server,
+    wait_for,
+)
+from tests.service.recordings import recording_csv
+
+pytestmark = pytest.mark.xdist_group("discrepancy")
+
+ASTRA = "opel-astra-van-rear"
+# The base lacks the friction the simulated car has (the Astra's table 40 N).
+BASE = {"model": "nonlinear", "without": ["sliding_friction"]}
+
+
+@pytest.fixture(scope="module")
+def models_dir(backend: str, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Where this module's server saves enlarged models (one per database backend)."""
+    return tmp_path_factory.mktemp(f"models-{backend}")
+
+
+@pytest.fixture(scope="module")
+def settings_overrides(models_dir: Path) -> dict[str, Any]:
+    """The server has a models directory."""
+    return {"models_dir": models_dir}
+
+
+def _vehicle(client: httpx.Client, tenant: Tenant, model: str | None = ASTRA) -> str:
+    vin = random_vin()
+    r = client.post(
+        "/api/v1/vehicles",
+        json={"vin": vin, "vehicle_model_name": model},
+        headers=tenant.technician,
+    )
+    assert r.status_code == 201, r.text
+    return vin
+
+
+def _upload(client: httpx.Client, tenant: Tenant, vin: str, scale: float, seed: int) -> int:
+    data = recording_csv(vehicle=ASTRA, scale=scale, seed=seed)
+    r = client.post(
+        "/api/v1/measurements",
+        files={"file": ("rl.csv", data, "text/csv")},
+        data={"vin": vin},
+        headers=tenant.technician,
+    )
+    assert r.status_code == 201, r.text
+    return int(r.json()["id"])
+
+
+def _finished(client: httpx.Client, tenant: Tenant, run_id: int) -> dict[str, Any]:
+    def check() -> dict[str, Any] | None:
+        run = client.get(f"/api/v1/discrepancy-runs/{run_id}", headers=tenant.technician).json()
+        return run if run["status"] in ("done", "failed") else None
+
+    run: dict[str, Any] = wait_for(check, timeout=240, interval=0.2)
+    return run
+
+
+def test_a_run_names_the_hidden_effect_and_saves_the_enlarged_model(
+    client: httpx.Client, tenant: Tenant, models_dir: Path
+) -> None:
+    vin = _vehicle(client, tenant)
+    ids = [_upload(client, tenant, vin, 0.3, 31), _upload(client, tenant, vin, 0.5, 32)]
+    r = client.post(
+        "/api/v1/discrepancy-runs",
+        json={"measurement_ids": ids, "base": BASE},
+        headers=tenant.technician,
+    )
+    assert r.status_code == 202, r.text
+    created = r.json()
+    assert created["status"] in ("queued", "running") and created["job_id"]
+    assert created["request"] == {"measurement_ids": ids, "base": BASE}
+    seen: list[float] = []
+
+    def progressed() -> bool:
+        run = client.get(f"/api/v1/discrepancy-runs/{created['id']}", headers=tenant.technician)
+        seen.append(run.json()["progress"])
+        return run.json()["status"] in ("done", "failed")
+
+    wait_for(progressed, timeout=240, interval=0.1)
+    run = _finished(client, tenant, created["id"])
+    assert run["status"] == "done", run["error"]
+    assert seen == sorted(seen) and run["progress"] == 1.0
+    res = run["result"]
+    assert res["named_effects"] == ["sliding_friction"]
+    assert res["steps"][0]["effect"] == "sliding_friction"
+    assert abs(res["parameters"]["ats1_n"]["value"] - 40.0) < 8.0
+    assert res["gap_reduction_pct"] >= 70
+    assert res["recordings"] == [f"measurement {i} (RL)" for i in ids]
+    name = f"{ASTRA}-discrepancy-{created['id']}"
+    assert res["saved_model"] == name
+    saved = load_vehicle_file(models_dir / f"{name}.toml")
+    assert isinstance(saved, VehicleModel) and saved.lineage is not None
+    assert saved.lineage.base == ASTRA and saved.lineage.effects_added == ("sliding_friction",)
+    assert saved.nonlinear.ats1_n == pytest.approx(res["parameters"]["ats1_n"]["value"], rel=1e-4)
+    # Stored with the vehicle: listed under it.
+    vehicle_id = run["vehicle_id"]
+    listed = client.get(
+        "/api/v1/discrepancy-runs", params={"vehicle_id": vehicle_id}, headers=tenant.technician
+    )
+    assert [x["id"] for x in listed.json()] == [created["id"]]
+
+
+def test_runs_are_refused_unless_the_measurements_are_of_one_modelled_vehicle(
+    client: httpx.Client, tenant: Tenant, other_tenant: Tenant
+) -> None:
+    a = _upload(client, tenant, _vehicle(client, tenant), 0.3, 33)
+    b = _upload(client, tenant, _vehicle(client, tenant), 0.3, 34)
+    bare = _upload(client, tenant, _vehicle(client, tenant, None), 0.3, 35)
+
+    def post(
+        headers: dict[str, str], ids: list[int], base: dict[str, Any] = BASE
+    ) -> httpx.Response:
+        return client.post(
+            "/api/v1/discrepancy-runs", json={"measurement_ids": ids, "base": base}, headers=headers
+        )
+
+    r = post(tenant.technician, [a, b])
+    assert r.status_code == 422 and r.json()["error"]["code"] == "several_vehicles"
+    r = post(tenant.technician, [bare])
+    assert r.status_code == 422 and r.json()["error"]["code"] == "no_vehicle_model"
+    r = post(tenant.technician, [a], {"model": "nonlinear", "without": ["plate_inertia"]})
+    assert r.status_code == 422 and r.json()["error"]["code"] == "invalid_base"
+    r = post(tenant.technician, [a], {"model": "quadratic"})
+    assert r.status_code == 422
+    # Another workshop's measurements do not exist for this caller; stands may not start runs.
+    assert post(other_tenant.technician, [a]).status_code == 404
+    assert post(tenant.stand, [a]).status_code == 403
+    run = post(tenant.technician, [a]).json()
+    assert (
+        client.get(f"/api/v1/discrepancy-runs/{run['id']}", headers=other_tenant.technician)
+    ).status_code == 404
+
+
+@pytest.fixture(scope="module")
+def bare_server(make_settings: Callable[..., Settings]) -> Iterator[LiveServer]:
+    """A second server without a models directory."""
+    with running_server(make_settings()) as live:
+        yield live
+
+
+def test_without_a_models_directory_nothing_is_saved_and_the_result_says_why(
+    bare_server: LiveServer,
+) -> None:
+    tenant = make_tenant(bare_server)
+    with httpx.Client(base_url=bare_server.url, timeout=30) as client:
+        mid = _upload(client, tenant, _vehicle(client, tenant), 0.3, 36)
+        r = client.post(
+            "/api/v1/discrepancy-runs",
+            json={"measurement_ids": [mid], "base": BASE},
+            headers=tenant.technician,
+        )
+        assert r.status_code == 202, r.text
+        run = _finished(client, tenant, r.json()["id"])
+    assert run["status"] == "done", run["error"]
+    res = run["result"]
+    assert res["named_effects"] == ["sliding_friction"]
+    assert res["saved_model"] is None and "SHOCKLAB_MODELS_DIR" in res["saved_model_reason"]
