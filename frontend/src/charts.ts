@@ -390,3 +390,58 @@ export function lateralChart(el: HTMLElement, lat: LateralResult): ChartHandle {
     uPlot.join(tables),
   );
 }
+
+export interface ComparisonCurves {
+  f_hz: readonly number[];
+  measured: readonly number[];
+  base: readonly number[] | null;
+  enlarged: readonly number[] | null;
+}
+
+/** One feature of one recording: measured (thick), base model (dashed) and enlarged model. */
+export function comparisonChart(
+  el: HTMLElement,
+  c: ComparisonCurves,
+  opts: { yLabel: string; unit: string; phi?: boolean },
+): ChartHandle {
+  const digits = opts.unit === "fraction" ? 3 : opts.unit === "N/m" ? 0 : 1;
+  const fmt = (_u: uPlot, v: number | null) =>
+    v == null ? "\u2013" : `${v.toFixed(digits)}${opts.unit === "deg" ? "\u00b0" : opts.unit === "fraction" ? "" : ` ${opts.unit}`}`;
+  const [f, m] = sortedPairs(c.f_hz, c.measured);
+  const cols: (number | null)[][] = [m];
+  const series: uPlot.Series[] = [
+    { label: "f", value: (_u, v) => (v == null ? "\u2013" : `${v.toFixed(2)} Hz`) },
+    { label: "measured", stroke: "#1a1a1a", width: 2.5, spanGaps: true, value: fmt, points: { show: false } },
+  ];
+  if (c.base) {
+    cols.push(sortedPairs(c.f_hz, c.base)[1]);
+    series.push({ label: "base model", stroke: "#b03a2e", width: 2, dash: [7, 5], spanGaps: true, value: fmt, points: { show: false } });
+  }
+  if (c.enlarged) {
+    cols.push(sortedPairs(c.f_hz, c.enlarged)[1]);
+    series.push({ label: "enlarged model", stroke: "#1f3f99", width: 2, spanGaps: true, value: fmt, points: { show: false } });
+  }
+  return mount(
+    el,
+    {
+      scales: {
+        x: { time: false },
+        // Fractions (harmonics, contact loss) from 0, and at least 0 to 0.05 when all are ~0.
+        y: opts.phi
+          ? { range: phiRange }
+          : opts.unit === "fraction"
+            ? { range: (_u, _min, max) => [0, Math.max(0.05, (max ?? 0) * 1.1)] }
+            : {},
+      },
+      series,
+      axes: [
+        { ...axisStyle, label: "Frequency f (Hz)" },
+        { ...axisStyle, label: opts.yLabel, size: 70 },
+      ],
+      hooks: opts.phi ? { drawClear: [(u) => drawGradeBands(u)] } : {},
+      cursor: { drag: { x: true, y: false } },
+    },
+    [f, ...cols] as uPlot.AlignedData,
+    300,
+  );
+}

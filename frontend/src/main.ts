@@ -4,6 +4,7 @@ import "./styles.css";
 import { App, type PageDef } from "./app";
 import { h } from "./dom";
 import { renderCalibration } from "./pages/calibration";
+import { renderDiscrepancy } from "./pages/discrepancy";
 import { renderSession } from "./pages/session";
 import { renderSignIn } from "./pages/signin";
 import { renderSimulate } from "./pages/simulate";
@@ -15,6 +16,7 @@ const pages: PageDef[] = [
   { name: "signin", pattern: "/signin", public: true, render: renderSignIn },
   { name: "vehicles", pattern: "/vehicles", nav: "vehicles", render: renderVehicles },
   { name: "vehicle", pattern: "/vehicles/:id", nav: "vehicles", render: renderVehicle },
+  { name: "discrepancy", pattern: "/vehicles/:id/discrepancy", nav: "vehicles", render: renderDiscrepancy },
   { name: "session", pattern: "/sessions/:id", nav: "vehicles", render: renderSession },
   { name: "upload", pattern: "/upload", nav: "upload", render: renderUpload },
   { name: "simulate", pattern: "/simulate", nav: "simulate", render: renderSimulate },

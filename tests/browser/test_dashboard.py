@@ -434,3 +434,63 @@ def test_platform_test_shows_joint_play_with_the_w_y_chart(
     assert "bush damage" in text and "Joint play suspected" in text
     assert section.locator(".chart canvas").count() >= 1
     screenshot(page, "13-joint-play")
+
+
+def test_discrepancy_model_check_runs_and_shows_the_result(
+    open_page: Any, service: Service
+) -> None:
+    page = open_page()
+    sign_in(page)
+    page.goto(f"/vehicles/{service.seed['vehicle_id']}")
+    page.get_by_role("link", name="Check the model against these tests").click()
+    page.wait_for_url(re.compile(r"/vehicles/\d+/discrepancy$"))
+    checks = page.locator(".check-list input[type=checkbox]")
+    expect(checks.first).to_be_visible()
+    n = checks.count()
+    assert sum(checks.nth(i).is_checked() for i in range(n)) == min(3, n)
+    service.start_worker()
+    try:
+        page.get_by_role("button", name="Run the model check").click()
+        result = page.get_by_test_id("discrepancy-result")
+        result.get_by_test_id("gap-after").wait_for(timeout=180_000)
+    finally:
+        service.stop_worker()
+    with service.client(service.token()) as c:
+        runs = c.get(
+            "/api/v1/discrepancy-runs", params={"vehicle_id": service.seed["vehicle_id"]}
+        ).json()
+    res = runs[-1]["result"]
+    assert result.get_by_test_id("gap-before").inner_text() == f"{res['gap_before']:.2f}"
+    assert result.get_by_test_id("gap-after").inner_text() == f"{res['gap_after']:.2f}"
+    expect(result.get_by_test_id("gap")).to_be_visible()
+    expect(result.get_by_test_id("steps")).to_be_visible()
+    if res["steps"]:
+        expect(result.get_by_test_id("steps").locator("tbody tr")).to_have_count(len(res["steps"]))
+    else:
+        assert "Nothing missing" in result.get_by_test_id("steps").inner_text()
+    assert result.locator("[data-feature=phi] canvas").count() >= 1
+    screenshot(page, "14-discrepancy")
+
+    # Without sliding friction in the base, the check names an effect: the steps table.
+    page.get_by_label("Sliding (Coulomb) friction of the suspension").check()
+    service.start_worker()
+    try:
+        page.get_by_role("button", name="Run the model check").click()
+        result.get_by_test_id("discrepancy-progress").wait_for()
+        result.get_by_test_id("gap-after").wait_for(timeout=180_000)
+    finally:
+        service.stop_worker()
+    with service.client(service.token()) as c:
+        runs = c.get(
+            "/api/v1/discrepancy-runs", params={"vehicle_id": service.seed["vehicle_id"]}
+        ).json()
+    res = runs[-1]["result"]
+    assert res["base"]["without"] == ["sliding_friction"]
+    assert result.get_by_test_id("gap-before").inner_text() == f"{res['gap_before']:.2f}"
+    assert result.get_by_test_id("gap-after").inner_text() == f"{res['gap_after']:.2f}"
+    if res["steps"]:
+        table = result.locator("table[data-testid=steps]")
+        expect(table).to_be_visible()
+        expect(table.locator("tbody tr")).to_have_count(len(res["steps"]))
+        assert res["steps"][0]["effect"] in table.inner_text()
+    screenshot(page, "14-discrepancy-steps")

@@ -275,3 +275,108 @@ export interface SimulationAnswer {
 export interface ReplayToken {
   url: string;
 }
+
+// Model-discrepancy runs (backend/diagnostics/discrepancy/result.py, routers/discrepancy_runs.py).
+
+export const DISCREPANCY_EFFECTS = [
+  "sliding_friction",
+  "wheel_hop",
+  "damper_power_law",
+  "progressive_spring",
+  "tyre_nonlinearity",
+] as const;
+export type DiscrepancyEffect = (typeof DISCREPANCY_EFFECTS)[number];
+
+export interface DiscrepancyRequest {
+  measurement_ids: number[];
+  base: { model: "linear" | "nonlinear"; without: DiscrepancyEffect[] };
+}
+
+export interface DiscrepancyWhere {
+  feature: string;
+  f_lo_hz: number;
+  f_hi_hz: number;
+  difference: number;
+  unit: string;
+  significance: number;
+  measured: number;
+  model: number;
+  message: string;
+}
+
+export interface DiscrepancyTrial {
+  effect: string;
+  score_delta: number;
+  params: Record<string, number>;
+  gap_after: number;
+  screened: boolean;
+}
+
+export interface DiscrepancyStep {
+  effect: string;
+  kind: "structural" | "parametric";
+  params: Record<string, number>;
+  uncertainty: Record<string, number>;
+  score_delta: number;
+  gap_after: number;
+  variance_after: number;
+  trials: DiscrepancyTrial[];
+}
+
+export interface DiscrepancyCurveSet {
+  recording: string;
+  f_hz: number[];
+  measured: number[];
+  base: number[] | null;
+  enlarged: number[] | null;
+}
+
+export interface DiscrepancyFeatureGap {
+  feature: string;
+  label: string;
+  gap_before: number;
+  gap_after: number;
+  variance_before: number;
+  variance_after: number;
+}
+
+export interface DiscrepancyResult {
+  vehicle: string;
+  recordings: string[];
+  base: { model: "linear" | "nonlinear"; effects: string[]; without: string[] };
+  where: DiscrepancyWhere[];
+  gap_definition: string;
+  gap_before: number;
+  steps: DiscrepancyStep[];
+  named_effects: string[];
+  removed_effects: string[];
+  gap_after: number;
+  gap_reduction_pct: number | null;
+  variance_before: number;
+  variance_after: number;
+  verdict: "nothing_missing" | "explained" | "partly_explained" | "unexplained";
+  message: string;
+  stop_reason: string;
+  where_after: DiscrepancyWhere[];
+  features: DiscrepancyFeatureGap[];
+  parameters: Record<string, { value: number; uncertainty: number; unit: string }>;
+  curves: Record<string, DiscrepancyCurveSet[]>;
+  saved_model: string | null;
+  saved_model_path: string | null;
+  saved_model_reason: string | null;
+  evaluations: number;
+  elapsed_s: number;
+}
+
+export interface DiscrepancyRun {
+  id: number;
+  vehicle_id: number;
+  job_id: number | null;
+  request: Record<string, unknown>;
+  status: "queued" | "running" | "done" | "failed" | "unknown";
+  progress: number;
+  message: string | null;
+  error: string | null;
+  result: DiscrepancyResult | null;
+  created_at: string;
+}

@@ -41,7 +41,14 @@ export async function renderVehicle(ctx: PageContext): Promise<void> {
 
   const header = pageHeader(
     vehicleTitle(vehicle),
-    h("a", { class: "btn", href: `/upload?vin=${encodeURIComponent(vehicle.vin)}` }, "Upload a test"),
+    h(
+      "div",
+      { class: "header-actions" },
+      vehicle.history.length
+        ? h("a", { class: "btn", href: `/vehicles/${vehicle.id}/discrepancy` }, "Check the model against these tests")
+        : null,
+      h("a", { class: "btn", href: `/upload?vin=${encodeURIComponent(vehicle.vin)}` }, "Upload a test"),
+    ),
   );
 
   const form = detailsForm(ctx, vehicle, models, (fresh) => {

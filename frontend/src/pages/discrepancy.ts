@@ -1,0 +1,242 @@
+// Model check: which physical effect a vehicle's model misses on its recordings (a discrepancy run).
+
+import type { PageContext } from "../app";
+import { isAbort } from "../api/errors";
+import {
+  DISCREPANCY_EFFECTS,
+  type DiscrepancyEffect,
+  type DiscrepancyRequest,
+  type DiscrepancyResult,
+  type DiscrepancyRun,
+  type DiscrepancyStep,
+  type HistoryPoint,
+  type VehicleDetail,
+} from "../api/types";
+import { comparisonChart, figure, type ChartHandle } from "../charts";
+import { errorBox, facts, loading, pageHeader, progressBar, simulatedBadge } from "../components";
+import { h, replace, uid } from "../dom";
+import { sleep } from "../jobs";
+import { deg, num, shortDateTime, vehicleTitle, wheelName } from "../format";
+import { EFFECT_LABELS } from "./simulate";
+
+/** The measurement ids checked by default: the newest `n` tests. */
+export function defaultSelection(history: readonly HistoryPoint[], n = 3): number[] {
+  return [...history]
+    .sort((a, b) => b.tested_at.localeCompare(a.tested_at) || b.measurement_id - a.measurement_id)
+    .slice(0, n)
+    .map((p) => p.measurement_id);
+}
+
+export function discrepancyRequest(
+  ids: readonly number[],
+  model: "linear" | "nonlinear",
+  without: readonly DiscrepancyEffect[],
+): DiscrepancyRequest {
+  return { measurement_ids: [...ids], base: { model, without: [...without] } };
+}
+
+export function effectLabel(effect: string): string {
+  return (EFFECT_LABELS as Record<string, string>)[effect] ?? effect.replace(/_/g, " ");
+}
+
+/** A step's fitted parameters as "name = value ± sigma unit" lines. */
+export function stepParams(step: DiscrepancyStep, parameters: DiscrepancyResult["parameters"] = {}): string[] {
+  return Object.entries(step.params).map(([key, value]) => {
+    const sigma = step.uncertainty[key];
+    const unit = parameters[key]?.unit ?? "";
+    const sig = (x: number) => (Math.abs(x) >= 1000 || (Math.abs(x) < 0.01 && x !== 0) ? x.toPrecision(3) : num(x, 3));
+    return `${key} = ${sig(value)}${sigma !== undefined ? ` \u00b1 ${sig(sigma)}` : ""}${unit && unit !== "1" ? ` ${unit}` : ""}`;
+  });
+}
+
+const FEATURE_AXES: Record<string, { label: string; unit: string }> = {
+  phi: { label: "Phase angle \u03a6 (\u00b0)", unit: "deg" },
+  phi_m: { label: "\u03a6m uncorrected (\u00b0)", unit: "deg" },
+  dyn_stiffness: { label: "|F_dz/\u03b6| (N/m)", unit: "N/m" },
+  harmonic2: { label: "2nd harmonic (fraction)", unit: "fraction" },
+  harmonic3: { label: "3rd harmonic (fraction)", unit: "fraction" },
+  contact_loss: { label: "Contact loss (fraction)", unit: "fraction" },
+};
+
+function capitalise(s: string): string {
+  return s ? s[0]!.toUpperCase() + s.slice(1) : s;
+}
+
+export async function renderDiscrepancy(ctx: PageContext): Promise<void> {
+  const id = Number(ctx.params.id);
+  const api = ctx.app.api;
+  ctx.setTitle(`Model check \u2013 vehicle ${id}`);
+  const holder = h("div", null, loading());
+  ctx.root.append(holder);
+  const vehicle = await api.get<VehicleDetail>(`/api/v1/vehicles/${id}`, { signal: ctx.signal });
+  ctx.setTitle(`Model check \u2013 ${vehicle.registration ?? vehicle.vin}`);
+  const charts: ChartHandle[] = [];
+  ctx.signal.addEventListener("abort", () => charts.forEach((c) => c.destroy()));
+
+  const history = [...vehicle.history].sort((a, b) => b.tested_at.localeCompare(a.tested_at));
+  const chosen = new Set(defaultSelection(history));
+  const boxes = new Map<number, HTMLInputElement>();
+  const list = history.length
+    ? h("ul", { class: "check-list" }, history.map((p) => {
+        const bid = uid("m");
+        const box = h("input", { type: "checkbox", id: bid, value: String(p.measurement_id), checked: chosen.has(p.measurement_id) });
+        boxes.set(p.measurement_id, box);
+        return h("li", { class: "choice" }, box, h("label", { for: bid },
+          h("time", { datetime: p.tested_at }, shortDateTime(p.tested_at)),
+          ` \u00b7 ${p.wheel} (${wheelName(p.wheel)}) \u00b7 \u03a6min ${deg(p.phi_min_deg)} \u00b7 #${p.measurement_id} `,
+          p.simulated ? simulatedBadge() : null));
+      }))
+    : h("p", { class: "empty" }, "No tests yet: upload or simulate one first.");
+
+  const mid = uid("base");
+  const model = h("select", { id: mid, name: "model" },
+    h("option", { value: "nonlinear", selected: true }, "Non-linear"),
+    h("option", { value: "linear" }, "Linear"));
+  const withoutBoxes = new Map<DiscrepancyEffect, HTMLInputElement>();
+  const withoutList = h("div", { class: "checks" }, DISCREPANCY_EFFECTS.map((e) => {
+    const wid = uid(e);
+    const box = h("input", { type: "checkbox", id: wid, value: e });
+    withoutBoxes.set(e, box);
+    return h("div", { class: "choice" }, box, h("label", { for: wid }, EFFECT_LABELS[e]));
+  }));
+  const syncModel = () => {
+    const linear = model.value === "linear";
+    for (const box of withoutBoxes.values()) box.disabled = linear;
+  };
+  model.addEventListener("change", syncModel);
+  const run = h("button", { type: "submit", class: "btn btn-primary btn-wide", disabled: history.length === 0 }, "Run the model check");
+  const status = h("div", { "aria-live": "polite" });
+  const out = h("div", { class: "discrepancy-result", "data-testid": "discrepancy-result" });
+
+  const form = h("form", { class: "form card" },
+    h("fieldset", null, h("legend", null, "Tests to compare (newest first)"), list),
+    h("div", { class: "field field-narrow" }, h("label", { for: mid }, "Base model"), model),
+    h("fieldset", null, h("legend", null, "Effects removed from the base (non-linear only)"), withoutList,
+      h("p", { class: "hint" }, "The check names the physical effects the base model misses; remove one to see whether the check finds it again.")),
+    status,
+    h("div", { class: "actions" }, run));
+
+  replace(holder,
+    pageHeader(`Model check \u2013 ${vehicleTitle(vehicle)}`, h("a", { class: "btn", href: `/vehicles/${id}` }, "Back to the vehicle")),
+    facts([["Vehicle model", vehicle.vehicle_model_name ?? "none"]], "facts facts-inline"),
+    form, out);
+
+  form.addEventListener("submit", async (e) => {
+    e.preventDefault();
+    const ids = history.map((p) => p.measurement_id).filter((m) => boxes.get(m)?.checked);
+    if (ids.length === 0) {
+      replace(status, h("p", { class: "msg msg-error", role: "alert" }, "Choose at least one test."));
+      return;
+    }
+    const kind = model.value as "linear" | "nonlinear";
+    const without = kind === "linear" ? [] : DISCREPANCY_EFFECTS.filter((x) => withoutBoxes.get(x)!.checked);
+    run.disabled = true;
+    charts.splice(0).forEach((c) => c.destroy());
+    replace(status);
+    const bar = progressBar(0, "Model check progress");
+    const msg = h("p", { class: "loading", role: "status" }, h("span", { class: "spinner" }), "Queued\u2026");
+    replace(out, h("section", { class: "card", "data-testid": "discrepancy-progress" }, h("h2", null, "Running the model check"), msg, bar));
+    try {
+      let r = await api.post<DiscrepancyRun>("/api/v1/discrepancy-runs", { json: discrepancyRequest(ids, kind, without), signal: ctx.signal });
+      let interval = 700;
+      for (;;) {
+        bar.value = Math.max(0, Math.min(1, r.progress));
+        replace(msg, h("span", { class: "spinner" }), `${r.message ?? (r.status === "queued" ? "Queued, waiting for a worker" : "Running")}\u2026 (${Math.round(r.progress * 100)} %)`);
+        if (r.status === "failed") {
+          replace(out, h("div", { class: "msg msg-error", role: "alert" }, h("strong", null, "The model check failed: "), r.error ?? "unknown error"));
+          return;
+        }
+        if (r.status === "done" && r.result) break;
+        if (r.status === "unknown" || (r.status === "done" && !r.result)) {
+          replace(out, h("div", { class: "msg msg-error", role: "alert" }, "The model check has no result (its job is gone)."));
+          return;
+        }
+        await sleep(interval, ctx.signal);
+        interval = Math.min(3000, Math.round(interval * 1.5));
+        r = await api.get<DiscrepancyRun>(`/api/v1/discrepancy-runs/${r.id}`, { signal: ctx.signal });
+      }
+      showResult(r.result!);
+    } catch (err) {
+      if (!isAbort(err)) replace(out, errorBox(err, "The model check could not be run"));
+    } finally {
+      run.disabled = history.length === 0;
+    }
+  });
+
+  function showResult(res: DiscrepancyResult): void {
+    const where = res.where.length
+      ? h("ul", { class: "where-list", "data-testid": "where" }, res.where.map((w) => h("li", null, `${capitalise(w.message)}.`)))
+      : h("p", { "data-testid": "where" }, "The base model matches the recordings within their noise everywhere.");
+    const reduction = res.gap_reduction_pct === null ? "no gap to close" : `${num(res.gap_reduction_pct, 0)} % smaller`;
+    const gap = h("div", { class: "gap-summary", "data-testid": "gap" },
+      h("span", { class: "big-inline", "data-testid": "gap-before" }, num(res.gap_before, 2)),
+      h("span", { class: "big-inline", "aria-label": "to" }, " \u2192 "),
+      h("span", { class: "big-inline", "data-testid": "gap-after" }, num(res.gap_after, 2)),
+      h("span", { class: "big-inline gap-reduction", "data-testid": "gap-reduction" }, ` (${reduction})`));
+    const steps = res.steps.length
+      ? h("div", { class: "table-wrap" }, h("table", { class: "table steps-table", "data-testid": "steps" },
+          h("thead", null, h("tr", null, ["#", "Effect", "Fitted parameters (\u00b1 1\u03c3)", "Score \u0394 (BIC)", "Gap after"].map((t) => h("th", { scope: "col" }, t)))),
+          h("tbody", null, res.steps.map((s, i) => h("tr", { class: res.removed_effects.includes(s.effect) ? "muted" : null },
+            h("td", { class: "num" }, String(i + 1)),
+            h("td", null, h("strong", null, effectLabel(s.effect)), h("br"), h("code", null, s.effect),
+              res.removed_effects.includes(s.effect) ? h("span", { class: "muted" }, " (dropped again as redundant)") : null),
+            h("td", null, stepParams(s, res.parameters).map((line, j) => [j ? h("br") : null, line])),
+            h("td", { class: "num" }, num(s.score_delta, 1)),
+            h("td", { class: "num" }, num(s.gap_after, 2)))))))
+      : h("p", { "data-testid": "steps" }, h("strong", null, "Nothing missing: "), "no effect improves the model enough to be named.");
+    const named = res.named_effects.length
+      ? res.named_effects.map(effectLabel).join(", ")
+      : h("strong", { "data-testid": "nothing-missing" }, "nothing missing");
+    const saved = res.saved_model
+      ? h("span", { "data-testid": "saved-model" }, h("code", null, res.saved_model), res.saved_model_path ? h("span", { class: "muted" }, ` (${res.saved_model_path})`) : null)
+      : h("span", { "data-testid": "saved-model" }, `not saved${res.saved_model_reason ? `: ${res.saved_model_reason}` : ""}`);
+
+    const curvesCard = h("section", { class: "card", "aria-labelledby": "curves-h" }, h("h2", { id: "curves-h" }, "Curves"));
+    const features = Object.keys(res.curves).filter((k) => (res.curves[k] ?? []).length > 0);
+    const recordings = [...new Set(features.flatMap((k) => res.curves[k]!.map((c) => c.recording)))];
+    const rid = uid("rec");
+    const recSelect = h("select", { id: rid }, recordings.map((r) => h("option", { value: r }, r)));
+    const chartsBox = h("div", { class: "curve-charts" });
+    const drawCharts = () => {
+      charts.splice(0).forEach((c) => c.destroy());
+      replace(chartsBox);
+      const pending: [HTMLElement, () => ChartHandle][] = [];
+      for (const k of features) {
+        const set = res.curves[k]!.find((c) => c.recording === recSelect.value);
+        if (!set) continue;
+        const axis = FEATURE_AXES[k] ?? { label: k, unit: "" };
+        const label = res.features.find((f) => f.feature === k)?.label ?? k;
+        const { fig, box } = figure(
+          `${capitalise(label)} of ${set.recording}: measured (black), base model (red, dashed), enlarged model (blue).`,
+          `${label} against frequency, measured and both models`,
+        );
+        chartsBox.append(h("div", { "data-feature": k }, h("h3", null, capitalise(label)), fig));
+        pending.push([box, () => comparisonChart(box, set, { yLabel: axis.label, unit: axis.unit, phi: k === "phi" || k === "phi_m" })]);
+      }
+      for (const [, make] of pending) charts.push(make());
+    };
+    recSelect.addEventListener("change", drawCharts);
+    if (recordings.length > 1) curvesCard.append(h("div", { class: "field field-narrow" }, h("label", { for: rid }, "Recording"), recSelect));
+    curvesCard.append(features.length ? chartsBox : h("p", { class: "empty" }, "The result has no curves."));
+
+    replace(out,
+      h("section", { class: "card", "aria-labelledby": "verdict-h" },
+        h("h2", { id: "verdict-h" }, "Result"),
+        h("p", { class: "lead", "data-testid": "verdict" }, capitalise(res.message)),
+        h("h3", null, "Gap between model and measurements"),
+        gap,
+        h("p", { class: "hint" }, res.gap_definition),
+        facts([
+          ["Base model", `${res.base.model === "linear" ? "Linear" : "Non-linear"}${res.base.without.length ? `, without ${res.base.without.join(", ")}` : ""}`],
+          ["Recordings", res.recordings.join(", ")],
+          ["Named effects", named],
+          ["Saved model", saved],
+          ["Work", `${res.evaluations} simulations, ${num(res.elapsed_s, 0)} s`],
+        ], "facts")),
+      h("section", { class: "card", "aria-labelledby": "where-h" }, h("h2", { id: "where-h" }, "Where the base model differs"), where),
+      h("section", { class: "card", "aria-labelledby": "steps-h" }, h("h2", { id: "steps-h" }, "Effects named, step by step"), steps),
+      curvesCard);
+    drawCharts();
+  }
+  syncModel();
+}
