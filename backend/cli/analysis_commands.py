@@ -13,6 +13,7 @@ JsonOpt = Annotated[bool, typer.Option("--json", help="print JSON")]
 VehicleOpt = Annotated[
     str | None, typer.Option("--vehicle", help="vehicle model name (default: identify one)")
 ]
+BandOpt = Annotated[tuple[float, float], typer.Option("--band", help="search band LO HI in Hz")]
 NoFrictionOpt = Annotated[
     bool, typer.Option("--no-friction", help="skip the friction separation (faster)")
 ]
@@ -98,10 +99,7 @@ def _num(x: float | None) -> str:
 def analyze(
     file: Annotated[Path, typer.Argument(help="stand recording, .csv or .json (.gz allowed)")],
     vehicle: VehicleOpt = None,
-    band: Annotated[tuple[float, float], typer.Option("--band", help="search band LO HI in Hz")] = (
-        4.0,
-        18.0,
-    ),
+    band: BandOpt = (4.0, 18.0),
     no_friction: NoFrictionOpt = False,
     json_out: JsonOpt = False,
 ) -> None:
@@ -117,10 +115,7 @@ def analyze_axle(
     left: Annotated[Path, typer.Argument(help="left wheel's recording")],
     right: Annotated[Path, typer.Argument(help="right wheel's recording")],
     vehicle: VehicleOpt = None,
-    band: Annotated[tuple[float, float], typer.Option("--band", help="search band LO HI in Hz")] = (
-        4.0,
-        18.0,
-    ),
+    band: BandOpt = (4.0, 18.0),
     no_friction: NoFrictionOpt = False,
     json_out: JsonOpt = False,
 ) -> None:
