@@ -126,7 +126,8 @@ def bench_solve_ivp(qc: QuarterCar, exc: Excitation, engine_median_ms: float) ->
     m = exc.motion
     p = qc.kernel_params()
     y0 = qc.static_state(float(m.zeta_m[0]))
-    tg, zg, zdg = m.t_s, m.zeta_m, m.zeta_dot_m_s
+    # Writeable copies: np.interp copies a read-only (cached, shared) array on every call.
+    tg, zg, zdg = (np.array(a) for a in (m.t_s, m.zeta_m, m.zeta_dot_m_s))
     t_out = exc.output_times_s
 
     def fun(t: float, y: np.ndarray) -> np.ndarray:

@@ -147,7 +147,14 @@ def integrate_many(
     return states, contact
 
 
+@nb.njit(cache=True)
+def _rhs(p: NDArray, y: NDArray, z: float, zd: float) -> NDArray:
+    a1, a2 = _accel(p, y[0], y[1], y[2], y[3], z, zd)
+    out = np.empty(4)
+    out[0], out[1], out[2], out[3] = y[1], a1, y[3], a2
+    return out
+
+
 def rhs_python(p: NDArray, y: NDArray, z: float, zd: float) -> NDArray:
     """The same right-hand side as the kernel, callable from Python (reference solvers)."""
-    a1, a2 = _accel(p, float(y[0]), float(y[1]), float(y[2]), float(y[3]), z, zd)
-    return np.array([y[1], a1, y[3], a2])
+    return _rhs(p, np.asarray(y, dtype=np.float64), float(z), float(zd))
