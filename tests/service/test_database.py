@@ -81,3 +81,26 @@ def test_sqlite_transactions_take_the_write_lock_up_front(tmp_path: Path) -> Non
             other.execute("BEGIN IMMEDIATE")
         other.close()
     database.dispose()
+
+
+def test_postgresql_keeps_gzip_recordings_out_of_toast_compression(
+    backend: str, make_settings: Callable[..., Settings]
+) -> None:
+    database = Database(make_settings().database_url)
+    try:
+        upgrade(database.engine)
+        # On SQLite the migration has nothing to set, and must still reach head.
+        assert current_revision(database.engine) == head_revision()
+        with database.engine.connect() as conn:
+            if conn.dialect.name != "postgresql":
+                assert backend == "sqlite"
+                return
+            storage = conn.execute(
+                text(
+                    "SELECT attstorage FROM pg_attribute WHERE attrelid = "
+                    "'measurements'::regclass AND attname = 'recording_gz'"
+                )
+            ).scalar_one()
+        assert storage == "e"  # EXTERNAL: out of line, not compressed again
+    finally:
+        database.dispose()
