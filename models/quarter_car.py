@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from models import kernel
-from models.damping import theta1_for_scale
+from models.damping import choose_damper_scale, theta1_for_scale
 from models.effects import ALL_EFFECTS, Effect
 from models.linear import critical_damping_n_s_per_m
 from models.vehicle import G, LinearParams, VehicleModel
@@ -147,6 +147,20 @@ class QuarterCar:
         zeta2 = zeta0_m + self.vehicle.nonlinear.r_m - u2
         zeta1 = zeta2 + self.vehicle.nonlinear.om0_m - u1
         return np.array([zeta1, 0.0, zeta2, 0.0])
+
+
+def car_for_choice(
+    vehicle: VehicleModel,
+    model: ModelKind,
+    setting: int | None = None,
+    damper_scale: float | None = None,
+    theta1: float | None = None,
+    without: frozenset[Effect] = frozenset(),
+    ats1_n: float | None = None,
+) -> QuarterCar:
+    """The car a user asks for: model kind, one damper choice, effects removed, friction."""
+    scale = choose_damper_scale(vehicle, setting, damper_scale, theta1)
+    return QuarterCar.from_vehicle(vehicle, scale, effects_for(model, without), ats1_n=ats1_n)
 
 
 def progressive_spring_static_deflection_m(qc: QuarterCar) -> float:

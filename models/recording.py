@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import gzip
 import io
 import json
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -181,9 +183,6 @@ def to_json(rec: Recording) -> str:
 
 def write_recording(rec: Recording, path: str) -> None:
     """Write a recording; the format follows the suffix (.csv or .json, optionally .gz)."""
-    import gzip
-    from pathlib import Path
-
     p = Path(path)
     suffixes = [s.lower() for s in p.suffixes]
     gz = bool(suffixes) and suffixes[-1] == ".gz"

@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from models import kernel
+from models.effects import parse_effects
 from models.excitation import (
     PlateMotion,
     StandardTest,
@@ -20,7 +21,7 @@ from models.excitation import (
 )
 from models.quarter_car import QuarterCar
 from models.recording import Recording, RecordingMeta
-from models.vehicle import G
+from models.vehicle import G, load_quarter_car
 
 MAX_STEP_S = 0.5e-3  # internal step limit; halving it changes Phi_min by < 0.01 deg (tests)
 
@@ -246,6 +247,26 @@ def to_recording(
         },
     )
     return Recording(meta=meta, channels=channels)
+
+
+def car_from_metadata(meta: RecordingMeta) -> QuarterCar | None:
+    """The car a simulated recording came from (the inverse of `to_recording`'s extras).
+
+    None for a measured recording, or one whose car this engine cannot rebuild.
+    """
+    extra = meta.extra
+    if not meta.simulated or "vehicle_model" not in extra:
+        return None
+    names = extra.get("effects", "none")
+    try:
+        return QuarterCar.from_vehicle(
+            load_quarter_car(extra["vehicle_model"]),
+            float(extra.get("damper_scale", "1.0")),
+            frozenset() if names == "none" else parse_effects(names.split()),
+            ats1_n=float(extra["ats1_n"]) if "ats1_n" in extra else None,
+        )
+    except ValueError:  # includes VehicleModelError: an unknown or changed model
+        return None
 
 
 def simulate_standard_test(

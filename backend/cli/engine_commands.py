@@ -180,9 +180,8 @@ def _simulate_quarter_car(
     sensors: SensorOptions,
     sample_rate_hz: float,
 ) -> None:
-    from models.damping import choose_damper_scale
     from models.effects import parse_effects
-    from models.quarter_car import QuarterCar, effects_for
+    from models.quarter_car import car_for_choice
     from models.recording import write_recording
     from models.simulate import simulate_standard_test
     from models.vehicle import VehicleModelError
@@ -190,9 +189,16 @@ def _simulate_quarter_car(
     if friction_n is not None and not 0 <= friction_n <= 2000:
         fail(f"--friction-n must be between 0 and 2000 N, got {friction_n}")
     with clear_errors(VehicleModelError, ValueError, OSError):
-        scale = choose_damper_scale(v, setting, damper_scale, theta1)
-        effects = effects_for(kind, parse_effects(without))  # type: ignore[arg-type]
-        qc = QuarterCar.from_vehicle(v, scale, effects, ats1_n=friction_n)
+        qc = car_for_choice(
+            v,
+            kind,  # type: ignore[arg-type]
+            setting,
+            damper_scale,
+            theta1,
+            parse_effects(without),
+            friction_n,
+        )
+        scale = qc.damper_scale
         rec, truth = simulate_standard_test(qc, sensors, sample_rate_hz=sample_rate_hz)
         write_recording(rec, str(out))
     lost = float((~truth.in_contact).mean() * 100)

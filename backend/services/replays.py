@@ -8,11 +8,8 @@ from backend.diagnostics.recording_io import read_recording
 from backend.diagnostics.result import AnalysisResult
 from backend.rig.replay import replay_html
 from backend.storage.repositories import AnalysisRepository, MeasurementRepository
-from models.effects import parse_effects
-from models.quarter_car import QuarterCar
 from models.recording import Recording
-from models.simulate import SensorOptions, Truth, simulate_standard_test
-from models.vehicle import VehicleModelError, load_quarter_car
+from models.simulate import SensorOptions, Truth, car_from_metadata, simulate_standard_test
 
 
 def simulated_truth(rec: Recording) -> Truth | None:
@@ -21,23 +18,8 @@ def simulated_truth(rec: Recording) -> Truth | None:
     The engine is deterministic, so the noise-free run with the same car reproduces what
     the simulated stand recorded; None for measured recordings or unknown models.
     """
-    extra = rec.meta.extra
-    if not rec.meta.simulated or "vehicle_model" not in extra:
-        return None
-    try:
-        vehicle = load_quarter_car(extra["vehicle_model"])
-        effects = (
-            parse_effects(extra.get("effects", "").split())
-            if extra.get("effects") != "none"
-            else frozenset()
-        )
-        qc = QuarterCar.from_vehicle(
-            vehicle,
-            float(extra.get("damper_scale", "1.0")),
-            effects,
-            ats1_n=float(extra["ats1_n"]) if "ats1_n" in extra else None,
-        )
-    except (VehicleModelError, ValueError, KeyError):
+    qc = car_from_metadata(rec.meta)
+    if qc is None:
         return None
     _, truth = simulate_standard_test(qc, SensorOptions(noise=False))
     if truth.t_s.shape != rec.time_s.shape:

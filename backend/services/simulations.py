@@ -8,11 +8,11 @@ from pydantic import BaseModel, ConfigDict, Field
 from sqlalchemy.orm import Session
 
 from backend.diagnostics.analysis import analyze_recording
+from backend.diagnostics.recording_io import read_recording
 from backend.services.uploads import Caller, Upload, ingest
-from models.damping import choose_damper_scale
 from models.effects import Effect
-from models.quarter_car import QuarterCar, effects_for
-from models.recording import WHEELS, to_csv
+from models.quarter_car import QuarterCar, car_for_choice
+from models.recording import to_csv
 from models.simulate import SensorOptions, simulate_standard_test
 from models.vehicle import load_quarter_car
 
@@ -48,10 +48,15 @@ class SimulationRequest(BaseModel):
 def simulate_request(req: SimulationRequest) -> tuple[bytes, QuarterCar]:
     """The simulated recording (CSV bytes) and the car it came from; ValueError if invalid."""
     vehicle = load_quarter_car(req.vehicle_model)
-    scale = choose_damper_scale(vehicle, req.setting, req.damper_scale, req.theta1)
-    effects = effects_for(req.model, frozenset(req.without))
-    qc = QuarterCar.from_vehicle(vehicle, scale, effects, ats1_n=req.friction_n)
-    assert req.wheel in WHEELS
+    qc = car_for_choice(
+        vehicle,
+        req.model,
+        req.setting,
+        req.damper_scale,
+        req.theta1,
+        frozenset(req.without),
+        req.friction_n,
+    )
     vin = req.store.vin if req.store else None
     rec, _ = simulate_standard_test(
         qc, SensorOptions(noise=req.noise, seed=req.seed, wheel=req.wheel, vehicle_vin=vin)
@@ -75,8 +80,6 @@ def run_simulation(session: Session, caller: Caller, req: SimulationRequest) -> 
     """Simulate and analyse; stored tests go through the upload path, marked simulated."""
     data, qc = simulate_request(req)
     if req.store is None:
-        from backend.diagnostics.recording_io import read_recording
-
         rec, _ = read_recording(data)
         result = analyze_recording(rec, qc.vehicle, friction=True)
         return {
