@@ -44,6 +44,11 @@ class Settings(BaseSettings):
     worker_threads: int = Field(
         1, ge=0, le=32, description="job worker threads inside `shocklab serve` (0: none)"
     )
+    worker_process: bool = Field(
+        True,
+        description="run the job worker of `shocklab serve` as a niced child process (no "
+        "interpreter lock shared with the requests); false runs it as threads in the server",
+    )
     migrate_on_start: bool = Field(True, description="upgrade the schema when the app starts")
     rig_port: int = Field(
         8090, ge=0, le=65535, description="port of the live 3D rig (viser); 0 turns it off"
@@ -96,6 +101,19 @@ class Settings(BaseSettings):
     def max_upload_bytes(self) -> int:
         """The request body limit in bytes."""
         return self.max_upload_mb * 1024 * 1024
+
+    def as_environment(self) -> dict[str, str]:
+        """These settings as SHOCKLAB_* variables, for a child process (unset ones left out)."""
+        env: dict[str, str] = {}
+        for name, value in self:
+            if value is None:
+                continue
+            if isinstance(value, SecretStr):
+                value = value.get_secret_value()
+            elif isinstance(value, bool):
+                value = "true" if value else "false"
+            env[f"SHOCKLAB_{name.upper()}"] = str(value)
+        return env
 
     def ensure_data_dir(self) -> Path:
         """Create the data directory (owner-only) if it is missing and return it."""

@@ -29,6 +29,7 @@ from backend.api.routers import (
     vehicles,
 )
 from backend.api.static import mount_dashboard
+from backend.jobs.process import WorkerProcess
 from backend.jobs.queue import BackgroundWorker, JobQueue
 from backend.settings import Settings
 
@@ -68,6 +69,15 @@ def _start_rig(settings: Settings) -> LiveRig | None:
     return start_live_rig(host=settings.rig_host, port=settings.rig_port)
 
 
+def _worker(settings: Settings, queue: JobQueue) -> WorkerProcess | BackgroundWorker | None:
+    """The job worker the server hosts: a child process, threads, or none."""
+    if not settings.worker_threads:
+        return None
+    if settings.worker_process:
+        return WorkerProcess(settings.as_environment(), settings.worker_threads)
+    return BackgroundWorker(queue, settings.worker_threads)
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     """Build the app: settings read once, database and job queue wired, routers mounted."""
     settings = settings or Settings()
@@ -78,9 +88,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         if settings.migrate_on_start:
             await run_in_threadpool(upgrade, database.engine)
-        worker = (
-            BackgroundWorker(queue, settings.worker_threads) if settings.worker_threads else None
-        )
+        worker = app.state.worker = _worker(settings, queue)
         if worker is not None:
             worker.start()
         rig = await run_in_threadpool(_start_rig, settings)

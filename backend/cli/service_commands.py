@@ -111,11 +111,25 @@ def serve(
 
 def worker(
     threads: Annotated[int, typer.Option("--threads", help="jobs run at once", min=1)] = 2,
+    niceness: Annotated[
+        int, typer.Option("--niceness", help="lower the process's CPU priority by this", min=0)
+    ] = 0,
+    parent_pid: Annotated[
+        int | None,
+        typer.Option("--parent-pid", help="exit when this process ends (set by `serve`)"),
+    ] = None,
 ) -> None:
     """Take jobs from the queue (PostgreSQL: on any machine that reaches the database)."""
+    import os
+
+    from backend.jobs.process import exit_with_parent
     from backend.jobs.queue import JobQueue
     from backend.jobs.registry import known_kinds
 
+    if parent_pid is not None:
+        exit_with_parent(parent_pid)
+    if niceness:
+        os.nice(niceness)
     settings = _settings()
     with _service_errors():
         database = _ready_database(settings)

@@ -46,8 +46,9 @@ def fails_first(ctx: JobContext, payload: dict[str, Any]) -> dict[str, Any]:
 
 @pytest.fixture(scope="module")
 def settings_overrides() -> dict[str, Any]:
-    """Two worker threads, so a waiting job does not hold up the others."""
-    return {"worker_threads": 2}
+    """Two worker threads in this process (its test job kinds), so a waiting job does not
+    hold up the others."""
+    return {"worker_threads": 2, "worker_process": False}
 
 
 def _enqueue(server: LiveServer, tenant: Tenant, kind: str, payload: dict[str, Any]) -> int:

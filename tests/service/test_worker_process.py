@@ -1,0 +1,128 @@
+"""The job worker `shocklab serve` hosts: a niced child process, restarted, ended with it."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import httpx
+import pytest
+
+from backend.jobs.process import WORKER_NICENESS, WorkerProcess
+from backend.settings import Settings
+from tests.service.conftest import (
+    LiveServer,
+    Tenant,
+    free_port,
+    make_tenant,
+    random_vin,
+    running_server,
+    wait_for,
+)
+from tests.service.recordings import recording_csv
+
+pytestmark = pytest.mark.xdist_group("worker_process")
+
+
+def _parent_pid(pid: int) -> int:
+    # /proc/PID/stat: "pid (comm) state ppid ..."; comm may hold spaces, so split after ")".
+    stat = Path(f"/proc/{pid}/stat").read_text()
+    return int(stat.rsplit(")", 1)[1].split()[1])
+
+
+def _ended(pid: int) -> bool:
+    """Whether the process is gone or a zombie nobody has reaped yet."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except FileNotFoundError:
+        return True
+    return stat.rsplit(")", 1)[1].split()[0] in ("Z", "X")
+
+
+def _children(pid: int) -> list[int]:
+    """The child processes of `pid`, whichever of its threads started them."""
+    tasks = Path(f"/proc/{pid}/task").iterdir()
+    return [int(c) for t in tasks for c in (t / "children").read_text().split()]
+
+
+def _worker(server: LiveServer) -> WorkerProcess:
+    worker = server.app.state.worker
+    assert isinstance(worker, WorkerProcess)
+    return worker
+
+
+def _friction_done(client: httpx.Client, tenant: Tenant, seed: int) -> None:
+    """Upload one recording; its friction job finishes (so a worker took it)."""
+    r = client.post(
+        "/api/v1/measurements",
+        files={"file": ("rl.csv", recording_csv(seed=seed), "text/csv")},
+        data={"vin": random_vin()},
+        headers=tenant.stand,
+    )
+    assert r.status_code == 201, r.text
+    mid = r.json()["id"]
+
+    def done() -> bool:
+        m = client.get(f"/api/v1/measurements/{mid}", headers=tenant.technician).json()
+        status = m["result"]["friction"]["status"]
+        assert status in ("pending", "running", "done"), m["result"]["friction"]
+        return status == "done"
+
+    wait_for(done, timeout=60)
+
+
+def test_jobs_run_in_a_niced_child_process(
+    server: LiveServer, client: httpx.Client, tenant: Tenant
+) -> None:
+    pid = wait_for(lambda: _worker(server).pid)
+    assert _parent_pid(pid) == os.getpid()
+    wait_for(lambda: os.getpriority(os.PRIO_PROCESS, pid) == WORKER_NICENESS)
+    _friction_done(client, tenant, seed=21)
+    assert _worker(server).pid == pid
+
+
+def test_a_killed_worker_is_restarted_and_stopped_with_the_server(
+    make_settings: Callable[..., Settings],
+) -> None:
+    with running_server(make_settings()) as server:
+        tenant = make_tenant(server)
+        first = wait_for(lambda: _worker(server).pid)
+        os.kill(first, signal.SIGKILL)
+        second = wait_for(lambda: (p := _worker(server).pid) not in (None, first) and p, 30)
+        with httpx.Client(base_url=server.url, timeout=30) as client:
+            _friction_done(client, tenant, seed=22)
+    assert _ended(second)
+
+
+def test_the_worker_ends_when_the_server_is_killed(
+    make_settings: Callable[..., Settings],
+) -> None:
+    settings = make_settings()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("SHOCKLAB_")}
+    env |= settings.as_environment()
+    port = free_port()
+    serve = subprocess.Popen(
+        [sys.executable, "-m", "backend.cli", "serve", "--port", str(port)],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+
+        def healthy() -> bool:
+            try:
+                return httpx.get(f"http://127.0.0.1:{port}/healthz").status_code == 200
+            except httpx.TransportError:
+                return False
+
+        wait_for(healthy, timeout=60)
+        worker_pid = wait_for(lambda: _children(serve.pid), 30)[0]
+        wait_for(lambda: os.getpriority(os.PRIO_PROCESS, worker_pid) == WORKER_NICENESS)
+    finally:
+        serve.kill()  # SIGKILL: the server cannot stop its worker itself
+        serve.wait()
+    wait_for(lambda: _ended(worker_pid), timeout=20)
