@@ -1,4 +1,9 @@
-"""Model-discrepancy command: which physical effect the vehicle model misses on recordings."""
+"""Model-discrepancy command: which physical effect the vehicle model misses on recordings.
+
+A quarter-car model is compared with the phase-angle curves (workflow.py); a MacPherson
+corner model with the lateral index W_y of multi-purpose platform recordings
+(discrepancy/lateral.py), which therefore need a lateral force channel.
+"""
 
 from __future__ import annotations
 
@@ -12,6 +17,7 @@ from backend.cli.output import fail, invalid_input, print_json, progress
 
 if TYPE_CHECKING:
     from backend.diagnostics.analysis import PreparedRecording
+    from backend.diagnostics.discrepancy.lateral import LateralInput
     from backend.diagnostics.discrepancy.result import DiscrepancyResult
 
 NAME_PATTERN = r"^[a-z0-9][a-z0-9._-]{0,63}$"
@@ -41,10 +47,28 @@ def _prepared(path: Path, json_out: bool) -> PreparedRecording:
         fail(f"{path}: {exc.strerror or exc}")
 
 
+def _lateral(path: Path, json_out: bool) -> LateralInput:
+    """Read and validate one file for the lateral workflow (exit 2 without a lateral channel)."""
+    from backend.diagnostics.discrepancy.lateral import lateral_input
+    from backend.diagnostics.recording_io import RecordingError, read_recording_file
+    from backend.diagnostics.signals import AnalysisError
+
+    try:
+        rec, _ = read_recording_file(path)
+        return lateral_input(rec)
+    except (RecordingError, AnalysisError) as exc:
+        invalid_input(exc.to_dict(), path, json_out)
+    except OSError as exc:
+        fail(f"{path}: {exc.strerror or exc}")
+
+
 def _summary(res: DiscrepancyResult) -> str:
+    if res.workflow == "lateral":
+        base = f"MacPherson corner, {res.base.condition} condition as the base (W_y)"
+    else:
+        base = f"{res.base.model} base ({', '.join(res.base.effects) or 'no effects'})"
     lines = [
-        f"{res.vehicle}: {res.base.model} base ({', '.join(res.base.effects) or 'no effects'}),"
-        f" {len(res.recordings)} recording(s)",
+        f"{res.vehicle}: {base}, {len(res.recordings)} recording(s)",
         f"  gap before {res.gap_before:.2f}, after {res.gap_after:.2f}"
         + (
             f" ({res.gap_reduction_pct:.0f} % smaller)" if res.gap_reduction_pct is not None else ""
@@ -52,11 +76,16 @@ def _summary(res: DiscrepancyResult) -> str:
     ]
     lines += [f"  where: {w.message}" for w in res.where[:8]]
     for s in res.steps:
+        units = {
+            k: f" {p.unit}" if p.unit not in ("1", "-") else "" for k, p in res.parameters.items()
+        }
         params = ", ".join(
-            f"{k} {v:.4g} +/- {s.uncertainty.get(k, float('nan')):.2g}" for k, v in s.params.items()
+            f"{k} {v:.4g} +/- {s.uncertainty.get(k, float('nan')):.2g}{units.get(k, '')}"
+            for k, v in s.params.items()
         )
         lines.append(
             f"  named {s.effect}"
+            + (f" at the {s.joint.replace('_', ' ')}" if s.joint else "")
             + (f" ({params})" if params else "")
             + f": BIC -{s.score_delta:.0f}, gap {s.gap_after:.2f}"
         )
@@ -72,10 +101,17 @@ def _summary(res: DiscrepancyResult) -> str:
 
 def discrepancy(
     files: Annotated[list[Path], typer.Argument(help="stand recordings of the vehicle")],
-    vehicle: Annotated[str, typer.Option("--vehicle", help="quarter-car vehicle model name")],
-    base: Annotated[str, typer.Option("--base", help="base model: linear or nonlinear")] = (
-        "nonlinear"
-    ),
+    vehicle: Annotated[
+        str,
+        typer.Option(
+            "--vehicle",
+            help="vehicle model name: a quarter-car model, or a MacPherson corner model "
+            "(recordings with a lateral force channel; its good condition is the base)",
+        ),
+    ],
+    base: Annotated[
+        str, typer.Option("--base", help="quarter-car base model: linear or nonlinear")
+    ] = "nonlinear",
     without: Annotated[
         list[str] | None,
         typer.Option("--without", help="structural effect off in the base (repeatable)"),
@@ -90,6 +126,7 @@ def discrepancy(
     from backend.diagnostics.discrepancy.workflow import base_structure, run_discrepancy
     from models.vehicle import (
         PACKAGE_DATA_DIR,
+        MacPhersonVehicle,
         VehicleModel,
         VehicleModelError,
         load_vehicle,
@@ -103,12 +140,19 @@ def discrepancy(
         v = load_vehicle(vehicle)
     except VehicleModelError as exc:
         fail(str(exc))
-    if not isinstance(v, VehicleModel):
-        fail(f"vehicle model {vehicle!r} is of kind {v.kind!r}: this needs a quarter-car model")
-    try:
-        base_structure(v, base, without or [])  # type: ignore[arg-type]
-    except ValueError as exc:
-        fail(str(exc))
+    if isinstance(v, MacPhersonVehicle):
+        if without:
+            fail(
+                "--without switches off quarter-car effects: a MacPherson model's base is "
+                "its good condition"
+            )
+    elif isinstance(v, VehicleModel):
+        try:
+            base_structure(v, base, without or [])  # type: ignore[arg-type]
+        except ValueError as exc:
+            fail(str(exc))
+    else:
+        fail(f"vehicle model {vehicle!r} is of kind {v.kind!r}: no discrepancy workflow for it")
     models_dir = next((d for d in model_dirs() if d != PACKAGE_DATA_DIR), None)
     if save_as is not None:
         if not re.fullmatch(NAME_PATTERN, save_as):
@@ -117,20 +161,28 @@ def discrepancy(
             fail("--save-as needs SHOCKLAB_MODELS_DIR set to an existing directory")
         if save_as in vehicle_files():
             fail(f"a vehicle model named {save_as!r} exists already")
-    preps = [(str(f), _prepared(f, json_out)) for f in files]
 
     def report(fraction: float, message: str) -> None:
         progress(f"{fraction:4.0%} {message}")
 
-    res = run_discrepancy(
-        preps,
-        v,
-        base,
-        without or [],
-        save_as,
-        models_dir,
-        report,  # type: ignore[arg-type]
-    )
+    if isinstance(v, MacPhersonVehicle):
+        from backend.diagnostics.discrepancy.lateral import run_lateral_discrepancy
+
+        # Every file is checked before anything runs: one without a lateral channel
+        # stops the command with its structured error, nothing is fitted or saved.
+        inputs = [(str(f), _lateral(f, json_out)) for f in files]
+        res = run_lateral_discrepancy(inputs, v, save_as, models_dir, report)
+    else:
+        preps = [(str(f), _prepared(f, json_out)) for f in files]
+        res = run_discrepancy(
+            preps,
+            v,
+            base,  # type: ignore[arg-type]
+            without or [],
+            save_as,
+            models_dir,
+            report,
+        )
     if json_out:
         print_json(res.model_dump(mode="json"))
     else:

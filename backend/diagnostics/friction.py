@@ -359,16 +359,9 @@ def outcome_at(
     cars = make_cars(x)
     per_model = [m.residuals([qc])[0] for m, qc in zip(models, cars, strict=True)]
     r = np.concatenate(per_model)
-    n, p = r.size, x.size
-    s2 = float(r @ r) / max(n - p, 1)
     taus = [m.target.autocorrelation_time(rm) for m, rm in zip(models, per_model, strict=True)]
-    weights = [float(rm @ rm) for rm in per_model]
-    tau = float(np.average(taus, weights=weights)) if sum(weights) > 0 else 1.0
-    try:
-        cov = np.linalg.pinv(jacobian.T @ jacobian) * max(s2, 1.0) * tau
-        sigma = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-    except np.linalg.LinAlgError:
-        sigma = np.full(p, np.inf)
+    tau = pooled_autocorrelation(per_model, taus)
+    sigma, s2 = inflated_sigma(jacobian, r, tau)
     return FitOutcome(
         x=x,
         sigma=sigma,
@@ -382,6 +375,49 @@ def outcome_at(
         success=success,
         message=message,
     )
+
+
+def pooled_autocorrelation(
+    residuals: Sequence[NDArray[np.float64]], taus: Sequence[float]
+) -> float:
+    """One autocorrelation time for several recordings' residuals: each one's `taus`,
+    weighted by its share of the cost (1 when there is no cost)."""
+    weights = [float(r @ r) for r in residuals]
+    return float(np.average(taus, weights=weights)) if sum(weights) > 0 else 1.0
+
+
+def inflated_sigma(
+    jacobian: NDArray[np.float64],
+    residuals: NDArray[np.float64],
+    tau: float,
+    prior_precision: NDArray[np.float64] | None = None,
+) -> tuple[NDArray[np.float64], float]:
+    """1-sigma parameter uncertainties of a least-squares fit of normalised residuals.
+
+    Covariance (J^T J)^-1 (pseudo-inverse), multiplied by the residual variance per
+    degree of freedom s^2 (never less than 1: residuals at the noise level have s^2 = 1,
+    a model that misses widens its uncertainties) and by the residuals' integrated
+    autocorrelation time `tau` (n / tau independent residuals). With a Gaussian prior on
+    some parameters, its precision (1 / sigma_prior^2 on the diagonal, 0 elsewhere) is
+    added to the data's information J^T J / (s^2 tau) before inverting.
+
+    Returns
+    -------
+    sigma : ndarray
+        Per parameter, in the parameters' units (inf when J^T J cannot be inverted).
+    s2 : float
+        The residual variance per degree of freedom, dimensionless.
+    """
+    n, p = residuals.size, jacobian.shape[1]
+    s2 = float(residuals @ residuals) / max(n - p, 1)
+    try:
+        info = jacobian.T @ jacobian / (max(s2, 1.0) * tau)
+        if prior_precision is not None:
+            info = info + prior_precision
+        sigma = np.sqrt(np.clip(np.diag(np.linalg.pinv(info)), 0.0, None))
+    except np.linalg.LinAlgError:
+        sigma = np.full(p, np.inf)
+    return sigma, s2
 
 
 def fit_on_replay(

@@ -43,6 +43,7 @@ Method
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from functools import lru_cache
 
@@ -170,10 +171,14 @@ class ReferenceCurves:
     curves: dict[str, tuple[WyCurve, ...]]
 
 
-def reference_curves(
-    vehicle: MacPhersonVehicle, measured: WyCurve, band_hz: tuple[float, float] = LATERAL_BAND_HZ
-) -> ReferenceCurves:
-    """The vehicle's conditions simulated on the measured curve's platform test (cached)."""
+def platform_test_of(
+    measured: WyCurve, band_hz: tuple[float, float] = LATERAL_BAND_HZ
+) -> tuple[PlatformTest, StandardTest]:
+    """The platform test a measured curve came from, for simulating a model on it.
+
+    Mode, lateral direction, both amplitudes (rounded to 0.01 mm, so that recordings of
+    one stand share cached excitations) and the run-down slope measured in `band_hz`.
+    """
     platform = PlatformTest(
         mode=measured.mode,
         lateral_amplitude_m=round(measured.lateral_amplitude_m, AMPLITUDE_DIGITS),
@@ -181,6 +186,56 @@ def reference_curves(
     )
     a_z = round(measured.vertical_amplitude_m, AMPLITUDE_DIGITS)
     test = replace(matched_test(_slope_hz_per_s(measured, band_hz), a_z), amplitude_m=a_z)
+    return platform, test
+
+
+def simulated_curves(
+    corners: Sequence[MacPhersonCorner],
+    platform: PlatformTest,
+    test: StandardTest,
+    max_step_s: float = MAX_STEP_S,
+) -> list[WyCurve]:
+    """W_y of corners simulated on one platform test, in parallel, without sensor noise.
+
+    Each goes through the same recording and extraction as a measurement (`w_y_curve`).
+    The integration step is the shortest any corner needs, at most `max_step_s` (s): a
+    fit passes the step its parameter bounds need, so that the step, and with it the
+    curves' last digits, does not change between its evaluations.
+    """
+    step = min(max_step_s, *(c.max_step_s for c in corners))
+    exc = platform_excitation(corners[0].static_load_n, platform, test, max_step_s=step)
+    quiet = SensorOptions(noise=False)
+    curves: list[WyCurve] = []
+    for c, truth in zip(corners, run_many(list(corners), exc), strict=True):
+        curve = w_y_curve(to_recording(c, truth, exc, quiet), c.static_load_n)
+        assert curve is not None  # a simulated platform test always records F_y
+        curves.append(curve)
+    return curves
+
+
+def on_measured(model: WyCurve, measured: WyCurve, f_hz: NDArray[np.float64]) -> NDArray:
+    """A model's W_y at the measured cycles' frequencies `f_hz` (Hz), at the measured amplitude.
+
+    W_y is nearly proportional to the platform amplitude that drives F_y, so the model is
+    scaled by the ratio of the measured to its own (they differ by the rounding only).
+    """
+    return model.at(f_hz) * (measured.drive_amplitude_m / model.drive_amplitude_m)
+
+
+def measured_sigma(measured: WyCurve, m: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """Per-cycle standard deviation of the measured W_y on the cycles `m` (dimensionless).
+
+    The robust local scatter of the curve, at least `MODEL_SIGMA_REL` of W_y: the models'
+    own accuracy on a noise-free curve.
+    """
+    return np.maximum(robust_scatter(measured.w_y)[m], MODEL_SIGMA_REL * measured.w_y[m])
+
+
+def reference_curves(
+    vehicle: MacPhersonVehicle, measured: WyCurve, band_hz: tuple[float, float] = LATERAL_BAND_HZ
+) -> ReferenceCurves:
+    """The vehicle's conditions simulated on the measured curve's platform test (cached)."""
+    platform, test = platform_test_of(measured, band_hz)
     return _references(vehicle.model_dump_json(), platform, test)
 
 
@@ -193,14 +248,7 @@ def _references(vehicle_json: str, platform: PlatformTest, test: StandardTest) -
         for c in CONDITION_NAMES
         for s in REFERENCE_DAMPER_SCALES
     ]
-    step = min(MAX_STEP_S, *(c.max_step_s for c in corners))
-    exc = platform_excitation(corners[0].static_load_n, platform, test, max_step_s=step)
-    quiet = SensorOptions(noise=False)
-    curves: list[WyCurve] = []
-    for c, truth in zip(corners, run_many(corners, exc), strict=True):
-        curve = w_y_curve(to_recording(c, truth, exc, quiet), c.static_load_n)
-        assert curve is not None  # a simulated platform test always records F_y
-        curves.append(curve)
+    curves = simulated_curves(corners, platform, test)
     n = len(REFERENCE_DAMPER_SCALES)
     return ReferenceCurves(
         model=vehicle.name,
@@ -222,7 +270,7 @@ def _fit(
     condition: str, curves: tuple[WyCurve, ...], measured: WyCurve, m: NDArray, sigma: NDArray
 ) -> Fit:
     f, w = measured.f_hz[m], measured.w_y[m]
-    lo, mid, hi = (c.at(f) * (measured.drive_amplitude_m / c.drive_amplitude_m) for c in curves)
+    lo, mid, hi = (on_measured(c, measured, f) for c in curves)
     # Quadratic through the three damper multipliers, on a fine grid of multipliers.
     d = REFERENCE_DAMPER_SCALES[1] - REFERENCE_DAMPER_SCALES[0]
     x = (_SCALE_GRID - REFERENCE_DAMPER_SCALES[1])[:, None] / d
@@ -238,7 +286,7 @@ def classify(
     """Each condition's fit and probability, and the departure from the sound corner, sigma."""
     m = measured.in_band(band_hz)
     w = measured.w_y[m]
-    sigma = np.maximum(robust_scatter(measured.w_y)[m], MODEL_SIGMA_REL * w)
+    sigma = measured_sigma(measured, m)
     fits = [_fit(c, curves, measured, m, sigma) for c, curves in refs.curves.items()]
     best = min(fits, key=lambda fit: fit.chi2)
     tau = integrated_autocorrelation((w - best.w_y) / sigma)

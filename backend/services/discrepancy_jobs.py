@@ -1,15 +1,24 @@
-"""Background model-discrepancy runs: a vehicle's recordings against its vehicle model."""
+"""Background model-discrepancy runs: a vehicle's recordings against its vehicle model.
+
+A quarter-car model runs the vertical workflow, a MacPherson corner model the lateral
+one (W_y; its recordings need a lateral force channel). `run_for_vehicle` picks it.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from backend.diagnostics.analysis import PreparedRecording, prepare
+from backend.diagnostics.analysis import prepare
+from backend.diagnostics.discrepancy.lateral import lateral_input, run_lateral_discrepancy
 from backend.diagnostics.discrepancy.model_file import free_name
-from backend.diagnostics.discrepancy.workflow import run_discrepancy
+from backend.diagnostics.discrepancy.result import DiscrepancyResult
+from backend.diagnostics.discrepancy.workflow import base_structure, run_discrepancy
 from backend.diagnostics.recording_io import read_recording
 from backend.diagnostics.result import Notice
+from backend.diagnostics.signals import AnalysisError
 from backend.jobs import JobContext, job_kind
 from backend.services.analysis_jobs import stand_defaults
 from backend.storage.models import Stand
@@ -19,7 +28,8 @@ from backend.storage.repositories import (
     TestSessionRepository,
     VehicleRepository,
 )
-from models.vehicle import VehicleModel, load_vehicle
+from models.recording import Recording
+from models.vehicle import MacPhersonVehicle, Vehicle, VehicleModel, load_vehicle
 
 DISCREPANCY_RUN = "discrepancy_run"
 NO_MODELS_DIR = "no models directory configured (SHOCKLAB_MODELS_DIR): the model was not saved"
@@ -33,10 +43,92 @@ def saved_model_name(vehicle_model: str, run_id: int, models_dir: Path) -> str:
     return free_name(f"{vehicle_model}-discrepancy-{run_id}", models_dir)
 
 
-def _recordings(
-    ctx: JobContext, measurement_ids: list[int]
-) -> tuple[list[tuple[str, PreparedRecording]], str]:
-    """Each measurement prepared with its stand's self-test values; the vehicle's model name."""
+@dataclass(frozen=True)
+class StoredRecording:
+    """A stored measurement's recording with its stand's self-test values."""
+
+    label: str
+    recording: Recording
+    plate_mass_kg: float | None
+    force_delay_s: float | None
+    notices: tuple[Notice, ...] = ()
+
+
+def run_for_vehicle(
+    vehicle: Vehicle,
+    recordings: Sequence[StoredRecording],
+    base: dict[str, Any],
+    save_as: str | None,
+    models_dir: Path | None,
+    progress: Callable[[float, str], None],
+) -> DiscrepancyResult:
+    """The workflow of the vehicle model's kind on the recordings.
+
+    Raises
+    ------
+    AnalysisError
+        A recording the workflow cannot use; for a MacPherson model, one without a
+        lateral force channel (`no_lateral_channel`), before anything is fitted or saved.
+    ValueError
+        Quarter-car effects switched off for a MacPherson model.
+    """
+    if isinstance(vehicle, MacPhersonVehicle):
+        if base.get("without"):
+            raise ValueError(
+                "base.without switches off quarter-car effects: a MacPherson model's base is "
+                "its good condition"
+            )
+        inputs = []
+        for r in recordings:
+            try:
+                inputs.append(
+                    (r.label, lateral_input(r.recording, r.plate_mass_kg, r.force_delay_s))
+                )
+            except AnalysisError as exc:
+                raise AnalysisError(exc.code, f"{r.label}: {exc.message} [{exc.code}]") from None
+        return run_lateral_discrepancy(inputs, vehicle, save_as, models_dir, progress)
+    preps = [
+        (r.label, prepare(r.recording, r.plate_mass_kg, r.force_delay_s, list(r.notices)))
+        for r in recordings
+    ]
+    return run_discrepancy(
+        preps,
+        vehicle,
+        base["model"],
+        base.get("without", []),
+        save_as=save_as,
+        models_dir=models_dir,
+        progress=progress,
+    )
+
+
+def request_problem(
+    vehicle: Vehicle, base_model: str, without: Sequence[str]
+) -> tuple[str, str] | None:
+    """Why a run of `vehicle` with this base cannot be queued, as (code, message), or None.
+
+    For the API's run creation: a quarter-car model checks its base (`invalid_base`); a
+    MacPherson model takes no quarter-car effects (`invalid_base`); whether its
+    recordings have a lateral channel is checked by the job, before anything is fitted.
+    """
+    if isinstance(vehicle, MacPhersonVehicle):
+        if without:
+            return "invalid_base", (
+                "base.without switches off quarter-car effects: a MacPherson model's base is "
+                "its good condition"
+            )
+        return None
+    if not isinstance(vehicle, VehicleModel):
+        return "no_discrepancy_workflow", f"vehicle model {vehicle.name!r} has no workflow"
+    try:
+        base_structure(vehicle, base_model, without)  # type: ignore[arg-type]
+    except ValueError as exc:
+        return "invalid_base", str(exc)
+    return None
+
+
+def _recordings(ctx: JobContext, measurement_ids: list[int]) -> tuple[list[StoredRecording], str]:
+    """Each measurement's recording with its stand's self-test values; the vehicle's model name."""
     out, model_name = [], ""
     with ctx.session() as s:
         measurements = MeasurementRepository(s, ctx.workshop_id)
@@ -48,9 +140,8 @@ def _recordings(
             plate_mass, delay = stand_defaults(stand)
             rec, issues = read_recording(measurements.recording(m))
             notices = [Notice(code=i.code, message=i.message) for i in issues]
-            out.append(
-                (f"measurement {mid} ({m.wheel.value})", prepare(rec, plate_mass, delay, notices))
-            )
+            label = f"measurement {mid} ({m.wheel.value})"
+            out.append(StoredRecording(label, rec, plate_mass, delay, tuple(notices)))
     if not model_name:
         raise ValueError("the vehicle has no vehicle model")
     return out, model_name
@@ -65,17 +156,16 @@ def run_discrepancy_job(ctx: JobContext, payload: dict[str, Any]) -> dict[str, A
     ctx.progress(0.01, "loading the recordings")
     recordings, model_name = _recordings(ctx, [int(i) for i in request["measurement_ids"]])
     vehicle = load_vehicle(model_name)
-    if not isinstance(vehicle, VehicleModel):
-        raise ValueError(f"vehicle model {model_name!r} is not a quarter-car model")
+    if not isinstance(vehicle, VehicleModel | MacPhersonVehicle):
+        raise ValueError(f"vehicle model {model_name!r} has no discrepancy workflow")
     models_dir = Path(payload["models_dir"]) if payload.get("models_dir") else None
-    result = run_discrepancy(
-        recordings,
+    result = run_for_vehicle(
         vehicle,
-        request["base"]["model"],
-        request["base"].get("without", []),
-        save_as=saved_model_name(model_name, run_id, models_dir) if models_dir else None,
-        models_dir=models_dir,
-        progress=lambda f, m: ctx.progress(0.02 + 0.97 * f, m),
+        recordings,
+        request["base"],
+        saved_model_name(model_name, run_id, models_dir) if models_dir else None,
+        models_dir,
+        lambda f, m: ctx.progress(0.02 + 0.97 * f, m),
     )
     if not models_dir and result.named_effects:
         result = result.model_copy(update={"saved_model_reason": NO_MODELS_DIR})

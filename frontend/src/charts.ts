@@ -404,9 +404,10 @@ export function comparisonChart(
   c: ComparisonCurves,
   opts: { yLabel: string; unit: string; phi?: boolean },
 ): ChartHandle {
-  const digits = opts.unit === "fraction" ? 3 : opts.unit === "N/m" ? 0 : 1;
+  // "1": a dimensionless ratio of about 0.1 (the lateral index W_y), shown to 4 digits.
+  const digits = opts.unit === "1" ? 4 : opts.unit === "fraction" ? 3 : opts.unit === "N/m" ? 0 : 1;
   const fmt = (_u: uPlot, v: number | null) =>
-    v == null ? "\u2013" : `${v.toFixed(digits)}${opts.unit === "deg" ? "\u00b0" : opts.unit === "fraction" ? "" : ` ${opts.unit}`}`;
+    v == null ? "\u2013" : `${v.toFixed(digits)}${opts.unit === "deg" ? "\u00b0" : opts.unit === "fraction" || opts.unit === "1" ? "" : ` ${opts.unit}`}`;
   const [f, m] = sortedPairs(c.f_hz, c.measured);
   const cols: (number | null)[][] = [m];
   const series: uPlot.Series[] = [

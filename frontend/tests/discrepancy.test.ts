@@ -1,7 +1,15 @@
 // @vitest-environment happy-dom
 import { describe, expect, it } from "vitest";
-import type { DiscrepancyStep, HistoryPoint } from "../src/api/types";
-import { defaultSelection, discrepancyRequest, effectLabel, stepParams } from "../src/pages/discrepancy";
+import type { DiscrepancyResult, DiscrepancyStep, HistoryPoint } from "../src/api/types";
+import {
+  defaultSelection,
+  discrepancyRequest,
+  effectLabel,
+  isLateral,
+  jointPlay,
+  stepParams,
+  stepWhere,
+} from "../src/pages/discrepancy";
 
 const point = (id: number, at: string): HistoryPoint => ({
   measurement_id: id,
@@ -50,5 +58,38 @@ describe("discrepancy page helpers", () => {
     ]);
     expect(effectLabel("sliding_friction")).toContain("friction");
     expect(effectLabel("something_new")).toBe("something new");
+  });
+
+  it("names the joint of a lateral run with gap and restitution in their units", () => {
+    const step: DiscrepancyStep = {
+      effect: "joint_backlash",
+      kind: "structural",
+      joint: "ball_joint",
+      alternatives: ["bush"],
+      params: { ball_joint_gap_mm: 0.9645, ball_joint_restitution: 0.5998 },
+      uncertainty: { ball_joint_gap_mm: 0.0263, ball_joint_restitution: 0.2 },
+      score_delta: 44,
+      gap_after: 0,
+      variance_after: 0.96,
+      trials: [],
+    };
+    const parameters = {
+      ball_joint_gap_mm: { value: 0.9645, uncertainty: 0.0263, unit: "mm" },
+      ball_joint_restitution: { value: 0.5998, uncertainty: 0.2, unit: "1", note: "prior" },
+    };
+    expect(effectLabel("joint_backlash")).toContain("Joint play");
+    expect(stepWhere(step)).toContain("at the ball joint");
+    expect(stepWhere(step)).toContain("arm bushes");
+    expect(stepParams(step, parameters)).toEqual([
+      "ball_joint_gap_mm = 0.965 \u00b1 0.026 mm",
+      "ball_joint_restitution = 0.600 \u00b1 0.200 (prior)",
+    ]);
+    const res = { workflow: "lateral", named_joints: ["ball_joint"], parameters } as unknown as DiscrepancyResult;
+    expect(isLateral(res)).toBe(true);
+    expect(isLateral({ ...res, workflow: undefined })).toBe(false);
+    const [line] = jointPlay(res);
+    expect(line).toContain("Ball joint");
+    expect(line).toContain("gap 0.96 \u00b1 0.03 mm");
+    expect(line).toContain("restitution 0.60 \u00b1 0.20 (prior)");
   });
 });

@@ -10,7 +10,11 @@ import httpx
 import pytest
 
 from backend.settings import Settings
-from models.vehicle import VehicleModel, load_vehicle_file
+from models.macpherson import MacPhersonCorner
+from models.platform import simulate_platform_test
+from models.recording import to_csv
+from models.simulate import SensorOptions
+from models.vehicle import MacPhersonVehicle, VehicleModel, load_macpherson, load_vehicle_file
 from tests.service.conftest import (
     LiveServer,
     Tenant,
@@ -172,3 +176,74 @@ def test_without_a_models_directory_nothing_is_saved_and_the_result_says_why(
     res = run["result"]
     assert res["named_effects"] == ["sliding_friction"]
     assert res["saved_model"] is None and "SHOCKLAB_MODELS_DIR" in res["saved_model_reason"]
+
+
+AX = "citroen-ax-front"
+
+
+def _lateral_csv(condition: str, seed: int) -> bytes:
+    """A mixed-mode platform test of the AX front-left corner in a named condition."""
+    corner = MacPhersonCorner.from_vehicle(load_macpherson(AX), condition)
+    rec, _ = simulate_platform_test(corner, SensorOptions(seed=seed, wheel="FL"))
+    return to_csv(rec).encode()
+
+
+def test_a_lateral_run_names_the_joint_with_play(
+    client: httpx.Client, tenant: Tenant, models_dir: Path
+) -> None:
+    vin = _vehicle(client, tenant, AX)
+    r = client.post(
+        "/api/v1/measurements",
+        files={"file": ("fl.csv", _lateral_csv("ball_joint_backlash", 41), "text/csv")},
+        data={"vin": vin},
+        headers=tenant.technician,
+    )
+    assert r.status_code == 201, r.text
+    assert r.json()["result"]["lateral"]["w_y_curve"]["f_hz"]
+    mid = int(r.json()["id"])
+    r = client.post(
+        "/api/v1/discrepancy-runs",
+        json={"measurement_ids": [mid], "base": {"model": "nonlinear"}},
+        headers=tenant.technician,
+    )
+    assert r.status_code == 202, r.text
+    run = _finished(client, tenant, r.json()["id"])
+    assert run["status"] == "done", run["error"]
+    res = run["result"]
+    assert res["named_effects"] == ["joint_backlash"]
+    # The preset's play is 1 mm (models/data/citroen-ax-front.toml).
+    assert res["parameters"]["ball_joint_gap_mm"]["value"] == pytest.approx(1.0, abs=0.1)
+    saved = load_vehicle_file(models_dir / f"{res['saved_model']}.toml")
+    assert isinstance(saved, MacPhersonVehicle)
+
+
+def test_a_joint_play_model_needs_lateral_recordings(client: httpx.Client, tenant: Tenant) -> None:
+    vin = _vehicle(client, tenant, AX)
+    vertical = recording_csv(wheel="FL", seed=42)
+    r = client.post(
+        "/api/v1/measurements",
+        files={"file": ("fl.csv", vertical, "text/csv")},
+        data={"vin": vin},
+        headers=tenant.technician,
+    )
+    assert r.status_code == 201, r.text
+    mid = int(r.json()["id"])
+    r = client.post(
+        "/api/v1/discrepancy-runs",
+        json={"measurement_ids": [mid], "base": {"model": "nonlinear"}},
+        headers=tenant.technician,
+    )
+    assert r.status_code == 422
+    error = r.json()["error"]
+    assert error["code"] == "no_lateral_channel" and "lateral_force_N" in error["message"]
+    listed = client.get(
+        "/api/v1/discrepancy-runs",
+        params={"vehicle_id": _vehicle_id(client, tenant, vin)},
+        headers=tenant.technician,
+    )
+    assert listed.json() == []
+
+
+def _vehicle_id(client: httpx.Client, tenant: Tenant, vin: str) -> int:
+    found = client.get("/api/v1/vehicles", params={"q": vin}, headers=tenant.technician).json()
+    return int(found["items"][0]["id"])

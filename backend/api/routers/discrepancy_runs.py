@@ -11,18 +11,18 @@ from pydantic import BaseModel, ConfigDict, Field
 from backend.api.deps import SessionDep, SettingsDep, UserPrincipal, repository
 from backend.api.errors import ApiError
 from backend.api.schemas import ERROR_RESPONSES
-from backend.diagnostics.discrepancy.workflow import base_structure
 from backend.jobs import enqueue
-from backend.services.discrepancy_jobs import DISCREPANCY_RUN
+from backend.services.discrepancy_jobs import DISCREPANCY_RUN, request_problem
 from backend.storage.models import DiscrepancyRun
 from backend.storage.repositories import (
+    AnalysisRepository,
     DiscrepancyRunRepository,
     JobRepository,
     MeasurementRepository,
     TestSessionRepository,
     VehicleRepository,
 )
-from models.vehicle import VehicleModel, VehicleModelError, load_vehicle
+from models.vehicle import MacPhersonVehicle, VehicleModelError, load_vehicle
 
 router = APIRouter(
     prefix="/api/v1/discrepancy-runs", tags=["discrepancy runs"], responses=ERROR_RESPONSES
@@ -95,6 +95,19 @@ def _vehicle_of(session: SessionDep, workshop_id: int, ids: list[int]) -> int:
     return vehicles.pop()
 
 
+def _require_lateral(session: SessionDep, workshop_id: int, ids: list[int], model: str) -> None:
+    """A MacPherson model's workflow compares W_y: every measurement needs a lateral channel."""
+    analyses = AnalysisRepository(session, workshop_id)
+    without = [i for i in ids if analyses.current(i).result.get("lateral") is None]
+    if without:
+        raise ApiError(
+            422,
+            "no_lateral_channel",
+            f"measurement(s) {', '.join(map(str, without))} have no lateral_force_N channel: "
+            f"the joint-play model {model!r} is compared with the lateral index W_y",
+        )
+
+
 @router.post("", status_code=202)
 def create_discrepancy_run(
     body: DiscrepancyRunCreate,
@@ -114,17 +127,11 @@ def create_discrepancy_run(
         model = load_vehicle(vehicle.vehicle_model_name)
     except VehicleModelError as exc:
         raise ApiError(422, "unknown_vehicle_model", str(exc)) from None
-    if not isinstance(model, VehicleModel):
-        raise ApiError(
-            422,
-            "not_a_quarter_car",
-            f"vehicle model {model.name!r} is of kind {model.kind!r}: the discrepancy "
-            "workflow needs a quarter-car model",
-        )
-    try:
-        base_structure(model, body.base.model, body.base.without)
-    except ValueError as exc:
-        raise ApiError(422, "invalid_base", str(exc)) from None
+    problem = request_problem(model, body.base.model, body.base.without)
+    if problem is not None:
+        raise ApiError(422, *problem)
+    if isinstance(model, MacPhersonVehicle):
+        _require_lateral(session, principal.workshop_id, ids, model.name)
     request = {"measurement_ids": ids, "base": body.base.model_dump()}
     run = DiscrepancyRunRepository(session, principal.workshop_id).add(vehicle_id, request)
     models_dir = str(settings.models_dir) if settings.models_dir else None

@@ -52,6 +52,17 @@ SCREEN_WEAKER_DAMPER = 0.6
 SCREEN_STEP = 0.5
 
 
+def bic(chi2: float, n_params: int, n_residuals: float, tau: float) -> float:
+    """Bayesian information criterion of a fit of normalised residuals, lower is better.
+
+    BIC = chi^2 / tau + k ln(n / tau): chi^2 the (weighted) sum of squared normalised
+    residuals, k = `n_params` free parameters, n = `n_residuals` their (weighted)
+    number, tau their integrated autocorrelation time (n / tau independent residuals).
+    All dimensionless.
+    """
+    return chi2 / tau + n_params * math.log(n_residuals / tau)
+
+
 @dataclass
 class RunData:
     """The recordings of a run, prepared once: replayed excitations and measured features."""
@@ -283,8 +294,7 @@ class JointFit:
         integrated autocorrelation time (n / tau independent residuals). Compare two fits
         with the same `tau` (the smaller model's).
         """
-        t = self.tau_ if tau is None else tau
-        return self.chi2_ / t + self.n_params_ * math.log(self.n_residuals_ / t)
+        return bic(self.chi2_, self.n_params_, self.n_residuals_, self.tau_ if tau is None else tau)
 
     def feature_gap(self) -> dict[str, float]:
         """Per feature: the RMS normalised residual beyond the noise (0 at the noise level)."""

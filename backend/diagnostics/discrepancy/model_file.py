@@ -11,6 +11,8 @@ import tomli_w
 
 from models.vehicle import (
     Lineage,
+    MacPhersonVehicle,
+    Vehicle,
     VehicleModel,
     VehicleModelError,
     load_vehicle_file,
@@ -73,6 +75,51 @@ def enlarged_vehicle(
     return VehicleModel.model_validate(data)
 
 
+def enlarged_macpherson(
+    base: MacPhersonVehicle,
+    name: str,
+    play: dict[str, tuple[float, float]],
+    recordings: list[str],
+    description: str,
+) -> MacPhersonVehicle:
+    """The base corner with the fitted joint play written into its `good` condition.
+
+    `play` maps a joint (ball_joint, bush, top_mount) to its gap (m) and coefficient of
+    restitution. The `good` condition is the corner as measured, so the enlarged model's
+    reference is this corner: simulating it, or comparing recordings of the corner with
+    it, uses the play found. The other conditions stay the study's presets (each one the
+    sound corner with its own defect), so the file keeps the four conditions the kind
+    requires.
+    """
+    good = base.conditions["good"]
+    changes = {
+        joint: getattr(good, joint).model_copy(update={"gap_m": gap_m, "restitution": e})
+        for joint, (gap_m, e) in play.items()
+    }
+    found = ", ".join(
+        f"{joint.replace('_', ' ')} play {gap_m * 1e3:.3g} mm (restitution {e:.2g})"
+        for joint, (gap_m, e) in play.items()
+    )
+    conditions = dict(base.conditions)
+    conditions["good"] = good.model_copy(
+        update={**changes, "description": f"as measured: {found} (discrepancy workflow)"}
+    )
+    data = base.model_dump(mode="json", exclude={"lineage"})
+    data.update(
+        name=name,
+        description=description,
+        conditions={k: c.model_dump(mode="json") for k, c in conditions.items()},
+        lineage=Lineage(
+            base=base.name,
+            effects_added=tuple(f"joint_backlash:{joint}" for joint in play),
+            recordings=tuple(recordings),
+            created_at=datetime.now(UTC).replace(microsecond=0).isoformat(),
+        ).model_dump(mode="json"),
+    )
+    # Validated here, so an impossible fitted value fails before anything is written.
+    return MacPhersonVehicle.model_validate(data)
+
+
 def free_name(name: str, directory: Path) -> str:
     """`name`, or `name-2`, `name-3`... : the first no vehicle model has yet."""
     taken = set(vehicle_files()) | {p.stem for p in directory.glob("*.toml")}
@@ -83,7 +130,7 @@ def free_name(name: str, directory: Path) -> str:
     return candidate
 
 
-def save_vehicle(vehicle: VehicleModel, directory: Path) -> Path:
+def save_vehicle(vehicle: Vehicle, directory: Path) -> Path:
     """Write `vehicle` as `<name>.toml` in `directory`; it must load back unchanged.
 
     Raises

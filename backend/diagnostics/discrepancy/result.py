@@ -1,4 +1,10 @@
-"""The discrepancy run's result: the one JSON shape the CLI and the service share."""
+"""The discrepancy run's result: the one JSON shape the CLI and the service share.
+
+Two workflows fill it: the vertical one (a quarter-car model, the phase-angle curves)
+and the lateral one (a MacPherson corner model, the lateral index W_y of multi-purpose
+platform recordings, `workflow == "lateral"`). Fields only the lateral one sets are
+optional, so a vertical run's JSON is what it always was plus `workflow`.
+"""
 
 from __future__ import annotations
 
@@ -14,9 +20,14 @@ class _Model(BaseModel):
 class BaseRef(_Model):
     """The base model the recordings were compared with."""
 
-    model: Literal["linear", "nonlinear"]
+    model: Literal["linear", "nonlinear", "macpherson"] = Field(
+        description="quarter-car model kind, or the MacPherson corner model (lateral)"
+    )
     effects: list[str] = Field(description="engine effects switched on")
     without: list[str] = Field(default_factory=list, description="effects switched off")
+    condition: str | None = Field(
+        None, description="MacPherson corner: the vehicle file's condition taken as the base"
+    )
 
 
 class WhereItem(_Model):
@@ -41,6 +52,9 @@ class CandidateTrial(_Model):
     params: dict[str, float]
     gap_after: float
     screened: bool = Field(description="only one Gauss-Newton step, not fitted to convergence")
+    joint: str | None = Field(
+        None, description="joint_backlash: the joint tried (ball_joint, bush, top_mount)"
+    )
 
 
 class Step(_Model):
@@ -48,12 +62,17 @@ class Step(_Model):
 
     effect: str
     kind: Literal["structural", "parametric"]
+    joint: str | None = Field(None, description="joint_backlash: the joint named")
     params: dict[str, float] = Field(description="the effect's own fitted parameter")
     uncertainty: dict[str, float] = Field(description="1 sigma, same keys as params")
     score_delta: float
     gap_after: float
     variance_after: float
     trials: list[CandidateTrial]
+    alternatives: list[str] = Field(
+        default_factory=list,
+        description="joint_backlash: other joints that explain the curves about as well",
+    )
 
 
 class Contribution(_Model):
@@ -81,6 +100,9 @@ class FittedParameter(_Model):
     value: float
     uncertainty: float
     unit: str
+    note: str | None = Field(
+        None, description="when the recordings barely determine it (its prior's value)"
+    )
 
 
 class CurveSet(_Model):
@@ -115,12 +137,23 @@ class DiscrepancyResult(_Model):
 
     vehicle: str
     recordings: list[str]
+    workflow: Literal["vertical", "lateral"] = Field(
+        "vertical",
+        description="vertical: phase-angle curves, quarter-car model; lateral: W_y curves, "
+        "MacPherson corner model",
+    )
+    band_hz: tuple[float, float] | None = Field(
+        None, description="lateral: the frequency band compared, Hz"
+    )
     base: BaseRef
     where: list[WhereItem] = Field(description="residual regions of the base model")
     gap_definition: str
     gap_before: float
     steps: list[Step]
     named_effects: list[str] = Field(description="effects of the enlarged model, as added")
+    named_joints: list[str] = Field(
+        default_factory=list, description="lateral: the joints with play named, as added"
+    )
     removed_effects: list[str] = Field(
         description="named by a step, then dropped as redundant by the backward pass"
     )

@@ -7,7 +7,8 @@ is capped at `CYCLE_CHI2_CAP` per residual: a model that misses shows it over se
 cycles, while one cycle's outlier must not make a region. Neighbouring off
 bins with the same sign of difference form a region, reported when the region's own
 excess is at least `Z_REGION` standard deviations. Scalar features are off when one
-recording's normalised residual exceeds `Z_SCALAR`.
+recording's normalised residual exceeds `Z_SCALAR`. The lateral workflow localises its
+one curve, the lateral index W_y, with the same bins and thresholds (`curve_regions`).
 """
 
 from __future__ import annotations
@@ -46,7 +47,10 @@ DIFFERENCE_UNITS = {
     "contact_loss": "points",
     "eusama": "points",
     "phi_min": "deg",
+    "w_y": "%",
 }
+# Curves that are not features of the vertical workflow (features.FEATURES).
+OTHER_LABELS = {"w_y": "lateral index W_y"}
 
 
 @dataclass(frozen=True)
@@ -65,7 +69,9 @@ class Region:
 
 
 @dataclass(frozen=True)
-class _Pooled:
+class Pooled:
+    """One curve's residuals of all recordings, sorted by frequency."""
+
     f: NDArray[np.float64]
     chi2: NDArray[np.float64]  # per cycle
     expected: NDArray[np.float64]
@@ -73,7 +79,7 @@ class _Pooled:
     model: NDArray[np.float64]
 
 
-def _pool(name: str, targets: list[FeatureTarget], curves: list[SweepCurves | None]) -> _Pooled:
+def _pool(name: str, targets: list[FeatureTarget], curves: list[SweepCurves | None]) -> Pooled:
     parts = []
     for t, c in zip(targets, curves, strict=True):
         if c is None:
@@ -91,10 +97,10 @@ def _pool(name: str, targets: list[FeatureTarget], curves: list[SweepCurves | No
         parts.append((t.f_hz, chi2, e, meas, model))
     if not parts:
         empty = np.empty(0)
-        return _Pooled(empty, empty, empty, empty, empty)
+        return Pooled(empty, empty, empty, empty, empty)
     cols = [np.concatenate(p) for p in zip(*parts, strict=True)]
     order = np.argsort(cols[0])
-    return _Pooled(*(col[order] for col in cols))
+    return Pooled(*(col[order] for col in cols))
 
 
 def _z(chi2: float, expected: float) -> float:
@@ -102,7 +108,7 @@ def _z(chi2: float, expected: float) -> float:
 
 
 def _difference(name: str, meas: NDArray, model: NDArray) -> float:
-    if name == "dyn_stiffness":
+    if name in ("dyn_stiffness", "w_y"):
         return float(100.0 * (np.mean(model / meas) - 1.0))
     if name in (*HARMONIC_FEATURES, "contact_loss"):
         return float(100.0 * (np.mean(model) - np.mean(meas)))
@@ -112,10 +118,10 @@ def _difference(name: str, meas: NDArray, model: NDArray) -> float:
 def _words(name: str, d: float, lo: float, hi: float, meas: float, model: float) -> str:
     band = f"at {lo:g}-{hi:g} Hz"
     more = "higher" if d > 0 else "lower"
-    label = FEATURE_BY_NAME[name].label
+    label = FEATURE_BY_NAME[name].label if name in FEATURE_BY_NAME else OTHER_LABELS[name]
     if name in ("phi", "phi_m"):
         return f"{label} is {abs(d):.1f} deg {more} in the model {band}"
-    if name == "dyn_stiffness":
+    if name in ("dyn_stiffness", "w_y"):
         return f"the {label} is {abs(d):.1f} % {more} in the model {band}"
     if name in HARMONIC_FEATURES:
         if model < 0.5 * meas:
@@ -140,8 +146,24 @@ def _words(name: str, d: float, lo: float, hi: float, meas: float, model: float)
     raise ValueError(f"no words for feature {name!r}")
 
 
-def _curve_regions(name: str, pooled: _Pooled) -> list[Region]:
-    edges = np.arange(FIT_BAND_HZ[0], FIT_BAND_HZ[1] + BIN_HZ, BIN_HZ)
+def pooled(
+    f_hz: NDArray[np.float64],
+    normalised: NDArray[np.float64],
+    measured: NDArray[np.float64],
+    model: NDArray[np.float64],
+) -> Pooled:
+    """A curve's pooled residuals from its cycles' frequencies (Hz), normalised residuals
+    (model - measured over the scatter) and displayed values, one residual per cycle."""
+    order = np.argsort(f_hz)
+    chi2 = np.minimum(normalised**2, CYCLE_CHI2_CAP)
+    return Pooled(f_hz[order], chi2[order], np.ones(f_hz.size), measured[order], model[order])
+
+
+def curve_regions(
+    name: str, pooled: Pooled, band_hz: tuple[float, float] = FIT_BAND_HZ
+) -> list[Region]:
+    """A curve's significant residual regions in `band_hz` (Hz), in `BIN_HZ` bins."""
+    edges = np.arange(band_hz[0], band_hz[1] + BIN_HZ, BIN_HZ)
     k = np.clip(np.searchsorted(edges, pooled.f, side="right") - 1, 0, edges.size - 2)
     sign = np.sign(pooled.model - pooled.measured)
     regions: list[tuple[float, list[int]]] = []  # (sign of the mean difference, bins)
@@ -201,7 +223,7 @@ def localise(targets: list[FeatureTarget], curves: list[SweepCurves | None]) -> 
     """The significant residual regions of a model's curves, most significant first."""
     out: list[Region] = []
     for name in CURVE_FEATURES:
-        out += _curve_regions(name, _pool(name, targets, curves))
+        out += curve_regions(name, _pool(name, targets, curves))
     for name in SCALAR_FEATURES:
         reg = _scalar_region(name, targets, curves)
         if reg is not None:

@@ -43,7 +43,6 @@ from backend.diagnostics.discrepancy.result import (
 )
 from backend.diagnostics.discrepancy.selection import (
     MARGIN,
-    Selection,
     Trial,
     forward_selection,
 )
@@ -87,29 +86,32 @@ def base_structure(
     return Structure(vehicle, effects_for(model, frozenset(Effect(w) for w in without)))
 
 
-def _round(x: float) -> float:
+def round_sig(x: float) -> float:
+    """x to 6 significant digits (the result's JSON precision)."""
     return float(f"{x:.6g}")
 
 
 def _finite(x: float) -> float | None:
-    return _round(x) if math.isfinite(x) else None
+    return round_sig(x) if math.isfinite(x) else None
 
 
-def _rounded(values: np.ndarray) -> list[float]:
-    return [_round(v) for v in values]
+def rounded_list(values: np.ndarray) -> list[float]:
+    """Each value to 6 significant digits."""
+    return [round_sig(v) for v in values]
 
 
-def _where(regions: list[Region]) -> list[WhereItem]:
+def where_items(regions: list[Region]) -> list[WhereItem]:
+    """Residual regions as result items (rounded)."""
     return [
         WhereItem(
             feature=r.feature,
             f_lo_hz=r.f_lo_hz,
             f_hi_hz=r.f_hi_hz,
-            difference=_round(r.difference),
+            difference=round_sig(r.difference),
             unit=r.unit,
-            significance=_round(r.significance),
-            measured=_round(r.measured),
-            model=_round(r.model),
+            significance=round_sig(r.significance),
+            measured=round_sig(r.measured),
+            model=round_sig(r.model),
             message=r.message,
         )
         for r in regions
@@ -131,10 +133,10 @@ def _curves(
             curves[name].append(
                 CurveSet(
                     recording=label,
-                    f_hz=_rounded(t.f_hz),
-                    measured=_rounded(meas[name]),
-                    base=None if base_v is None else _rounded(base_v[name]),
-                    enlarged=None if final_v is None else _rounded(final_v[name]),
+                    f_hz=rounded_list(t.f_hz),
+                    measured=rounded_list(meas[name]),
+                    base=None if base_v is None else rounded_list(base_v[name]),
+                    enlarged=None if final_v is None else rounded_list(final_v[name]),
                 )
             )
         sb = scalar_values(cb) if cb is not None else {}
@@ -143,7 +145,7 @@ def _curves(
             scalars[name].append(
                 ScalarSet(
                     recording=label,
-                    measured=_round(t.scalars[name]),
+                    measured=round_sig(t.scalars[name]),
                     base=_finite(sb.get(name, math.nan)),
                     enlarged=_finite(se.get(name, math.nan)),
                 )
@@ -154,13 +156,13 @@ def _curves(
 def _own(candidate: Candidate, values: dict[str, float]) -> dict[str, float]:
     """The candidate's own parameter of a fit's values (empty for parameter-free ones)."""
     name = candidate.parameter_name
-    return {} if name is None else {name: _round(values[name])}
+    return {} if name is None else {name: round_sig(values[name])}
 
 
-def _verdict(sel: Selection, named: list[str]) -> tuple[str, str]:
-    gap = sel.final.gap()
+def verdict(gap: float, at_noise_level: bool, named: list[str]) -> tuple[str, str]:
+    """The verdict and its sentence from the final gap, the noise check and what was named."""
     if not named:
-        if sel.at_noise_level:
+        if at_noise_level:
             return "nothing_missing", (
                 "the base model matches the recordings to the noise level: nothing missing"
             )
@@ -169,7 +171,7 @@ def _verdict(sel: Selection, named: list[str]) -> tuple[str, str]:
             "explains it by the margin"
         )
     what = ", ".join(named)
-    if sel.at_noise_level:
+    if at_noise_level:
         them = "it" if len(named) == 1 else "them"
         return "explained", f"missing: {what}; with {them} the model matches to the noise level"
     return "partly_explained", (
@@ -227,9 +229,9 @@ def run_discrepancy(
         return [
             CandidateTrial(
                 effect=t.candidate.name,
-                score_delta=_round(t.score_delta),
+                score_delta=round_sig(t.score_delta),
                 params=_own(t.candidate, t.fit.params_),
-                gap_after=_round(t.fit.gap()),
+                gap_after=round_sig(t.fit.gap()),
                 screened=t.screened,
             )
             for t in sorted(ts, key=lambda t: -t.score_delta)
@@ -241,9 +243,9 @@ def run_discrepancy(
             kind=s.chosen.candidate.kind,
             params=_own(s.chosen.candidate, s.chosen.fit.params_),
             uncertainty=_own(s.chosen.candidate, s.chosen.fit.uncertainty_),
-            score_delta=_round(s.chosen.score_delta),
-            gap_after=_round(s.chosen.fit.gap()),
-            variance_after=_round(s.chosen.fit.variance_),
+            score_delta=round_sig(s.chosen.score_delta),
+            gap_after=round_sig(s.chosen.fit.gap()),
+            variance_after=round_sig(s.chosen.fit.variance_),
             trials=trials(s.trials),
         )
         for s in sel.steps
@@ -257,15 +259,15 @@ def run_discrepancy(
         FeatureGap(
             feature=f.name,
             label=f.label,
-            gap_before=_round(fb[f.name]),
-            gap_after=_round(fa[f.name]),
-            variance_before=_round(variance(sel.base, f.name)),
-            variance_after=_round(variance(final, f.name)),
+            gap_before=round_sig(fb[f.name]),
+            gap_after=round_sig(fa[f.name]),
+            variance_before=round_sig(variance(sel.base, f.name)),
+            variance_after=round_sig(variance(final, f.name)),
         )
         for f in FEATURES
     ]
     curves, scalars = _curves(data, labels, sel.base, final)
-    verdict, message = _verdict(sel, named)
+    kind, message = verdict(sel.final.gap(), sel.at_noise_level, named)
     saved, path, reason = None, None, None
     if not named:
         reason = "nothing was added to the base model"
@@ -294,48 +296,48 @@ def run_discrepancy(
             effects=sorted(e.value for e in base.effects),
             without=sorted(without),
         ),
-        where=_where(localise(data.targets, sel.base.predict(data))),
+        where=where_items(localise(data.targets, sel.base.predict(data))),
         gap_definition=GAP_DEFINITION,
-        gap_before=_round(gap_before),
+        gap_before=round_sig(gap_before),
         steps=steps,
         named_effects=named,
-        gap_after=_round(gap_after),
+        gap_after=round_sig(gap_after),
         gap_reduction_pct=(
-            _round(100.0 * (gap_before - gap_after) / gap_before) if gap_before > 0 else None
+            round_sig(100.0 * (gap_before - gap_after) / gap_before) if gap_before > 0 else None
         ),
-        variance_before=_round(sel.base.variance_),
-        variance_after=_round(final.variance_),
-        verdict=verdict,  # type: ignore[arg-type]
+        variance_before=round_sig(sel.base.variance_),
+        variance_after=round_sig(final.variance_),
+        verdict=kind,  # type: ignore[arg-type]
         message=message,
         stop_reason=sel.stop,
         last_trials=trials(sel.last_trials),
-        where_after=_where(localise(data.targets, final.predict(data))),
+        where_after=where_items(localise(data.targets, final.predict(data))),
         features=features,
         contributions=[
             Contribution(
                 effect=t.candidate.name,
-                gap_without=_round(t.fit.gap()),
-                score_delta=_round(t.score_delta),
+                gap_without=round_sig(t.fit.gap()),
+                score_delta=round_sig(t.score_delta),
             )
             for t in sel.contributions
         ],
         removed_effects=list(sel.removed),
         parameters={
             k: FittedParameter(
-                value=_round(v),
-                uncertainty=_round(final.uncertainty_[k]),
+                value=round_sig(v),
+                uncertainty=round_sig(final.uncertainty_[k]),
                 unit=PARAMETER_UNITS[k],
             )
             for k, v in final.params_.items()
         },
         damper_scales={
-            "base": _rounded(np.array(sel.base.damper_scales_)),
-            "enlarged": _rounded(np.array(final.damper_scales_)),
+            "base": rounded_list(np.array(sel.base.damper_scales_)),
+            "enlarged": rounded_list(np.array(final.damper_scales_)),
         },
-        damper_scale_uncertainty=_rounded(np.array(final.damper_scale_sigma_)),
+        damper_scale_uncertainty=rounded_list(np.array(final.damper_scale_sigma_)),
         theta1={
-            "base": [_round(qc.theta1) for qc in sel.base.cars(data, sel.base.outcome_.x)],
-            "enlarged": [_round(qc.theta1) for qc in final.cars(data, final.outcome_.x)],
+            "base": [round_sig(qc.theta1) for qc in sel.base.cars(data, sel.base.outcome_.x)],
+            "enlarged": [round_sig(qc.theta1) for qc in final.cars(data, final.outcome_.x)],
         },
         curves=curves,
         scalars=scalars,

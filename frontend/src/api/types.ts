@@ -310,6 +310,8 @@ export interface DiscrepancyTrial {
   params: Record<string, number>;
   gap_after: number;
   screened: boolean;
+  /** joint_backlash (lateral workflow): the joint tried. */
+  joint?: string | null;
 }
 
 export interface DiscrepancyStep {
@@ -321,6 +323,9 @@ export interface DiscrepancyStep {
   gap_after: number;
   variance_after: number;
   trials: DiscrepancyTrial[];
+  /** joint_backlash: the joint named, and other joints that fit about as well. */
+  joint?: string | null;
+  alternatives?: string[];
 }
 
 export interface DiscrepancyCurveSet {
@@ -343,12 +348,16 @@ export interface DiscrepancyFeatureGap {
 export interface DiscrepancyResult {
   vehicle: string;
   recordings: string[];
-  base: { model: "linear" | "nonlinear"; effects: string[]; without: string[] };
+  /** "lateral": a MacPherson corner model against the W_y curves (older results: absent). */
+  workflow?: "vertical" | "lateral";
+  band_hz?: [number, number] | null;
+  base: { model: "linear" | "nonlinear" | "macpherson"; effects: string[]; without: string[]; condition?: string | null };
   where: DiscrepancyWhere[];
   gap_definition: string;
   gap_before: number;
   steps: DiscrepancyStep[];
   named_effects: string[];
+  named_joints?: string[];
   removed_effects: string[];
   gap_after: number;
   gap_reduction_pct: number | null;
@@ -359,7 +368,7 @@ export interface DiscrepancyResult {
   stop_reason: string;
   where_after: DiscrepancyWhere[];
   features: DiscrepancyFeatureGap[];
-  parameters: Record<string, { value: number; uncertainty: number; unit: string }>;
+  parameters: Record<string, { value: number; uncertainty: number; unit: string; note?: string | null }>;
   curves: Record<string, DiscrepancyCurveSet[]>;
   saved_model: string | null;
   saved_model_path: string | null;

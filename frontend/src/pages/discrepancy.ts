@@ -11,6 +11,7 @@ import {
   type DiscrepancyStep,
   type HistoryPoint,
   type VehicleDetail,
+  type VehicleModelInfo,
 } from "../api/types";
 import { comparisonChart, figure, type ChartHandle } from "../charts";
 import { errorBox, facts, loading, pageHeader, progressBar, simulatedBadge } from "../components";
@@ -35,8 +36,49 @@ export function discrepancyRequest(
   return { measurement_ids: [...ids], base: { model, without: [...without] } };
 }
 
+/** Candidates of the lateral workflow (a MacPherson corner model), not engine effects. */
+const CANDIDATE_LABELS: Record<string, string> = {
+  joint_backlash: "Joint play (a clearance at one joint)",
+};
+
+/** The joints of a MacPherson corner model, as the technician checks them. */
+export const JOINT_LABELS: Record<string, string> = {
+  ball_joint: "ball joint (lateral play, arm to knuckle)",
+  bush: "arm bushes (lateral play, arm to body)",
+  top_mount: "strut top mount (vertical play of the damper rod)",
+};
+
+export function jointLabel(joint: string): string {
+  return JOINT_LABELS[joint] ?? joint.replace(/_/g, " ");
+}
+
 export function effectLabel(effect: string): string {
-  return (EFFECT_LABELS as Record<string, string>)[effect] ?? effect.replace(/_/g, " ");
+  return (EFFECT_LABELS as Record<string, string>)[effect] ?? CANDIDATE_LABELS[effect] ?? effect.replace(/_/g, " ");
+}
+
+/** Where a named effect sits: "at the ball joint (…)", and the joints that fit as well. */
+export function stepWhere(step: DiscrepancyStep): string | null {
+  if (!step.joint) return null;
+  const also = (step.alternatives ?? []).map(jointLabel);
+  return `at the ${jointLabel(step.joint)}${also.length ? `; play at the ${also.join(" or the ")} fits about as well (the curves cannot tell them apart: check both)` : ""}`;
+}
+
+/** Per named joint: "ball joint …: gap 0.96 ± 0.03 mm, restitution 0.60 ± 0.20 (…)". */
+export function jointPlay(res: DiscrepancyResult): string[] {
+  return (res.named_joints ?? []).map((joint) => {
+    const gap = res.parameters[`${joint}_gap_mm`];
+    const e = res.parameters[`${joint}_restitution`];
+    const parts = [
+      gap ? `gap ${num(gap.value, 2)} \u00b1 ${num(gap.uncertainty, 2)} mm` : null,
+      e ? `coefficient of restitution ${num(e.value, 2)} \u00b1 ${num(e.uncertainty, 2)}${e.note ? ` (${e.note})` : ""}` : null,
+    ].filter((x): x is string => x !== null);
+    return `${capitalise(jointLabel(joint))}: ${parts.join(", ")}`;
+  });
+}
+
+/** A lateral run (MacPherson corner model, W_y curves); older results have no `workflow`. */
+export function isLateral(res: DiscrepancyResult): boolean {
+  return res.workflow === "lateral";
 }
 
 /** A step's fitted parameters as "name = value ± sigma unit" lines. */
@@ -44,8 +86,9 @@ export function stepParams(step: DiscrepancyStep, parameters: DiscrepancyResult[
   return Object.entries(step.params).map(([key, value]) => {
     const sigma = step.uncertainty[key];
     const unit = parameters[key]?.unit ?? "";
+    const note = parameters[key]?.note;
     const sig = (x: number) => (Math.abs(x) >= 1000 || (Math.abs(x) < 0.01 && x !== 0) ? x.toPrecision(3) : num(x, 3));
-    return `${key} = ${sig(value)}${sigma !== undefined ? ` \u00b1 ${sig(sigma)}` : ""}${unit && unit !== "1" ? ` ${unit}` : ""}`;
+    return `${key} = ${sig(value)}${sigma !== undefined ? ` \u00b1 ${sig(sigma)}` : ""}${unit && unit !== "1" ? ` ${unit}` : ""}${note ? ` (${note})` : ""}`;
   });
 }
 
@@ -56,6 +99,7 @@ const FEATURE_AXES: Record<string, { label: string; unit: string }> = {
   harmonic2: { label: "2nd harmonic (fraction)", unit: "fraction" },
   harmonic3: { label: "3rd harmonic (fraction)", unit: "fraction" },
   contact_loss: { label: "Contact loss (fraction)", unit: "fraction" },
+  w_y: { label: "W_y = mean |F_y| / F_z0", unit: "1" },
 };
 
 function capitalise(s: string): string {
@@ -73,6 +117,15 @@ export async function renderDiscrepancy(ctx: PageContext): Promise<void> {
   const charts: ChartHandle[] = [];
   ctx.signal.addEventListener("abort", () => charts.forEach((c) => c.destroy()));
 
+  // The model's kind decides the workflow: a MacPherson corner model compares W_y and has
+  // no quarter-car base options. Unknown (list unavailable): the options stay.
+  const models = vehicle.vehicle_model_name
+    ? await api.get<VehicleModelInfo[]>("/api/v1/vehicle-models", { signal: ctx.signal }).catch((err: unknown) => {
+        if (isAbort(err)) throw err;
+        return [] as VehicleModelInfo[];
+      })
+    : [];
+  const corner = models.find((m) => m.name === vehicle.vehicle_model_name)?.kind === "macpherson-front";
   const history = [...vehicle.history].sort((a, b) => b.tested_at.localeCompare(a.tested_at));
   const chosen = new Set(defaultSelection(history));
   const boxes = new Map<number, HTMLInputElement>();
@@ -108,11 +161,15 @@ export async function renderDiscrepancy(ctx: PageContext): Promise<void> {
   const status = h("div", { "aria-live": "polite" });
   const out = h("div", { class: "discrepancy-result", "data-testid": "discrepancy-result" });
 
+  const baseOptions = corner
+    ? [h("p", { class: "hint", "data-testid": "corner-model-hint" },
+        "MacPherson corner model: the check compares the lateral index W_y of tests on the multi-purpose platform (mixed, lateral or vertical mode, with the lateral force recorded) with the model's good condition, and tries play at each joint: ball joint, arm bushes, strut top mount.")]
+    : [h("div", { class: "field field-narrow" }, h("label", { for: mid }, "Base model"), model),
+       h("fieldset", null, h("legend", null, "Effects removed from the base (non-linear only)"), withoutList,
+         h("p", { class: "hint" }, "The check names the physical effects the base model misses; remove one to see whether the check finds it again."))];
   const form = h("form", { class: "form card" },
     h("fieldset", null, h("legend", null, "Tests to compare (newest first)"), list),
-    h("div", { class: "field field-narrow" }, h("label", { for: mid }, "Base model"), model),
-    h("fieldset", null, h("legend", null, "Effects removed from the base (non-linear only)"), withoutList,
-      h("p", { class: "hint" }, "The check names the physical effects the base model misses; remove one to see whether the check finds it again.")),
+    ...baseOptions,
     status,
     h("div", { class: "actions" }, run));
 
@@ -128,8 +185,8 @@ export async function renderDiscrepancy(ctx: PageContext): Promise<void> {
       replace(status, h("p", { class: "msg msg-error", role: "alert" }, "Choose at least one test."));
       return;
     }
-    const kind = model.value as "linear" | "nonlinear";
-    const without = kind === "linear" ? [] : DISCREPANCY_EFFECTS.filter((x) => withoutBoxes.get(x)!.checked);
+    const kind = corner ? "nonlinear" : (model.value as "linear" | "nonlinear");
+    const without = corner || kind === "linear" ? [] : DISCREPANCY_EFFECTS.filter((x) => withoutBoxes.get(x)!.checked);
     run.disabled = true;
     charts.splice(0).forEach((c) => c.destroy());
     replace(status);
@@ -179,14 +236,26 @@ export async function renderDiscrepancy(ctx: PageContext): Promise<void> {
           h("tbody", null, res.steps.map((s, i) => h("tr", { class: res.removed_effects.includes(s.effect) ? "muted" : null },
             h("td", { class: "num" }, String(i + 1)),
             h("td", null, h("strong", null, effectLabel(s.effect)), h("br"), h("code", null, s.effect),
+              stepWhere(s) ? h("span", { "data-testid": "step-joint" }, h("br"), stepWhere(s)) : null,
               res.removed_effects.includes(s.effect) ? h("span", { class: "muted" }, " (dropped again as redundant)") : null),
             h("td", null, stepParams(s, res.parameters).map((line, j) => [j ? h("br") : null, line])),
             h("td", { class: "num" }, num(s.score_delta, 1)),
             h("td", { class: "num" }, num(s.gap_after, 2)))))))
       : h("p", { "data-testid": "steps" }, h("strong", null, "Nothing missing: "), "no effect improves the model enough to be named.");
+    const lateral = isLateral(res);
     const named = res.named_effects.length
-      ? res.named_effects.map(effectLabel).join(", ")
+      ? lateral
+        ? res.steps.map((s) => `${effectLabel(s.effect)} ${stepWhere(s) ?? ""}`.trim()).join("; ")
+        : res.named_effects.map(effectLabel).join(", ")
       : h("strong", { "data-testid": "nothing-missing" }, "nothing missing");
+    const baseText = lateral
+      ? `MacPherson corner model, ${res.base.condition ?? "good"} condition (strut damper multiplier fitted per test)`
+      : `${res.base.model === "linear" ? "Linear" : "Non-linear"}${res.base.without.length ? `, without ${res.base.without.join(", ")}` : ""}`;
+    const play = jointPlay(res);
+    const compared: [string, HTMLElement | string][] = lateral
+      ? [["Compared", `Lateral index W_y${res.band_hz ? `, ${num(res.band_hz[0], 0)}\u2013${num(res.band_hz[1], 0)} Hz` : ""}`],
+         ...(play.length ? [["Play found", h("span", { "data-testid": "joint-play" }, play.map((line, j) => [j ? h("br") : null, line]))] as [string, HTMLElement]] : [])]
+      : [];
     const saved = res.saved_model
       ? h("span", { "data-testid": "saved-model" }, h("code", null, res.saved_model), res.saved_model_path ? h("span", { class: "muted" }, ` (${res.saved_model_path})`) : null)
       : h("span", { "data-testid": "saved-model" }, `not saved${res.saved_model_reason ? `: ${res.saved_model_reason}` : ""}`);
@@ -227,7 +296,8 @@ export async function renderDiscrepancy(ctx: PageContext): Promise<void> {
         gap,
         h("p", { class: "hint" }, res.gap_definition),
         facts([
-          ["Base model", `${res.base.model === "linear" ? "Linear" : "Non-linear"}${res.base.without.length ? `, without ${res.base.without.join(", ")}` : ""}`],
+          ["Base model", baseText],
+          ...compared,
           ["Recordings", res.recordings.join(", ")],
           ["Named effects", named],
           ["Saved model", saved],
