@@ -600,7 +600,7 @@ def _check_columns(names: list[str], mode: str, line: int | None, json_path: boo
 _POW10 = np.array([10.0**i for i in range(23)])
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _count_newlines(buf: NDArray[np.uint8]) -> int:
     """Number of LF bytes (a compiled loop: bytes.count is ~6x slower here)."""
     k = 0
@@ -609,7 +609,7 @@ def _count_newlines(buf: NDArray[np.uint8]) -> int:
     return k
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _parse_block(buf: NDArray[np.uint8], n_cols: int, n_rows: int, pow10: NDArray) -> tuple:
     """Parse comma-separated decimal rows into a (n_cols, n_rows) array in one pass.
 

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import hashlib
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from datetime import timedelta
+from functools import cached_property
 from typing import Any
 
+from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from backend import __version__
@@ -30,6 +33,8 @@ from backend.storage.types import utcnow
 from models.recording import Recording
 
 SESSION_JOIN_WINDOW = timedelta(minutes=30)
+# Compression beside the analyses of concurrent uploads (2 cores: more would only queue).
+_COMPRESSION = ThreadPoolExecutor(max_workers=2, thread_name_prefix="compress")
 
 
 class UploadError(Exception):
@@ -58,9 +63,19 @@ class Upload:
     tyre_pressure_bar: float | None = None
     simulated: bool = False
 
+    @cached_property
+    def _content(self) -> hashlib._Hash:
+        return hashlib.sha256(self.data)  # once: 0.6 ms for a 20 s recording
+
+    @cached_property
+    def sha256(self) -> str:
+        """Digest of the file's bytes."""
+        return self._content.hexdigest()
+
+    @cached_property
     def request_hash(self) -> str:
         """Digest of what the upload asks for: a replayed key must carry the same request."""
-        h = hashlib.sha256(self.data)
+        h = self._content.copy()
         for part in (self.vin, self.wheel, self.odometer_km, self.test_session_id):
             h.update(b"\0" + str(part).encode())
         return h.hexdigest()
@@ -101,7 +116,7 @@ def _replay(session: Session, caller: Caller, up: Upload) -> Outcome | None:
     m = MeasurementRepository(session, caller.workshop_id).by_idempotency_key(up.idempotency_key)
     if m is None:
         return None
-    if m.request_hash != up.request_hash():
+    if m.request_hash != up.request_hash:
         raise UploadError(
             422,
             "idempotency_key_reused",
@@ -224,55 +239,100 @@ def _earlier(
     return None if earlier is None else Outcome(answer(session, caller.workshop_id, earlier), False)
 
 
-def _ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
-    # Three steps, so that no database lock is held while the CPU works: a short read
-    # (replays, the vehicle's model, the stand's self-test), the analysis and compression
-    # outside any transaction, then one short write that checks the read again.
-    rec, issues, wheel = _parse(up)
-    sha = hashlib.sha256(up.data).hexdigest()
+@dataclass(frozen=True)
+class _Known:
+    """What the read before the analysis found: the vehicle, its model, the stand."""
+
+    vehicle: Vehicle | None
+    stand: Stand | None
+    plate_mass_kg: float | None
+    force_delay_s: float | None
+
+    @property
+    def model_name(self) -> str | None:
+        """The vehicle model the analysis uses."""
+        return None if self.vehicle is None else self.vehicle.vehicle_model_name
+
+
+def _read(
+    session: Session, caller: Caller, up: Upload, rec: Recording, wheel: str
+) -> Outcome | _Known:
+    """An earlier answer to return, or what the analysis needs."""
     replayed = _replay(session, caller, up)
     if replayed is not None:
         return replayed
     known = VehicleRepository(session, caller.workshop_id).by_vin(up.vin)
-    earlier = _earlier(session, caller, known, wheel, sha)
+    earlier = _earlier(session, caller, known, wheel, up.sha256)
     if earlier is not None:
         return earlier
-    model_name = None if known is None else known.vehicle_model_name
     stand = _stand_for_reading(session, caller, rec.meta.stand_id)
     plate_mass, delay = stand_defaults(stand)
-    session.rollback()  # ends the read transaction (on SQLite: releases the write lock)
+    return _Known(known, stand, plate_mass, delay)
+
+
+def _hold_vehicle(session: Session, caller: Caller, vin: str) -> bool:
+    """Serialise this vehicle's uploads until commit if the database can; whether it did.
+
+    PostgreSQL: a transaction-scoped advisory lock on (workshop, VIN), so what the read
+    finds (no earlier upload of the same file, the vehicle's model) stays true until the
+    write commits, and the upload is one transaction. SQLite's only lock is the whole
+    database's: holding it through the analysis would serialise every upload.
+    """
+    if session.get_bind().dialect.name != "postgresql":
+        return False
+    key = int.from_bytes(hashlib.sha256(vin.encode()).digest()[:4], "big", signed=True)
+    session.execute(select(func.pg_advisory_xact_lock(caller.workshop_id, key)))
+    return True
+
+
+def _ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
+    # No database lock is held while the CPU works unless it is the vehicle's own: on
+    # SQLite a short read, the analysis outside any transaction, then one short write
+    # that checks the read again; on PostgreSQL one transaction under the vehicle's lock.
+    rec, issues, wheel = _parse(up)
+    # zlib releases the interpreter lock: the recording compresses beside the analysis.
+    compressing = _COMPRESSION.submit(compress_recording, up.data)
+    held = _hold_vehicle(session, caller, up.vin)
+    known = _read(session, caller, up, rec, wheel)
+    if isinstance(known, Outcome):
+        return known
+    if not held:
+        session.rollback()  # ends the read transaction (on SQLite: releases the write lock)
     notices = [Notice(code=i.code, message=i.message) for i in issues]
     try:
-        prep = prepare(rec, plate_mass, delay, notices)
-        result = analyze_prepared(prep, vehicle_model_of(model_name))
+        prep = prepare(rec, known.plate_mass_kg, known.force_delay_s, notices)
+        result = analyze_prepared(prep, vehicle_model_of(known.model_name))
     except AnalysisError as exc:
         raise UploadError(422, "invalid_recording", exc.message, detail=exc.to_dict()) from None
-    compressed = compress_recording(up.data)
-    replayed = _replay(session, caller, up)
-    if replayed is not None:
-        return replayed
-    vehicle = _vehicle(session, caller, up.vin)
-    if vehicle.vehicle_model_name != model_name:
+    if not held:
+        replayed = _replay(session, caller, up)
+        if replayed is not None:
+            return replayed
+    # Under the vehicle's lock what was read still holds; else it is read again.
+    vehicle = (known.vehicle if held else None) or _vehicle(session, caller, up.vin)
+    if vehicle.vehicle_model_name != known.model_name:
         # The vehicle's model changed meanwhile: analyse with the new one (rare).
         result = analyze_prepared(prep, vehicle_model_of(vehicle.vehicle_model_name))
-    earlier = _earlier(session, caller, vehicle, wheel, sha)
-    if earlier is not None:
-        return earlier
-    stand = _stand(session, caller, rec.meta.stand_id)
+    if not held:
+        earlier = _earlier(session, caller, vehicle, wheel, up.sha256)
+        if earlier is not None:
+            return earlier
+    stand = (known.stand if held else None) or _stand(session, caller, rec.meta.stand_id)
     ts = _test_session(session, caller, up, vehicle, stand)
     _record_pressure(ts, wheel, up.tyre_pressure_bar or rec.meta.tyre_pressure_bar)
     m = MeasurementRepository(session, caller.workshop_id).add(
         ts.id,
         Wheel(wheel),
         up.data,
-        compressed=compressed,
+        compressed=compressing.result(),
+        sha256=up.sha256,
         filename=up.filename,
         content_type=up.content_type,
         sample_rate_hz=rec.sample_rate_hz,
         duration_s=rec.duration_s,
         simulated=rec.meta.simulated or up.simulated,
         idempotency_key=up.idempotency_key,
-        request_hash=up.request_hash(),
+        request_hash=up.request_hash,
         uploaded_by_stand_id=caller.stand_id,
         uploaded_by_user_id=caller.user_id,
     )
@@ -283,10 +343,10 @@ def _ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
         {"measurement_id": m.id},
         stand_id=caller.stand_id,
     )
-    result = result.model_copy(update={"friction": pending_friction(job.id)})
-    AnalysisRepository(session, caller.workshop_id).add_current(
-        m.id, result.model_dump(mode="json"), __version__
-    )
+    doc = result.model_copy(update={"friction": pending_friction(job.id)}).model_dump(mode="json")
+    AnalysisRepository(session, caller.workshop_id).add_first(m, doc, __version__)
     session.commit()
-    body = {"id": m.id, "test_session_id": ts.id, "vehicle_id": vehicle.id}
-    return Outcome({**body, "result": result.model_dump(mode="json")}, created=True)
+    return Outcome(
+        {"id": m.id, "test_session_id": ts.id, "vehicle_id": vehicle.id, "result": doc},
+        created=True,
+    )

@@ -354,12 +354,13 @@ class MeasurementRepository(Scoped[Measurement]):
         wheel: Wheel,
         recording: bytes,
         compressed: bytes | None = None,
+        sha256: str | None = None,
         **fields: Any,
     ) -> Measurement:
         """Store one wheel's recording exactly as uploaded, compressed.
 
-        `compressed` is the recording already gzipped (callers do it outside the write
-        transaction); it must decompress to `recording`.
+        `compressed` is the recording already gzipped and `sha256` its digest (callers
+        compute them outside the write transaction); they must be those of `recording`.
         """
         TestSessionRepository(self.session, self.workshop_id).get(test_session_id)
         measurement = Measurement(
@@ -368,7 +369,7 @@ class MeasurementRepository(Scoped[Measurement]):
             wheel=wheel,
             # mtime=0: the same recording always compresses to the same bytes.
             recording_gz=compressed if compressed is not None else compress_recording(recording),
-            sha256=hashlib.sha256(recording).hexdigest(),
+            sha256=sha256 or hashlib.sha256(recording).hexdigest(),
             **fields,
         )
         self.session.add(measurement)
@@ -423,6 +424,24 @@ class AnalysisRepository(Scoped[Analysis]):
         analysis = Analysis(
             workshop_id=self.workshop_id,
             measurement_id=measurement_id,
+            result=result,
+            code_version=code_version,
+            is_current=True,
+        )
+        self.session.add(analysis)
+        self.session.flush()
+        return analysis
+
+    def add_first(
+        self, measurement: Measurement, result: dict[str, Any], code_version: str
+    ) -> Analysis:
+        """Record the first analysis of a measurement just added through this repository's
+        session (nothing to supersede, no lookup)."""
+        if measurement.workshop_id != self.workshop_id:
+            raise NotFoundError("measurement", measurement.id)
+        analysis = Analysis(
+            workshop_id=self.workshop_id,
+            measurement_id=measurement.id,
             result=result,
             code_version=code_version,
             is_current=True,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gzip
 import io
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import httpx
@@ -11,7 +12,7 @@ import pytest
 from pypdf import PdfReader
 from sqlalchemy import func, select
 
-from backend.storage.models import Analysis, Measurement, TestSession
+from backend.storage.models import Analysis, Measurement, TestSession, Vehicle
 from tests.service.conftest import LiveServer, Tenant, random_vin, wait_for
 from tests.service.recordings import empty_plate_csv, recording_csv
 
@@ -93,6 +94,29 @@ def test_retries_store_nothing_twice(
     assert other.status_code == 422
     assert other.json()["error"]["code"] == "idempotency_key_reused"
     assert _count(server, Measurement) == n
+
+
+def test_simultaneous_retries_of_a_new_vehicle_store_one_measurement(
+    server: LiveServer, tenant: Tenant
+) -> None:
+    # A stand that times out and retries at once: the same file for a VIN the workshop
+    # does not know yet, six times in parallel, with and without an idempotency key.
+    vin = random_vin()
+    data = recording_csv(seed=5)
+    before = _count(server, Measurement)
+
+    def send(n: int) -> httpx.Response:
+        with httpx.Client(base_url=server.url, timeout=60) as c:
+            return _upload(c, tenant.stand, data, vin, key="k-sim" if n % 2 else None)
+
+    with ThreadPoolExecutor(6) as pool:
+        answers = list(pool.map(send, range(6)))
+    assert sorted(r.status_code for r in answers) == [200] * 5 + [201], [a.text for a in answers]
+    assert len({r.json()["id"] for r in answers}) == 1
+    assert _count(server, Measurement) == before + 1
+    with server.database.session() as s:
+        vehicles = s.scalar(select(func.count()).select_from(Vehicle).where(Vehicle.vin == vin))
+    assert vehicles == 1
 
 
 def test_bad_recordings_are_rejected_with_the_structured_error_and_store_nothing(
