@@ -414,29 +414,20 @@ class AnalysisRepository(Scoped[Analysis]):
         self, measurement_id: int, result: dict[str, Any], code_version: str
     ) -> Analysis:
         """Record a new current analysis of a measurement."""
-        MeasurementRepository(self.session, self.workshop_id).get(measurement_id)
+        measurement = MeasurementRepository(self.session, self.workshop_id).get(measurement_id)
         self.session.execute(
             update(Analysis)
             .where(Analysis.workshop_id == self.workshop_id)
             .where(Analysis.measurement_id == measurement_id, Analysis.is_current)
             .values(is_current=False)
         )
-        analysis = Analysis(
-            workshop_id=self.workshop_id,
-            measurement_id=measurement_id,
-            result=result,
-            code_version=code_version,
-            is_current=True,
-        )
-        self.session.add(analysis)
-        self.session.flush()
-        return analysis
+        return self.add_first(measurement, result, code_version)
 
     def add_first(
         self, measurement: Measurement, result: dict[str, Any], code_version: str
     ) -> Analysis:
-        """Record the first analysis of a measurement just added through this repository's
-        session (nothing to supersede, no lookup)."""
+        """Record the current analysis of a measurement that has no other current one (one
+        just added in this session: no lookup, nothing to supersede)."""
         if measurement.workshop_id != self.workshop_id:
             raise NotFoundError("measurement", measurement.id)
         analysis = Analysis(

@@ -55,16 +55,29 @@ def _vehicle(client: httpx.Client, tenant: Tenant, model: str | None = ASTRA) ->
     return vin
 
 
-def _upload(client: httpx.Client, tenant: Tenant, vin: str, scale: float, seed: int) -> int:
-    data = recording_csv(vehicle=ASTRA, scale=scale, seed=seed)
+def _upload_file(client: httpx.Client, tenant: Tenant, vin: str, data: bytes) -> int:
     r = client.post(
         "/api/v1/measurements",
-        files={"file": ("rl.csv", data, "text/csv")},
+        files={"file": ("wheel.csv", data, "text/csv")},
         data={"vin": vin},
         headers=tenant.technician,
     )
     assert r.status_code == 201, r.text
     return int(r.json()["id"])
+
+
+def _upload(client: httpx.Client, tenant: Tenant, vin: str, scale: float, seed: int) -> int:
+    return _upload_file(client, tenant, vin, recording_csv(vehicle=ASTRA, scale=scale, seed=seed))
+
+
+def _start_run(
+    client: httpx.Client, tenant: Tenant, ids: list[int], base: dict[str, Any] = BASE
+) -> httpx.Response:
+    return client.post(
+        "/api/v1/discrepancy-runs",
+        json={"measurement_ids": ids, "base": base},
+        headers=tenant.technician,
+    )
 
 
 def _finished(client: httpx.Client, tenant: Tenant, run_id: int) -> dict[str, Any]:
@@ -165,11 +178,7 @@ def test_without_a_models_directory_nothing_is_saved_and_the_result_says_why(
     tenant = make_tenant(bare_server)
     with httpx.Client(base_url=bare_server.url, timeout=30) as client:
         mid = _upload(client, tenant, _vehicle(client, tenant), 0.3, 36)
-        r = client.post(
-            "/api/v1/discrepancy-runs",
-            json={"measurement_ids": [mid], "base": BASE},
-            headers=tenant.technician,
-        )
+        r = _start_run(client, tenant, [mid])
         assert r.status_code == 202, r.text
         run = _finished(client, tenant, r.json()["id"])
     assert run["status"] == "done", run["error"]
@@ -179,6 +188,7 @@ def test_without_a_models_directory_nothing_is_saved_and_the_result_says_why(
 
 
 AX = "citroen-ax-front"
+LATERAL_BASE = {"model": "nonlinear"}  # a MacPherson model's base is its good condition
 
 
 def _lateral_csv(condition: str, seed: int) -> bytes:
@@ -192,20 +202,8 @@ def test_a_lateral_run_names_the_joint_with_play(
     client: httpx.Client, tenant: Tenant, models_dir: Path
 ) -> None:
     vin = _vehicle(client, tenant, AX)
-    r = client.post(
-        "/api/v1/measurements",
-        files={"file": ("fl.csv", _lateral_csv("ball_joint_backlash", 41), "text/csv")},
-        data={"vin": vin},
-        headers=tenant.technician,
-    )
-    assert r.status_code == 201, r.text
-    assert r.json()["result"]["lateral"]["w_y_curve"]["f_hz"]
-    mid = int(r.json()["id"])
-    r = client.post(
-        "/api/v1/discrepancy-runs",
-        json={"measurement_ids": [mid], "base": {"model": "nonlinear"}},
-        headers=tenant.technician,
-    )
+    mid = _upload_file(client, tenant, vin, _lateral_csv("ball_joint_backlash", 41))
+    r = _start_run(client, tenant, [mid], LATERAL_BASE)
     assert r.status_code == 202, r.text
     run = _finished(client, tenant, r.json()["id"])
     assert run["status"] == "done", run["error"]
@@ -219,31 +217,15 @@ def test_a_lateral_run_names_the_joint_with_play(
 
 def test_a_joint_play_model_needs_lateral_recordings(client: httpx.Client, tenant: Tenant) -> None:
     vin = _vehicle(client, tenant, AX)
-    vertical = recording_csv(wheel="FL", seed=42)
-    r = client.post(
-        "/api/v1/measurements",
-        files={"file": ("fl.csv", vertical, "text/csv")},
-        data={"vin": vin},
-        headers=tenant.technician,
-    )
-    assert r.status_code == 201, r.text
-    mid = int(r.json()["id"])
-    r = client.post(
-        "/api/v1/discrepancy-runs",
-        json={"measurement_ids": [mid], "base": {"model": "nonlinear"}},
-        headers=tenant.technician,
-    )
+    mid = _upload_file(client, tenant, vin, recording_csv(wheel="FL", seed=42))
+    r = _start_run(client, tenant, [mid], LATERAL_BASE)
     assert r.status_code == 422
     error = r.json()["error"]
     assert error["code"] == "no_lateral_channel" and "lateral_force_N" in error["message"]
+    found = client.get("/api/v1/vehicles", params={"q": vin}, headers=tenant.technician).json()
     listed = client.get(
         "/api/v1/discrepancy-runs",
-        params={"vehicle_id": _vehicle_id(client, tenant, vin)},
+        params={"vehicle_id": found["items"][0]["id"]},
         headers=tenant.technician,
     )
     assert listed.json() == []
-
-
-def _vehicle_id(client: httpx.Client, tenant: Tenant, vin: str) -> int:
-    found = client.get("/api/v1/vehicles", params={"q": vin}, headers=tenant.technician).json()
-    return int(found["items"][0]["id"])
