@@ -10,18 +10,25 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 
-from backend.diagnostics.analysis import analyze_prepared, complete_analysis, prepare
+from backend.diagnostics.analysis import (
+    analyze_prepared,
+    analyze_recording,
+    complete_analysis,
+    needs_completion,
+    prepare,
+)
 from backend.diagnostics.lateral import (
     LATERAL_BAND_HZ,
     MODEL_SIGMA_REL,
     classify,
-    lateral_result,
     reference_curves,
     w_y_curve,
 )
 from backend.diagnostics.recording_io import read_recording
-from backend.diagnostics.signals import AnalysisError, stand_signals
+from backend.diagnostics.result import PHASE_FIELDS, AnalysisResult
+from backend.diagnostics.signals import AnalysisError
 from models.excitation import StandardTest
 from models.macpherson import MacPhersonCorner
 from models.platform import PlatformTest, simulate_platform_test
@@ -179,15 +186,123 @@ def test_quarter_car_recordings_have_no_lateral_part() -> None:
     assert analyze_prepared(prepare(rec), None).lateral is None
 
 
-def test_lateral_mode_uses_the_lateral_cycles_and_refuses_the_phase_analysis() -> None:
-    rec, _ = _recording("bush_damage", seed=9, mode="lateral")
-    with pytest.raises(AnalysisError) as err:
-        prepare(rec)
-    assert err.value.code == "lateral_mode"
-    lat, _ = lateral_result(rec, stand_signals(rec).static_load_n, load_vehicle(AX))
+@cache
+def _joint_play(condition: str, seed: int) -> AnalysisResult:
+    """A lateral-mode platform test of the corner in `condition`, with seeded sensor noise."""
+    rec, _ = _recording(condition, seed=seed, mode="lateral")
+    return analyze_recording(rec, load_vehicle(AX))
+
+
+@pytest.mark.parametrize(
+    ("condition", "seed"),
+    [("good", 11), ("ball_joint_backlash", 12), ("bush_damage", 9), ("strut_mount_backlash", 5)],
+)
+def test_a_lateral_mode_recording_is_a_joint_play_test(condition: str, seed: int) -> None:
+    # Measured on seeds 1-20 per condition (nominal damper and amplitudes): good named 20/20
+    # (confidence >= 0.988, -1.0 to 2.1 sigma from its reference, never warned); ball-joint
+    # play 20/20 (28-50 sigma, always warned); bush damage 20/20 (143-239 sigma, always
+    # warned). Top-mount play is vertical: the lateral mode sees it only through the
+    # strut's tilt, 19/20 named but 1.4-6.2 sigma, warned 15/20 (the vertical or mixed mode
+    # is the test for it); seed 5 is a typical one (5.5 sigma), asserted as such.
+    res = _joint_play(condition, seed)
+    assert res.test_kind == "joint_play"
+    for name in PHASE_FIELDS:
+        assert getattr(res, name) is None, name
+    lat = res.lateral
     assert lat is not None and lat.mode == "lateral"
     assert lat.vertical_amplitude_m < 1e-4 and lat.lateral_amplitude_m == pytest.approx(3e-3, 1e-2)
-    assert lat.condition == "bush_damage"
+    assert lat.condition == condition and lat.confidence is not None and lat.confidence > 0.95
+    assert {r.condition for r in lat.references or []} == set(CONDITION_NAMES)
+    codes = [w.code for w in res.warnings]
+    if condition == "good":
+        assert lat.warning is None and "joint_play_suspected" not in codes
+        assert lat.departure_from_good_sigma is not None and lat.departure_from_good_sigma < 3.0
+    else:
+        assert lat.warning is not None and lat.warning.startswith("joint play suspected")
+        assert "joint_play_suspected" in codes
+    # What is kept: the static load (the simulated file gives it), the test's facts.
+    assert res.static_load_source == "metadata" and res.static_load_n == pytest.approx(lat.f_z0_n)
+    assert res.wheel == "FL" and res.simulated and res.sample_rate_hz == pytest.approx(1000.0)
+    assert res.model.name == AX and res.code_version
+    # No vertical analysis was attempted: no notice about the plate accelerometer or model.
+    assert not {"acceleration_derived", "vertical_model_unavailable"} & set(codes)
+    # The JSON round trip through the model keeps it, nulls included.
+    doc = json.loads(res.model_dump_json())
+    assert doc["test_kind"] == "joint_play" and doc["phi_min_deg"] is None
+    assert doc["grade"] is None and doc["curve"] is None and doc["friction"] is None
+    assert AnalysisResult.model_validate(doc) == res
+
+
+def test_a_joint_play_test_has_nothing_to_complete() -> None:
+    rec, _ = _recording("bush_damage", seed=9, mode="lateral")
+    prep = prepare(rec)
+    assert prep.test_kind == "joint_play" and prep.curves is None
+    vehicle = load_vehicle(AX)
+    fast = analyze_prepared(prep, vehicle)
+    assert not needs_completion(fast)
+    assert complete_analysis(prep, fast, vehicle, friction=True) == fast
+    # Without a corner model: the curve and level only, still no phase-angle part.
+    bare = analyze_prepared(prep, None)
+    assert bare.test_kind == "joint_play" and bare.lateral is not None
+    assert bare.lateral.condition is None and bare.phi_min_deg is None
+    # The phase-angle parts refuse it with the old code rather than reading noise.
+    with pytest.raises(AnalysisError) as err:
+        _ = prep.phase_curves
+    assert err.value.code == "lateral_mode"
+
+
+def test_a_lateral_mode_recording_without_the_lateral_force_is_refused() -> None:
+    rec, _ = _recording("good", seed=9, mode="lateral")
+    channels = {k: v for k, v in rec.channels.items() if k != "lateral_force_N"}
+    with pytest.raises(AnalysisError) as err:
+        analyze_recording(Recording(rec.meta, channels), load_vehicle(AX))
+    assert err.value.code == "no_lateral_channel"
+
+
+def test_the_result_model_keeps_each_test_kind_whole() -> None:
+    doc = json.loads(_joint_play("good", 11).model_dump_json())
+    with pytest.raises(ValidationError, match="a phase test needs"):
+        AnalysisResult.model_validate({**doc, "test_kind": "phase"})
+    with pytest.raises(ValidationError, match="no phase-angle diagnosis"):
+        AnalysisResult.model_validate({**doc, "phi_min_deg": 30.0})
+    with pytest.raises(ValidationError, match="needs its lateral part"):
+        AnalysisResult.model_validate({**doc, "lateral": None})
+
+
+def test_cli_analyses_a_lateral_mode_recording(tmp_path: Path) -> None:
+    out = tmp_path / "lateral.csv"
+    args = ["--condition", "ball_joint_backlash", "--mode", "lateral", "--seed", "5"]
+    sim = subprocess.run(
+        [str(BIN / "shocklab"), "simulate", "--vehicle", AX, *args, "--out", str(out)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert sim.returncode == 0, sim.stderr
+    res = subprocess.run(
+        [str(BIN / "shocklab"), "analyze", str(out), "--vehicle", AX, "--json"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert doc["test_kind"] == "joint_play" and doc["friction"] is None
+    assert all(doc[name] is None for name in PHASE_FIELDS)
+    assert doc["lateral"]["condition"] == "ball_joint_backlash"
+    assert doc["lateral"]["warning"].startswith("joint play suspected")
+    assert doc["static_load_source"] == "metadata" and doc["static_load_n"] > 1000
+    text = subprocess.run(
+        [str(BIN / "shocklab"), "analyze", str(out), "--vehicle", AX],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert text.returncode == 0, text.stderr
+    first = text.stdout.splitlines()[0]
+    assert "joint-play test (lateral mode): no phase-angle grade" in first
+    assert "PLAY AT THE BALL JOINT" in first and "Phi_min" not in text.stdout
+    assert "joint play suspected" in text.stdout
 
 
 def test_cli_simulates_and_analyses_a_corner(tmp_path: Path) -> None:

@@ -148,7 +148,9 @@ class VehicleDetail(VehicleOut):
 
     test_sessions: list[dict[str, Any]]
     history: list[dict[str, Any]] = Field(
-        description="one point per measurement: tested_at, wheel, phi_min_deg, grade, ..."
+        description="one point per measurement: tested_at, wheel, test_kind, phi_min_deg, "
+        "grade, ...; a joint-play test (lateral mode) has null phi_min_deg, grade and "
+        "egea_pass and gives joint_play_condition and joint_play_warning instead"
     )
 
 

@@ -54,6 +54,8 @@ def _analyse(
 
 
 def _summary(res) -> str:  # type: ignore[no-untyped-def]
+    if res.test_kind == "joint_play":
+        return _joint_play_summary(res)
     lines = [
         f"{res.wheel or '?'}  Phi_min {res.phi_min_deg:5.1f} deg at {res.f_at_phi_min_hz:.1f} Hz"
         f"  ->  {res.grade_words.upper()}",
@@ -69,16 +71,7 @@ def _summary(res) -> str:  # type: ignore[no-untyped-def]
             f" non-linear {_num(t.nonlinear)}, linear {_num(t.linear)}"
         )
     if res.lateral:
-        lat = res.lateral
-        verdict = (
-            f"; most likely {lat.condition} ({lat.confidence:.0%}, model {lat.model})"
-            if lat.condition
-            else ""
-        )
-        lines.append(
-            f"    W_y ({lat.mode} platform) mean {lat.w_y_mean:.3f}, max {lat.w_y_max:.3f} at "
-            f"{lat.f_at_w_y_max_hz:.1f} Hz{verdict}"
-        )
+        lines.append(_w_y_line(res.lateral))
     if res.friction and res.friction.status == "done":
         fr = res.friction
         lines.append(
@@ -86,6 +79,39 @@ def _summary(res) -> str:  # type: ignore[no-untyped-def]
             f"{fr.phi_min_contribution_deg:.1f} deg; damper alone {fr.damper_only_phi_min_deg:.1f}"
             f" deg ({fr.damper_only_grade})"
         )
+    lines += [f"    ! {w.message}" for w in res.warnings]
+    if res.simulated:
+        lines.append("    (simulated test)")
+    return "\n".join(lines)
+
+
+def _w_y_line(lat) -> str:  # type: ignore[no-untyped-def]
+    verdict = (
+        f"; most likely {lat.condition} ({lat.confidence:.0%}, model {lat.model})"
+        if lat.condition
+        else ""
+    )
+    return (
+        f"    W_y ({lat.mode} platform) mean {lat.w_y_mean:.3f}, max {lat.w_y_max:.3f} at "
+        f"{lat.f_at_w_y_max_hz:.1f} Hz{verdict}"
+    )
+
+
+def _joint_play_summary(res) -> str:  # type: ignore[no-untyped-def]
+    """A lateral-mode test: the joint condition in words instead of a phase-angle grade."""
+    from backend.diagnostics.lateral import condition_words
+
+    lat = res.lateral
+    found = (
+        "no vehicle model: no condition named"
+        if lat.condition is None
+        else f"{condition_words(lat.condition).upper()} ({lat.confidence:.0%} confidence)"
+    )
+    lines = [
+        f"{res.wheel or '?'}  joint-play test (lateral mode): no phase-angle grade  ->  {found}",
+        _w_y_line(lat),
+        f"    static load {res.static_load_n:.0f} N ({res.static_load_source.replace('_', ' ')})",
+    ]
     lines += [f"    ! {w.message}" for w in res.warnings]
     if res.simulated:
         lines.append("    (simulated test)")
@@ -120,22 +146,27 @@ def analyze_axle(
     json_out: JsonOpt = False,
 ) -> None:
     """Analyse both wheels of an axle and apply the EGEA left/right criteria."""
-    from backend.diagnostics.axle import axle_criteria
+    from backend.diagnostics.axle import axle_criteria, skipped_note
 
     lres = _analyse(left, vehicle, band, not no_friction, json_out)
     rres = _analyse(right, vehicle, band, not no_friction, json_out)
     crit = axle_criteria(lres, rres)
+    note = skipped_note(lres, rres)
     if json_out:
         print_json(
             {
                 "left": lres.model_dump(mode="json"),
                 "right": rres.model_dump(mode="json"),
-                "relative": crit.as_relative(),
+                "relative": None if crit is None else crit.as_relative(),
+                **({"relative_note": note} if note else {}),
             }
         )
         return
     typer.echo(_summary(lres))
     typer.echo(_summary(rres))
+    if crit is None:
+        typer.echo(f"Axle: {note}")
+        return
     typer.echo(
         f"Axle: Phi_min differs {crit.phi_min_pct:.0f} % (limit 30), RFAmax {crit.rfa_max_pct:.0f}"
         f" % (30), rigidity {crit.rigidity_pct:.0f} % (35)  ->  "

@@ -64,6 +64,15 @@ def _server_message(r: Any) -> str:
     return f"{err.get('message', 'error')}{where} [{detail.get('code') or err.get('code')}]"
 
 
+def _verdict(res: dict[str, Any]) -> str:
+    """A stored result in a few words: Phi_min and grade, or a joint-play test's condition."""
+    if res.get("test_kind") == "joint_play":
+        lat = res["lateral"]
+        found = (lat["condition"] or "no condition named").replace("_", " ")
+        return f"joint-play test (lateral mode): {found}"
+    return f"Phi_min {res['phi_min_deg']:.1f} deg  {res['grade_words']}"
+
+
 def upload(
     files: Annotated[list[Path], typer.Argument(help="recordings of the wheels tested")],
     url: Annotated[str, typer.Option("--url", help="service base URL, e.g. http://host:8000")],
@@ -105,6 +114,6 @@ def upload(
             res = body["result"]
             again = " (already uploaded)" if r.status_code == 200 else ""
             typer.echo(
-                f"{res['wheel']}  Phi_min {res['phi_min_deg']:.1f} deg  {res['grade_words']}"
+                f"{res['wheel']}  {_verdict(res)}"
                 f"  [measurement {body['id']}, test session {session_id}]{again}"
             )

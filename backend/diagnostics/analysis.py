@@ -12,12 +12,15 @@ from backend.diagnostics import grading
 from backend.diagnostics.calibration_cache import curves_for, matched_test
 from backend.diagnostics.curves import SweepCurves, eusama_adhesion, sweep_curves
 from backend.diagnostics.result import (
+    PHASE_FIELDS,
     AnalysisResult,
     Curves,
     EgeaResult,
     FrictionResult,
+    LateralResult,
     ModelRef,
     Notice,
+    TestKind,
     Theta1Estimate,
 )
 from backend.diagnostics.signals import AnalysisError, StandSignals, stand_signals
@@ -32,12 +35,37 @@ ProgressFn = Callable[[str], None]
 
 @dataclass(frozen=True)
 class PreparedRecording:
-    """A recording with its corrected signals and curves, shared by the fast and slow parts."""
+    """A recording with its corrected signals and curves, shared by the fast and slow parts.
+
+    `curves` is None for a joint-play test: a lateral-mode recording has no vertical
+    excitation, so no phase-angle curves.
+    """
 
     recording: Recording
     signals: StandSignals
-    curves: SweepCurves
+    curves: SweepCurves | None
     notices: tuple[Notice, ...] = field(default_factory=tuple)
+
+    @property
+    def test_kind(self) -> TestKind:
+        """Which diagnosis the recording allows (see `AnalysisResult.test_kind`)."""
+        return "phase" if self.curves is not None else "joint_play"
+
+    @property
+    def phase_curves(self) -> SweepCurves:
+        """The run-down curves of a phase test."""
+        if self.curves is None:
+            raise AnalysisError(
+                "lateral_mode",
+                "a lateral-mode recording has no vertical excitation: the phase-angle "
+                "diagnosis needs a vertical or mixed-mode test",
+            )
+        return self.curves
+
+
+def test_kind_of(rec: Recording) -> TestKind:
+    """The test a recording is: the lateral mode moves the wheel only sideways."""
+    return "joint_play" if rec.meta.mode == "lateral" else "phase"
 
 
 def prepare(
@@ -46,17 +74,17 @@ def prepare(
     force_delay_s: float | None = None,
     notices: Sequence[Notice] = (),
 ) -> PreparedRecording:
-    """Correct the signals and extract the run-down curves (stand values fill missing metadata)."""
-    if rec.meta.mode == "lateral":
-        # Its vertical displacement is sensor noise: cycles found in it would be meaningless.
-        raise AnalysisError(
-            "lateral_mode",
-            "a lateral-mode recording has no vertical excitation: the phase-angle diagnosis "
-            "needs a vertical or mixed-mode test",
-        )
+    """Correct the signals and extract the run-down curves (stand values fill missing metadata).
+
+    A lateral-mode recording gets no run-down curves: its vertical displacement is sensor
+    noise, cycles found in it would be meaningless. Its signals still give the static wheel
+    load F_z0 that W_y is divided by (metadata or rest period, and the plate mass).
+    """
     sig = stand_signals(rec, plate_mass_kg, force_delay_s)
     out = list(notices)
-    if sig.acceleration_source == "derived":
+    joint_play = test_kind_of(rec) == "joint_play"
+    if sig.acceleration_source == "derived" and not joint_play:
+        # The plate acceleration only enters the inertia correction of the phase analysis.
         out.append(
             Notice(
                 code="acceleration_derived",
@@ -71,7 +99,7 @@ def prepare(
                 message=f"plate mass {sig.plate_mass_kg:.2f} kg taken from the stand's self-test",
             )
         )
-    return PreparedRecording(rec, sig, sweep_curves(sig), tuple(out))
+    return PreparedRecording(rec, sig, None if joint_play else sweep_curves(sig), tuple(out))
 
 
 def rundown_slope_hz_per_s(curves: SweepCurves, band_hz: tuple[float, float]) -> float:
@@ -116,9 +144,8 @@ def theta1_estimates(
     minimum: PhaseMinimum,
 ) -> Theta1Estimate:
     """theta1 from Phi_min on the vehicle's linear and non-linear curves for this sweep."""
-    test = matched_test(
-        rundown_slope_hz_per_s(prep.curves, band_hz), prep.curves.hold_zeta_amplitude_m
-    )
+    curves = prep.phase_curves
+    test = matched_test(rundown_slope_hz_per_s(curves, band_hz), curves.hold_zeta_amplitude_m)
     lin, nonlin = curves_for(vehicle, band_hz, test)
     tol = 2.0 * (minimum.uncertainty_deg or 0.0)
     phi = minimum.phi_min_deg
@@ -130,12 +157,19 @@ def analyze_prepared(
     vehicle: Vehicle | None,
     band_hz: tuple[float, float] = DEFAULT_BAND_HZ,
 ) -> AnalysisResult:
-    """The fast part of the diagnosis: phase minimum, grades, adhesion, rigidity, theta1, W_y."""
+    """The fast part of the diagnosis: phase minimum, grades, adhesion, rigidity, theta1, W_y.
+
+    A joint-play test (lateral mode) gets W_y and the joint-play classification only.
+    """
     # Imported here: the lateral part reuses the friction module's helpers, which import this.
     from backend.diagnostics.lateral import lateral_result
 
-    c, sig, rec = prep.curves, prep.signals, prep.recording
+    sig, rec = prep.signals, prep.recording
     notices = list(prep.notices)
+    lateral, lateral_notices = lateral_result(rec, sig.static_load_n, vehicle, sig.force_delay_s)
+    if prep.curves is None:
+        return _joint_play_result(prep, vehicle, lateral, [*notices, *lateral_notices])
+    c = prep.curves
     if isinstance(vehicle, MacPhersonVehicle):
         notices.append(
             Notice(
@@ -144,7 +178,6 @@ def analyze_prepared(
                 "and the friction separation need a quarter-car model",
             )
         )
-    lateral, lateral_notices = lateral_result(rec, sig.static_load_n, vehicle, sig.force_delay_s)
     notices += lateral_notices
     corr = _minimum(c, c.phi_deg, band_hz)
     unc = _minimum(c, c.phi_uncorrected_deg, band_hz)
@@ -235,6 +268,46 @@ def analyze_prepared(
     )
 
 
+def _joint_play_result(
+    prep: PreparedRecording,
+    vehicle: Vehicle | None,
+    lateral: LateralResult | None,
+    notices: list[Notice],
+) -> AnalysisResult:
+    """A lateral-mode recording's diagnosis: W_y and joint play; no phase-angle part."""
+    sig, rec = prep.signals, prep.recording
+    if lateral is None:
+        raise AnalysisError(
+            "no_lateral_channel",
+            "a lateral-mode recording needs the lateral_force_N channel: the joint-play test "
+            "divides the lateral force by the static load",
+        )
+    return AnalysisResult(
+        test_kind="joint_play",
+        **dict.fromkeys(PHASE_FIELDS),  # the phase-angle diagnosis does not apply: null
+        wheel=rec.meta.wheel,
+        simulated=rec.meta.simulated,
+        model=ModelRef(name=None if vehicle is None else vehicle.name, identified=False),
+        lateral=lateral,
+        warnings=notices,
+        static_load_n=sig.static_load_n,
+        plate_mass_kg=sig.plate_mass_kg,
+        static_load_source=sig.static_source,  # type: ignore[arg-type]
+        force_delay_s=sig.force_delay_s,
+        sample_rate_hz=sig.sample_rate_hz,
+        duration_s=rec.duration_s,
+        code_version=__version__,
+    )
+
+
+def needs_completion(result: AnalysisResult) -> bool:
+    """Whether a fast result has a slow part to queue (identification, friction).
+
+    A joint-play test has none: no phase angle, so no friction to separate from damping.
+    """
+    return result.test_kind == "phase"
+
+
 def pending_friction(job_id: int | None = None) -> FrictionResult:
     """The friction part of a result whose separation is queued."""
     return FrictionResult(status="pending", job_id=job_id)
@@ -248,7 +321,12 @@ def complete_analysis(
     friction: bool = True,
     progress: ProgressFn | None = None,
 ) -> AnalysisResult:
-    """The slow part: model identification (no vehicle model) and the friction separation."""
+    """The slow part: model identification (no vehicle model) and the friction separation.
+
+    A joint-play test has no slow part: it is returned as it is (friction null).
+    """
+    if not needs_completion(fast):
+        return fast
     if isinstance(vehicle, MacPhersonVehicle):
         # No quarter car to separate friction on (the fast part's notice says so).
         unavailable = FrictionResult(
@@ -267,7 +345,8 @@ def complete_analysis(
             progress("identifying a quarter-car model from the recording")
         ident = identify_model(prep, progress=progress)
         model = ident.vehicle
-        minimum = find_phi_min(prep.curves.f_hz, prep.curves.phi_deg, band_hz, REFINE_HALFWIDTH_HZ)
+        curves = prep.phase_curves
+        minimum = find_phi_min(curves.f_hz, curves.phi_deg, band_hz, REFINE_HALFWIDTH_HZ)
         assert minimum is not None  # the fast part found it already
         update["model"] = ModelRef(
             name=ident.vehicle.name,

@@ -32,8 +32,32 @@ class AxleCriteria(BaseModel):
         }
 
 
-def axle_criteria(left: AnalysisResult, right: AnalysisResult) -> AxleCriteria:
-    """Relative criteria of two wheels of one axle (corrected Phi_min, RFAmax, rigidity)."""
+def skipped_note(left: AnalysisResult, right: AnalysisResult) -> str | None:
+    """Why the relative criteria do not apply to two wheels, or None when they do.
+
+    They compare phase-angle results; a joint-play test (lateral mode) has none.
+    """
+    joint_play = [r.wheel or "a wheel" for r in (left, right) if r.test_kind == "joint_play"]
+    if not joint_play:
+        return None
+    return (
+        f"left/right criteria not applied: {' and '.join(joint_play)} "
+        f"{'was' if len(joint_play) == 1 else 'were'} tested in the lateral mode "
+        "(joint-play test, no phase-angle grade)"
+    )
+
+
+def axle_criteria(left: AnalysisResult, right: AnalysisResult) -> AxleCriteria | None:
+    """Relative criteria of two wheels of one axle (corrected Phi_min, RFAmax, rigidity).
+
+    None when either wheel is a joint-play test (`skipped_note` says so).
+    """
+    if skipped_note(left, right) is not None:
+        return None
+    # Phase tests: the model validator guarantees these fields.
+    assert left.phi_min_deg is not None and right.phi_min_deg is not None
+    assert left.rfa_max_pct is not None and right.rfa_max_pct is not None
+    assert left.tyre_rigidity_n_per_mm is not None and right.tyre_rigidity_n_per_mm is not None
     d_phi = relative_difference_pct(left.phi_min_deg, right.phi_min_deg)
     d_rfa = relative_difference_pct(left.rfa_max_pct, right.rfa_max_pct)
     d_rig = relative_difference_pct(left.tyre_rigidity_n_per_mm, right.tyre_rigidity_n_per_mm)

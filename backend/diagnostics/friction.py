@@ -230,7 +230,9 @@ class ReplayModel:
             plate_mass_meta_kg=self.plate_mass_kg,
             accelerometer=prep.signals.acceleration_source == "accelerometer",
         )
-        self.target: Target = measured_curves(prep.curves, band_hz) if target is None else target
+        self.target: Target = (
+            measured_curves(prep.phase_curves, band_hz) if target is None else target
+        )
         self.n_evaluations = 0
         self._seen: dict[QuarterCar, tuple[SweepCurves | None, NDArray[np.float64]]] = {}
         self._count_lock = threading.Lock()  # threads may simulate cars of one model
@@ -258,7 +260,7 @@ class ReplayModel:
             c: SweepCurves | None = None
             if np.all(np.isfinite(tr.contact_force_n)):
                 try:
-                    c = prepare(to_recording(qc, tr, self.sensors)).curves
+                    c = prepare(to_recording(qc, tr, self.sensors)).phase_curves
                 except AnalysisError:
                     c = None
             self._seen[qc] = (c, self.target.residuals(c))

@@ -266,7 +266,7 @@ def linear_fit(
     prep: PreparedRecording, template: VehicleModel, band_hz: tuple[float, float] = LINEAR_BAND_HZ
 ) -> LinearFit:
     """Least squares of the analytic H_Fdz (linear 2-DOF) on the measured F_dz/zeta per cycle."""
-    c = prep.curves
+    c = prep.phase_curves
     m = c.in_band(band_hz) & np.isfinite(c.ratio_dz)
     f, h_meas = c.f_hz[m], c.ratio_dz[m]
     if f.size < 10:
@@ -375,7 +375,7 @@ def _identify(prep: PreparedRecording, progress: ProgressFn | None) -> Identifie
     stand = template.stand.model_copy(
         update={
             "plate_mass_kg": prep.signals.plate_mass_kg,
-            "amplitude_m": round(prep.curves.hold_zeta_amplitude_m, 4),
+            "amplitude_m": round(prep.phase_curves.hold_zeta_amplitude_m, 4),
         }
     )
 

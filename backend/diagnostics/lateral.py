@@ -81,6 +81,18 @@ DEPARTURE_BIN_HZ = 2.0
 AMPLITUDE_DIGITS = 5  # references at the measured amplitudes rounded to 0.01 mm
 MIN_CYCLES = 10
 LOWPASS_HZ = 60.0  # 4th order, zero phase: passes the 25 Hz fundamental within 0.1 %
+# A condition in the technician's words (the dashboard's grades.ts uses the same).
+CONDITION_WORDS = {
+    "good": "no joint play",
+    "ball_joint_backlash": "play at the ball joint",
+    "bush_damage": "damaged arm bushes",
+    "strut_mount_backlash": "play at the strut top mount",
+}
+
+
+def condition_words(condition: str) -> str:
+    """A condition name in words ("bush_damage" -> "damaged arm bushes")."""
+    return CONDITION_WORDS.get(condition, condition.replace("_", " "))
 
 
 @dataclass(frozen=True)

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from backend.diagnostics.grading import Grade
+
+TestKind = Literal["phase", "joint_play"]
 
 
 class _Model(BaseModel):
@@ -121,41 +123,98 @@ class LateralResult(_Model):
 
 
 class AnalysisResult(_Model):
-    """One wheel's diagnosis."""
+    """One wheel's diagnosis.
 
+    `test_kind` says which diagnosis the recording allows. A "phase" test (vertical or
+    mixed platform mode) has the whole phase-angle diagnosis. A "joint_play" test (lateral
+    mode: the platform moves the wheel only sideways, its vertical displacement is sensor
+    noise) has no phase angle, so every field of `PHASE_FIELDS` is null and `lateral`
+    carries the diagnosis; null there means "does not apply", never "unknown".
+    """
+
+    test_kind: TestKind = Field(
+        "phase",
+        description="phase: phase-angle test (vertical or mixed mode); joint_play: lateral-mode "
+        "platform test, W_y and joint play only (the phase-angle fields are null)",
+    )
     wheel: str | None
     simulated: bool
-    phi_min_deg: float
+    phi_min_deg: float | None
     phi_min_uncertainty_deg: float | None = Field(
         description="standard error of Phi_min from the per-cycle scatter around the minimum"
     )
-    f_at_phi_min_hz: float
-    phi_min_uncorrected_deg: float
-    f_at_phi_min_uncorrected_hz: float
-    band_hz: tuple[float, float]
-    band_edge_minimum: bool
-    grade: Grade
-    grade_words: str
-    grade_scheme: str
-    egea_pass: bool
-    egea: EgeaResult
-    eusama_adhesion_pct: float
-    f_at_eusama_min_hz: float
-    rfa_max_pct: float
-    tyre_rigidity_n_per_mm: float
+    f_at_phi_min_hz: float | None
+    phi_min_uncorrected_deg: float | None
+    f_at_phi_min_uncorrected_hz: float | None
+    band_hz: tuple[float, float] | None
+    band_edge_minimum: bool | None
+    grade: Grade | None
+    grade_words: str | None
+    grade_scheme: str | None
+    egea_pass: bool | None
+    egea: EgeaResult | None
+    eusama_adhesion_pct: float | None
+    f_at_eusama_min_hz: float | None
+    rfa_max_pct: float | None
+    tyre_rigidity_n_per_mm: float | None
     tyre_rigidity_flag: Literal["low", "high"] | None
     model: ModelRef
-    theta1_estimate: Theta1Estimate
+    theta1_estimate: Theta1Estimate | None
     friction: FrictionResult | None
     lateral: LateralResult | None = None
     warnings: list[Notice]
-    curve: Curves
+    curve: Curves | None
     static_load_n: float
     plate_mass_kg: float
-    acceleration_source: Literal["accelerometer", "derived"]
+    acceleration_source: Literal["accelerometer", "derived"] | None
     static_load_source: Literal["metadata", "rest_period"]
     force_delay_s: float
-    rundown_slope_hz_per_s: float
+    rundown_slope_hz_per_s: float | None
     sample_rate_hz: float
     duration_s: float
     code_version: str
+
+    @model_validator(mode="after")
+    def _fields_of_the_test_kind(self) -> AnalysisResult:
+        if self.test_kind == "phase":
+            missing = [n for n in PHASE_REQUIRED_FIELDS if getattr(self, n) is None]
+            if missing:
+                raise ValueError(f"a phase test needs {', '.join(missing)}")
+        else:
+            present = [n for n in PHASE_FIELDS if getattr(self, n) is not None]
+            if present:
+                raise ValueError(f"a joint-play test has no phase-angle diagnosis: {present}")
+            if self.lateral is None:
+                raise ValueError("a joint-play test needs its lateral part")
+        return self
+
+
+# The phase-angle diagnosis: all null in a joint-play test. A phase test has every field
+# of the required set; the others were optional before joint-play tests existed.
+PHASE_REQUIRED_FIELDS = (
+    "phi_min_deg",
+    "f_at_phi_min_hz",
+    "phi_min_uncorrected_deg",
+    "f_at_phi_min_uncorrected_hz",
+    "band_hz",
+    "band_edge_minimum",
+    "grade",
+    "grade_words",
+    "grade_scheme",
+    "egea_pass",
+    "egea",
+    "eusama_adhesion_pct",
+    "f_at_eusama_min_hz",
+    "rfa_max_pct",
+    "tyre_rigidity_n_per_mm",
+    "theta1_estimate",
+    "curve",
+    "acceleration_source",
+    "rundown_slope_hz_per_s",
+)
+PHASE_FIELDS = (
+    *PHASE_REQUIRED_FIELDS,
+    "phi_min_uncertainty_deg",
+    "tyre_rigidity_flag",
+    "friction",
+)

@@ -20,7 +20,8 @@ from reportlab.platypus import (
     TableStyle,
 )
 
-from backend.diagnostics.axle import axle_criteria
+from backend.diagnostics.axle import axle_criteria, skipped_note
+from backend.diagnostics.lateral import condition_words
 from backend.diagnostics.result import AnalysisResult, FrictionResult
 from backend.reports.figures import lateral_plot_png, phase_plot_png
 
@@ -31,6 +32,7 @@ GRADE_COLOURS = {
     "very_good": colors.HexColor("#145a32"),
 }
 AXLES = (("Front axle", "FL", "FR"), ("Rear axle", "RL", "RR"))
+JOINT_PLAY_NO_GRADE = "joint-play test (lateral mode): no phase-angle grade"
 
 
 @dataclass(frozen=True)
@@ -133,8 +135,17 @@ def _wheel_table(entries: list[WheelEntry], styles: dict[str, ParagraphStyle]) -
         "Friction",
         [Paragraph(friction_sentence(e.result.friction), styles["cell"]) for e in entries],
     )
-    width = (180 * mm - 55 * mm) / max(len(entries), 1)
-    t = Table(rows, colWidths=[55 * mm] + [width] * len(entries))
+    return _grid(
+        rows,
+        len(entries),
+        [("FONTSIZE", (1, 1), (-1, 1), 14), ("FONTNAME", (1, 1), (-1, 1), "Helvetica-Bold")],
+    )
+
+
+def _grid(rows: list[list[object]], wheels: int, extra: list[tuple]) -> Table:
+    """A table of one row label and a column per wheel, in the report's grid style."""
+    width = (180 * mm - 55 * mm) / max(wheels, 1)
+    t = Table(rows, colWidths=[55 * mm] + [width] * wheels)
     t.setStyle(
         TableStyle(
             [
@@ -142,13 +153,35 @@ def _wheel_table(entries: list[WheelEntry], styles: dict[str, ParagraphStyle]) -
                 ("FONTSIZE", (0, 0), (-1, -1), 8.5),
                 ("GRID", (0, 0), (-1, -1), 0.3, colors.grey),
                 ("BACKGROUND", (0, 0), (-1, 0), colors.HexColor("#eeeeee")),
-                ("FONTSIZE", (1, 1), (-1, 1), 14),
-                ("FONTNAME", (1, 1), (-1, 1), "Helvetica-Bold"),
+                *extra,
                 ("VALIGN", (0, 0), (-1, -1), "MIDDLE"),
             ]
         )
     )
     return t
+
+
+def _joint_play_table(entries: list[WheelEntry], styles: dict[str, ParagraphStyle]) -> Table:
+    """An axle's joint-play wheels: the condition in big words where the grade would be."""
+    rows: list[list[object]] = [
+        ["", *[e.wheel + (" (simulated)" if e.result.simulated else "") for e in entries]],
+        ["Test", *[Paragraph(JOINT_PLAY_NO_GRADE, styles["cell"]) for e in entries]],
+        [
+            "Joint condition",
+            *[Paragraph(joint_play_verdict(e.result), styles["big"]) for e in entries],
+        ],
+    ]
+    return _grid(rows, len(entries), [])
+
+
+def joint_play_verdict(res: AnalysisResult) -> str:
+    """A joint-play test's finding in a few big words: the condition and its confidence."""
+    lat = res.lateral
+    assert lat is not None
+    if lat.condition is None:
+        return "no vehicle model: no condition named"
+    words = condition_words(lat.condition)
+    return f"{words[0].upper()}{words[1:]} ({lat.confidence:.0%} confidence)"
 
 
 def lateral_sentence(res: AnalysisResult) -> str:
@@ -170,10 +203,19 @@ def _lateral_blocks(wheels: list[WheelEntry], styles: dict[str, ParagraphStyle])
         if entry.result.lateral is None:
             continue
         png = lateral_plot_png(entry.wheel, entry.result)
+        head: list[object] = [Paragraph(f"Joint play ({entry.wheel})", styles["h2"])]
+        if entry.result.test_kind == "joint_play":
+            head += [
+                Paragraph(
+                    f"<b>{JOINT_PLAY_NO_GRADE[0].upper()}{JOINT_PLAY_NO_GRADE[1:]}.</b>",
+                    styles["body"],
+                ),
+                Paragraph(joint_play_verdict(entry.result), styles["big"]),
+            ]
         out.append(
             KeepTogether(
                 [
-                    Paragraph(f"Joint play ({entry.wheel})", styles["h2"]),
+                    *head,
                     Paragraph(lateral_sentence(entry.result), styles["body"]),
                     Image(io.BytesIO(png), width=180 * mm, height=75 * mm),
                 ]
@@ -202,6 +244,9 @@ def render_inspection_report(data: ReportData) -> bytes:
         "body": base["BodyText"],
         "cell": ParagraphStyle("cell", parent=base["BodyText"], fontSize=8, leading=10),
         "small": ParagraphStyle("small", parent=base["BodyText"], fontSize=7.5, leading=9),
+        "big": ParagraphStyle(
+            "big", parent=base["BodyText"], fontSize=14, leading=17, fontName="Helvetica-Bold"
+        ),
     }
     story: list[object] = [Paragraph("Suspension inspection report", styles["title"])]
     any_sim = any(w.result.simulated for w in data.wheels)
@@ -245,9 +290,19 @@ def render_inspection_report(data: ReportData) -> bytes:
         entries = [by_wheel[w] for w in (left, right) if w in by_wheel]
         if not entries:
             continue
-        block: list[object] = [Paragraph(name, styles["h2"]), _wheel_table(entries, styles)]
-        if len(entries) == 2:
-            crit = axle_criteria(entries[0].result, entries[1].result)
+        # Joint-play tests have no phase angle: their own table, no Phi(f) curve.
+        phase = [e for e in entries if e.result.test_kind == "phase"]
+        joint_play = [e for e in entries if e.result.test_kind == "joint_play"]
+        block: list[object] = [Paragraph(name, styles["h2"])]
+        if phase:
+            block.append(_wheel_table(phase, styles))
+        if joint_play:
+            block += [Spacer(1, 2 * mm), _joint_play_table(joint_play, styles)]
+        crit = axle_criteria(entries[0].result, entries[1].result) if len(entries) == 2 else None
+        if len(entries) == 2 and crit is None:
+            note = skipped_note(entries[0].result, entries[1].result)
+            block.append(Paragraph(f"{note[0].upper()}{note[1:]}." if note else "", styles["body"]))
+        if crit is not None:
             block.append(
                 Paragraph(
                     f"Left/right differences (EGEA): Phi_min {crit.phi_min_pct:.0f} % (limit "
@@ -258,8 +313,9 @@ def render_inspection_report(data: ReportData) -> bytes:
                     styles["body"],
                 )
             )
-        png = phase_plot_png([(e.wheel, e.result) for e in entries], f"{name}: Phi(f)")
-        block.append(Image(io.BytesIO(png), width=180 * mm, height=85 * mm))
+        if phase:
+            png = phase_plot_png([(e.wheel, e.result) for e in phase], f"{name}: Phi(f)")
+            block.append(Image(io.BytesIO(png), width=180 * mm, height=85 * mm))
         story.append(KeepTogether(block))
     story += _lateral_blocks(data.wheels, styles)
     story += [

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from backend.diagnostics.curves import CONTACT_LOST_FRACTION_OF_LOAD
+from backend.diagnostics.lateral import condition_words
 from backend.diagnostics.result import AnalysisResult
 from backend.diagnostics.signals import stand_signals
 from backend.rig.geometry import RigGeometry
@@ -86,9 +87,11 @@ def measured_channels(recording: Recording, result: AnalysisResult | None) -> Dr
         plate_mass_kg=result.plate_mass_kg if result else None,
         force_delay_s=result.force_delay_s if result else None,
     )
+    # A joint-play test (lateral mode) has no tyre rigidity: a typical stiffness instead.
+    rigidity = None if result is None else result.tyre_rigidity_n_per_mm
     k2 = (
-        result.tyre_rigidity_n_per_mm * 1000.0
-        if result is not None and result.tyre_rigidity_n_per_mm > 0
+        rigidity * 1000.0
+        if rigidity is not None and rigidity > 0
         else DEFAULT_TYRE_STIFFNESS_N_PER_M
     )
     n_st = sig.static_load_n
@@ -138,6 +141,8 @@ def frequency_hz(edges_s: NDArray, at_s: NDArray) -> NDArray[np.float64]:
 
 def phi_at(result: AnalysisResult, f_hz: NDArray) -> NDArray[np.float64]:
     """The analysis's Phi(f) curve at `f_hz`; nan outside the curve's frequency range."""
+    if result.curve is None:  # a joint-play test: no phase curve
+        return np.full(f_hz.shape, np.nan)
     f = np.asarray(result.curve.f_hz)
     phi = np.asarray(result.curve.phi_deg)
     if f.size < 2:
@@ -174,7 +179,12 @@ def frame_track(
     duration = float(t[-1] - t[0])
     n = max(2, min(max_frames, math.ceil(duration * MAX_FPS) + 1))
     frame_t = np.linspace(t[0], t[-1], n)
-    edges = cycle_edges_s(t, ch.plate_m)
+    # The cycles (strobe, frequency) follow the displacement that carries the excitation:
+    # in the lateral mode the vertical one is sensor noise.
+    drive = ch.plate_m
+    if recording.meta.mode == "lateral":
+        drive, _ = lateral_channels(recording, t)
+    edges = cycle_edges_s(t, drive)
     at = strobe_times(edges, frame_t, apparent_hz)
     f = frequency_hz(edges, at)
     phi = np.full(n, np.nan)
@@ -223,6 +233,18 @@ def frame_track(
 
 def result_line(result: AnalysisResult) -> str:
     """The diagnosis in one caption line."""
+    if result.test_kind == "joint_play":
+        lat = result.lateral
+        assert lat is not None
+        found = (
+            "no vehicle model to name a condition"
+            if lat.condition is None
+            else f"most likely {condition_words(lat.condition)} ({lat.confidence:.0%})"
+        )
+        return (
+            f"Joint-play test (lateral mode), no phase-angle grade: W_y level "
+            f"{lat.w_y_mean:.3f}, {found}"
+        )
     return (
         f"Φmin {result.phi_min_deg:.1f}° at {result.f_at_phi_min_hz:.2f} Hz, "
         f"grade {result.grade_words}"

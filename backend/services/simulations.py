@@ -1,7 +1,12 @@
-"""Simulated tests on request: run the engine, analyse like a stand test, optionally store."""
+"""Simulated tests on request: run the engine, analyse like a stand test, optionally store.
+
+Quarter cars get the standard stand test; MacPherson corners the platform test in the
+requested mode (lateral: a joint-play test).
+"""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -11,10 +16,12 @@ from backend.diagnostics.analysis import analyze_recording
 from backend.diagnostics.recording_io import read_recording
 from backend.services.uploads import Caller, Upload, ingest
 from models.effects import Effect
+from models.macpherson import MacPhersonCorner
+from models.platform import PlatformTest, simulate_platform_test
 from models.quarter_car import QuarterCar, car_for_choice
 from models.recording import to_csv
 from models.simulate import SensorOptions, simulate_standard_test
-from models.vehicle import load_quarter_car
+from models.vehicle import MacPhersonVehicle, PlatformMode, Vehicle, load_vehicle
 
 
 class StoreAs(BaseModel):
@@ -28,40 +35,101 @@ class StoreAs(BaseModel):
 
 
 class SimulationRequest(BaseModel):
-    """A simulated standard test of one wheel."""
+    """A simulated test of one wheel: a quarter car's standard test or a corner's platform test.
+
+    `setting`, `damper_scale`, `theta1`, `model`, `without` and `friction_n` choose a quarter
+    car; `condition` and `mode` (and `damper_scale`) a MacPherson corner on the
+    multi-purpose platform.
+    """
 
     model_config = ConfigDict(extra="forbid")
 
     vehicle_model: str = Field(max_length=64)
-    model: Literal["linear", "nonlinear"] = "nonlinear"
+    model: Literal["linear", "nonlinear"] | None = Field(
+        None, description="quarter car: linear or nonlinear (default)"
+    )
     setting: int | None = None
     damper_scale: float | None = Field(None, gt=0, le=10)
     theta1: float | None = Field(None, gt=0, lt=3)
     without: list[Effect] = Field(default_factory=list)
     friction_n: float | None = Field(None, ge=0, le=2000)
+    condition: str | None = Field(
+        None, max_length=64, description="MacPherson corner: joint condition (default good)"
+    )
+    mode: PlatformMode | None = Field(
+        None,
+        description="MacPherson corner: platform mode (default the vehicle file's); lateral "
+        "gives a joint-play test (no phase-angle grade)",
+    )
     noise: bool = True
     seed: int | None = Field(None, ge=0, le=2**32 - 1)
-    wheel: Literal["FL", "FR", "RL", "RR"] = "RL"
+    wheel: Literal["FL", "FR", "RL", "RR"] | None = Field(
+        None, description="default RL for a quarter car, FL for a front corner"
+    )
     store: StoreAs | None = None
 
 
-def simulate_request(req: SimulationRequest) -> tuple[bytes, QuarterCar]:
-    """The simulated recording (CSV bytes) and the car it came from; ValueError if invalid."""
-    vehicle = load_quarter_car(req.vehicle_model)
+@dataclass(frozen=True)
+class Simulated:
+    """What was simulated: the vehicle model the result is analysed with, and its description."""
+
+    vehicle: Vehicle
+    wheel: str
+    description: dict[str, Any]
+
+
+def simulate_request(req: SimulationRequest) -> tuple[bytes, Simulated]:
+    """The simulated recording (CSV bytes) and what it is of; ValueError if invalid."""
+    vehicle = load_vehicle(req.vehicle_model)
+    vin = req.store.vin if req.store else None
+    if isinstance(vehicle, MacPhersonVehicle):
+        return _simulate_corner(req, vehicle, vin)
+    _refuse(req, ("condition", "mode"), f"{vehicle.name} is a quarter-car model")
     qc = car_for_choice(
         vehicle,
-        req.model,
+        req.model or "nonlinear",
         req.setting,
         req.damper_scale,
         req.theta1,
         frozenset(req.without),
         req.friction_n,
     )
-    vin = req.store.vin if req.store else None
+    wheel = req.wheel or "RL"
     rec, _ = simulate_standard_test(
-        qc, SensorOptions(noise=req.noise, seed=req.seed, wheel=req.wheel, vehicle_vin=vin)
+        qc, SensorOptions(noise=req.noise, seed=req.seed, wheel=wheel, vehicle_vin=vin)
     )
-    return to_csv(rec).encode(), qc
+    return to_csv(rec).encode(), Simulated(qc.vehicle, wheel, describe(qc))
+
+
+def _refuse(req: SimulationRequest, names: tuple[str, ...], why: str) -> None:
+    given = [n for n in names if getattr(req, n) not in (None, [])]
+    if given:
+        raise ValueError(f"{', '.join(given)} cannot be used here: {why}")
+
+
+def _simulate_corner(
+    req: SimulationRequest, vehicle: MacPhersonVehicle, vin: str | None
+) -> tuple[bytes, Simulated]:
+    _refuse(
+        req,
+        ("model", "setting", "theta1", "without", "friction_n"),
+        f"{vehicle.name} is a MacPherson corner model: these are quarter-car options",
+    )
+    condition = req.condition or "good"
+    corner = MacPhersonCorner.from_vehicle(vehicle, condition, req.damper_scale or 1.0)
+    wheel = req.wheel or "FL"
+    rec, _ = simulate_platform_test(
+        corner,
+        SensorOptions(noise=req.noise, seed=req.seed, wheel=wheel, vehicle_vin=vin),
+        PlatformTest.of(vehicle.platform, req.mode),
+    )
+    description = {
+        "vehicle_model": vehicle.name,
+        "condition": condition,
+        "mode": rec.meta.mode,
+        "damper_scale": corner.damper_scale,
+    }
+    return to_csv(rec).encode(), Simulated(vehicle, wheel, description)
 
 
 def describe(qc: QuarterCar) -> dict[str, Any]:
@@ -78,12 +146,12 @@ def describe(qc: QuarterCar) -> dict[str, Any]:
 
 def run_simulation(session: Session, caller: Caller, req: SimulationRequest) -> dict[str, Any]:
     """Simulate and analyse; stored tests go through the upload path, marked simulated."""
-    data, qc = simulate_request(req)
+    data, sim = simulate_request(req)
     if req.store is None:
         rec, _ = read_recording(data)
-        result = analyze_recording(rec, qc.vehicle, friction=True)
+        result = analyze_recording(rec, sim.vehicle, friction=True)
         return {
-            "simulation": describe(qc),
+            "simulation": sim.description,
             "stored": None,
             "result": result.model_dump(mode="json"),
         }
@@ -92,10 +160,10 @@ def run_simulation(session: Session, caller: Caller, req: SimulationRequest) -> 
         caller,
         Upload(
             data=data,
-            filename=f"simulated-{req.wheel}.csv",
+            filename=f"simulated-{sim.wheel}.csv",
             content_type="text/csv",
             vin=req.store.vin,
-            wheel=req.wheel,
+            wheel=sim.wheel,
             odometer_km=req.store.odometer_km,
             test_session_id=req.store.test_session_id,
             simulated=True,
@@ -103,7 +171,7 @@ def run_simulation(session: Session, caller: Caller, req: SimulationRequest) -> 
     )
     body = outcome.body
     return {
-        "simulation": describe(qc),
+        "simulation": sim.description,
         "stored": {k: body[k] for k in ("id", "test_session_id", "vehicle_id")},
         "result": body["result"],
     }

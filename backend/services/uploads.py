@@ -13,7 +13,12 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from backend import __version__
-from backend.diagnostics.analysis import analyze_prepared, pending_friction, prepare
+from backend.diagnostics.analysis import (
+    analyze_prepared,
+    needs_completion,
+    pending_friction,
+    prepare,
+)
 from backend.diagnostics.recording_io import RecordingError, RecordingIssue, read_recording
 from backend.diagnostics.result import Notice
 from backend.diagnostics.signals import AnalysisError
@@ -336,14 +341,16 @@ def _ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
         uploaded_by_stand_id=caller.stand_id,
         uploaded_by_user_id=caller.user_id,
     )
-    job = enqueue(
-        session,
-        caller.workshop_id,
-        COMPLETE_ANALYSIS,
-        {"measurement_id": m.id},
-        stand_id=caller.stand_id,
-    )
-    doc = result.model_copy(update={"friction": pending_friction(job.id)}).model_dump(mode="json")
+    if needs_completion(result):  # a joint-play test has no slow part: friction stays null
+        job = enqueue(
+            session,
+            caller.workshop_id,
+            COMPLETE_ANALYSIS,
+            {"measurement_id": m.id},
+            stand_id=caller.stand_id,
+        )
+        result = result.model_copy(update={"friction": pending_friction(job.id)})
+    doc = result.model_dump(mode="json")
     AnalysisRepository(session, caller.workshop_id).add_first(m, doc, __version__)
     session.commit()
     return Outcome(

@@ -7,7 +7,7 @@ from typing import Any
 
 from sqlalchemy.orm import Session
 
-from backend.diagnostics.axle import axle_criteria
+from backend.diagnostics.axle import axle_criteria, skipped_note
 from backend.diagnostics.result import AnalysisResult
 from backend.storage.models import Analysis, Measurement, Stand, TestSession, User, Wheel
 from backend.storage.repositories import (
@@ -57,19 +57,20 @@ def axles_of(items: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
         lm, rm = wheels.get(left.value), wheels.get(right.value)
         if lm is None and rm is None:
             continue
-        relative = None
+        relative = note = None
         if lm is not None and rm is not None and lm["result"] and rm["result"]:
-            crit = axle_criteria(
-                AnalysisResult.model_validate(lm["result"]),
-                AnalysisResult.model_validate(rm["result"]),
-            )
-            relative = crit.model_dump()
+            lres = AnalysisResult.model_validate(lm["result"])
+            rres = AnalysisResult.model_validate(rm["result"])
+            crit = axle_criteria(lres, rres)
+            relative = None if crit is None else crit.model_dump()
+            note = skipped_note(lres, rres)
         out.append(
             {
                 "axle": name,
                 "left_measurement_id": None if lm is None else lm["id"],
                 "right_measurement_id": None if rm is None else rm["id"],
                 "relative": relative,
+                "relative_note": note,
             }
         )
     return out
@@ -124,17 +125,23 @@ def vehicle_history(session: Session, workshop_id: int, vehicle_id: int) -> list
             continue
         r = a.result
         fr = r.get("friction") or {}
+        # A joint-play test (lateral mode) has no Phi_min: its point carries the condition.
+        lat = r.get("lateral") or {}
+        joint_play = r.get("test_kind", "phase") == "joint_play"
         points.append(
             {
                 "measurement_id": m.id,
                 "test_session_id": m.test_session_id,
                 "tested_at": by_id[m.test_session_id].started_at.isoformat(),
                 "wheel": m.wheel.value,
+                "test_kind": r.get("test_kind", "phase"),
                 "phi_min_deg": r["phi_min_deg"],
                 "grade": r["grade"],
                 "egea_pass": r["egea_pass"],
                 "simulated": m.simulated,
                 "friction_warning": fr.get("warning"),
+                "joint_play_condition": lat.get("condition") if joint_play else None,
+                "joint_play_warning": lat.get("warning") if joint_play else None,
             }
         )
     points.sort(key=lambda p: (p["tested_at"], p["measurement_id"]))
@@ -150,8 +157,8 @@ def last_grades(session: Session, workshop_id: int, vehicle_id: int) -> dict[str
     rank = {"fail": 0, "acceptable": 1, "strong": 2, "very_good": 3}
     axles: dict[str, str] = {}
     for p in history:
-        if p["test_session_id"] != last:
-            continue
+        if p["test_session_id"] != last or p["grade"] is None:
+            continue  # a joint-play test has no phase-angle grade
         axle = "front" if p["wheel"] in ("FL", "FR") else "rear"
         if axle not in axles or rank[p["grade"]] < rank[axles[axle]]:
             axles[axle] = p["grade"]

@@ -4,7 +4,7 @@
 
 import uPlot from "uplot";
 import "uplot/dist/uPlot.min.css";
-import type { AnalysisResult, CalibrationCurve, HistoryPoint, LateralResult, WheelId } from "./api/types";
+import type { CalibrationCurve, HistoryPoint, LateralResult, PhaseResult, WheelId } from "./api/types";
 import { h } from "./dom";
 import { GRADE_BANDS, GRADE_LOOK, bandLabel } from "./grades";
 import { WHEELS } from "./format";
@@ -127,9 +127,10 @@ function sortedPairs(xs: readonly number[], ys: readonly (number | null)[]): [nu
   return [idx.map((i) => xs[i]!), idx.map((i) => ys[i] ?? null)];
 }
 
+/** A phase test's curves (a joint-play test has none: its chart is `lateralChart`). */
 export interface WheelCurve {
   wheel: WheelId;
-  result: AnalysisResult;
+  result: PhaseResult;
 }
 
 const axisStyle = {
@@ -205,11 +206,12 @@ export function timeRange(u: uPlot, min: number | null, max: number | null): uPl
 
 /** Phi_min per wheel over time, one line per wheel, points at each test. */
 export function trendChart(el: HTMLElement, history: readonly HistoryPoint[]): ChartHandle {
-  const wheels = WHEELS.filter((w) => history.some((p) => p.wheel === w));
+  const wheels = WHEELS.filter((w) => history.some((p) => p.wheel === w && p.phi_min_deg !== null));
   const tables: uPlot.AlignedData[] = wheels.map((w) => {
+    // Joint-play tests (lateral mode) have no Phi_min: they are not points of the trend.
     const pts = history
-      .filter((p) => p.wheel === w)
-      .map((p) => [Date.parse(p.tested_at) / 1000, p.phi_min_deg] as const)
+      .filter((p) => p.wheel === w && p.phi_min_deg !== null)
+      .map((p) => [Date.parse(p.tested_at) / 1000, p.phi_min_deg!] as const)
       .sort((a, b) => a[0] - b[0]);
     // Two tests at the same instant (a wheel retested in a visit): the later one is kept.
     const dedup = new Map<number, number>();

@@ -119,3 +119,34 @@ export function marginToNext(phiMinDeg: number): { grade: Grade; deg: number } |
   const next = GRADE_BANDS[GRADE_BANDS.indexOf(band) + 1];
   return next ? { grade: next.grade, deg: band.to - phiMinDeg } : null;
 }
+
+// A joint-play test (lateral platform mode) has no phase-angle grade: it names the joint
+// condition instead. Its look is its own (not a grade colour), so it is never read as one.
+
+export interface JointPlayLook {
+  /** Big words for the technician. */
+  words: string;
+  symbol: string;
+  cssClass: string;
+}
+
+/** The joint conditions of a MacPherson corner model (models/vehicle.py CONDITION_NAMES). */
+export const CONDITIONS = ["good", "ball_joint_backlash", "bush_damage", "strut_mount_backlash"] as const;
+
+const CONDITION_WORDS: Record<string, string> = {
+  good: "No joint play",
+  ball_joint_backlash: "Play at the ball joint",
+  bush_damage: "Damaged arm bushes",
+  strut_mount_backlash: "Play at the strut top mount",
+};
+
+/** How a joint-play verdict looks: the condition (null: no vehicle model to compare with). */
+export function jointPlayLook(condition: string | null): JointPlayLook {
+  if (condition === null) {
+    return { words: "No condition named (no vehicle model)", symbol: "i", cssClass: "joint-unknown" };
+  }
+  const words = CONDITION_WORDS[condition] ?? condition.replace(/_/g, " ");
+  return condition === "good"
+    ? { words, symbol: "\u2714", cssClass: "joint-ok" }
+    : { words, symbol: "\u26a0", cssClass: "joint-play" };
+}

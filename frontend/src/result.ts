@@ -1,15 +1,17 @@
 // One wheel's diagnosis as the technician reads it: the big Phi_min with its grade, the other
 // criteria, the friction note (filled in when its background job ends), downloads, 3D view.
+// A joint-play test (lateral mode) shows its joint condition in big words instead: no grade.
 
 import type { App } from "./app";
 import { ApiError, isAbort } from "./api/errors";
-import type { AnalysisResult, Job, Measurement, ReplayToken, WheelId } from "./api/types";
+import { isJointPlay } from "./api/types";
+import type { AnalysisResult, JointPlayResult, Job, Measurement, PhaseResult, ReplayToken, WheelId } from "./api/types";
 import { errorBox, facts, gradeBadge, infoBox, passBadge, progressBar, simulatedBadge } from "./components";
 import { h, replace } from "./dom";
 import { downloadButton } from "./download";
 import { deg, hz, num, pct, wheelName } from "./format";
 import { frictionText } from "./friction";
-import { GRADE_LOOK } from "./grades";
+import { GRADE_LOOK, jointPlayLook } from "./grades";
 import { pollJob } from "./jobs";
 
 export interface WheelCardOptions {
@@ -24,7 +26,7 @@ export interface WheelCardOptions {
   onUpdated?: (m: Measurement) => void;
 }
 
-export function theta1Facts(r: AnalysisResult): [string, string][] {
+export function theta1Facts(r: PhaseResult): [string, string][] {
   const none = r.model.name === null ? "\u2013 (no vehicle model)" : "\u2013 (outside the curve)";
   const t = (x: number | null) => (x === null ? none : num(x, 3));
   return [
@@ -33,7 +35,7 @@ export function theta1Facts(r: AnalysisResult): [string, string][] {
   ];
 }
 
-function rigidityText(r: AnalysisResult): HTMLElement | string {
+function rigidityText(r: PhaseResult): HTMLElement | string {
   const v = `${num(r.tyre_rigidity_n_per_mm, 0)}\u00a0N/mm`;
   if (!r.tyre_rigidity_flag) return v;
   return h("span", null, v, h("span", { class: "fact-note" }, `${r.tyre_rigidity_flag}: check the tyre pressure`));
@@ -43,8 +45,9 @@ export function wheelCard(opts: WheelCardOptions): HTMLElement {
   const { result: r, wheel, measurement: m } = opts;
   const simulated = opts.simulated ?? r?.simulated ?? m?.simulated ?? false;
   const title = wheel ? `${wheelName(wheel)} (${wheel})` : "Wheel";
+  const look = !r ? "no-result" : isJointPlay(r) ? jointPlayLook(r.lateral.condition).cssClass : GRADE_LOOK[r.grade].cssClass;
   const card = h("article", {
-    class: ["wheel-card", r ? GRADE_LOOK[r.grade].cssClass : "no-result"],
+    class: ["wheel-card", look],
     "data-wheel": wheel ?? "",
     "data-testid": `wheel-${wheel ?? "x"}`,
     "aria-label": title,
@@ -57,6 +60,22 @@ export function wheelCard(opts: WheelCardOptions): HTMLElement {
   );
   if (!r) {
     card.append(head, infoBox("No analysis for this recording yet."));
+    return card;
+  }
+  const status = h("div", { class: "card-status", "aria-live": "polite" });
+  const setStatus = (msg: string | null, err?: unknown) => {
+    if (err) replace(status, errorBox(err));
+    else replace(status, msg ? h("span", { class: "muted" }, msg) : null);
+  };
+  const actions = h("div", { class: "card-actions" });
+  if (m) {
+    actions.append(
+      downloadButton(opts.app.api, "Download recording", `/api/v1/measurements/${m.id}/recording`, m.filename, setStatus),
+      replayButton(opts.app, m, title, setStatus),
+    );
+  }
+  if (isJointPlay(r)) {
+    card.append(head, ...jointPlayBody(r), actions, status);
     return card;
   }
   const big = h(
@@ -78,18 +97,6 @@ export function wheelCard(opts: WheelCardOptions): HTMLElement {
   );
   const friction = h("div", { class: "friction", "aria-live": "polite", "data-testid": "friction" });
   const warnings = r.warnings.filter((w) => w.message !== r.friction?.warning);
-  const status = h("div", { class: "card-status", "aria-live": "polite" });
-  const setStatus = (msg: string | null, err?: unknown) => {
-    if (err) replace(status, errorBox(err));
-    else replace(status, msg ? h("span", { class: "muted" }, msg) : null);
-  };
-  const actions = h("div", { class: "card-actions" });
-  if (m) {
-    actions.append(
-      downloadButton(opts.app.api, "Download recording", `/api/v1/measurements/${m.id}/recording`, m.filename, setStatus),
-      replayButton(opts.app, m, title, setStatus),
-    );
-  }
   card.append(head, big);
   card.append(
     facts([
@@ -118,8 +125,36 @@ export function wheelCard(opts: WheelCardOptions): HTMLElement {
   return card;
 }
 
+/** A joint-play test: what it is, the condition in big words, its confidence and warnings. */
+function jointPlayBody(r: JointPlayResult): HTMLElement[] {
+  const lat = r.lateral;
+  const look = jointPlayLook(lat.condition);
+  const sub =
+    lat.condition === null
+      ? `W_y level ${num(lat.w_y_mean, 3)}: assign the vehicle's MacPherson model to compare with the joint conditions.`
+      : `Confidence ${pct((lat.confidence ?? 0) * 100, 0)} · W_y level ${num(lat.w_y_mean, 3)}`;
+  const out: HTMLElement[] = [
+    h(
+      "div",
+      { class: "joint-block" },
+      h("p", { class: "joint-kind", "data-testid": "test-kind" }, "Joint-play test (lateral mode): no phase-angle grade"),
+      h(
+        "p",
+        { class: "joint-verdict", "data-testid": "joint-condition" },
+        h("span", { "aria-hidden": "true" }, `${look.symbol} `),
+        look.words,
+      ),
+      h("p", { class: "joint-sub" }, sub),
+    ),
+  ];
+  if (r.warnings.length) {
+    out.push(h("ul", { class: "warnings" }, r.warnings.map((w) => h("li", { "data-code": w.code }, w.message))));
+  }
+  return out;
+}
+
 function renderFriction(el: HTMLElement, opts: WheelCardOptions, job: Job | null, retry?: () => void): void {
-  const r = opts.result!;
+  const r = opts.result as PhaseResult;
   const t = frictionText(r.friction, job);
   el.className = `friction friction-${t.state}`;
   const icon = { pending: null, warning: "\u26a0", ok: "\u2714", failed: "\u2716", unavailable: "i" }[t.state];

@@ -73,6 +73,23 @@ def test_report_text_carries_the_values() -> None:
     assert "FAIL" in text  # the axle with a worn right damper fails the relative criterion
 
 
+def _ax_visit(vin: str, wheels: list[WheelEntry]) -> ReportData:
+    """A visit of a Citroen AX on a multi-purpose platform."""
+    return ReportData(
+        workshop="Garage Nord",
+        vin=vin,
+        registration=None,
+        make="Citroen",
+        model="AX",
+        odometer_km=None,
+        tested_at=datetime(2026, 12, 12, 11, 0, tzinfo=UTC),
+        stand_id="MPP-1",
+        technician=None,
+        code_version="9.9.9",
+        wheels=wheels,
+    )
+
+
 def test_report_shows_the_joint_play_finding_of_a_platform_test() -> None:
     from backend.diagnostics.recording_io import read_recording
     from models.macpherson import MacPhersonCorner
@@ -87,19 +104,7 @@ def test_report_shows_the_joint_play_finding_of_a_platform_test() -> None:
     rec, _ = read_recording(to_csv(rec).encode())
     res = analyze_prepared(prepare(rec), v)
     assert res.lateral is not None and res.lateral.condition == "bush_damage"
-    data = ReportData(
-        workshop="Garage Nord",
-        vin="VF7ZAKFZ0J0000001",
-        registration=None,
-        make="Citroen",
-        model="AX",
-        odometer_km=None,
-        tested_at=datetime(2026, 12, 12, 11, 0, tzinfo=UTC),
-        stand_id="MPP-1",
-        technician=None,
-        code_version="9.9.9",
-        wheels=[WheelEntry("FL", res)],
-    )
+    data = _ax_visit("VF7ZAKFZ0J0000001", [WheelEntry("FL", res)])
     text = "\n".join(
         p.extract_text() for p in PdfReader(io.BytesIO(render_inspection_report(data))).pages
     )
@@ -107,3 +112,32 @@ def test_report_shows_the_joint_play_finding_of_a_platform_test() -> None:
     assert "Joint play (FL)" in text
     assert "bush damage" in text and f"{res.lateral.w_y_mean:.3f}" in text
     assert "joint play suspected" in text.lower()
+
+
+def test_report_of_a_joint_play_test_names_the_condition_and_gives_no_grade() -> None:
+    from models.macpherson import MacPhersonCorner
+    from models.platform import PlatformTest, simulate_platform_test
+    from models.vehicle import load_macpherson
+
+    v = load_macpherson("citroen-ax-front")
+
+    def corner_result(condition: str, mode: str, wheel: str, seed: int):
+        rec, _ = simulate_platform_test(
+            MacPhersonCorner.from_vehicle(v, condition),
+            SensorOptions(seed=seed, wheel=wheel),
+            PlatformTest(mode),  # type: ignore[arg-type]
+        )
+        return analyze_prepared(prepare(rec), v)
+
+    joint_play = corner_result("ball_joint_backlash", "lateral", "FL", 12)
+    phase = corner_result("good", "mixed", "FR", 2)
+    assert joint_play.test_kind == "joint_play" and phase.test_kind == "phase"
+    data = _ax_visit("VF7ZAKFZ0J0000002", [WheelEntry("FL", joint_play), WheelEntry("FR", phase)])
+    pages = PdfReader(io.BytesIO(render_inspection_report(data))).pages
+    text = " ".join(" ".join(p.extract_text() for p in pages).split())
+    assert "Joint-play test (lateral mode): no phase-angle grade" in text
+    assert "Play at the ball joint (100% confidence)" in text
+    assert "joint play suspected" in text and "Joint play (FL)" in text
+    assert "Left/right criteria not applied: FL was tested in the lateral mode" in text
+    # The phase test of the other wheel keeps its whole table.
+    assert f"{phase.phi_min_deg:.1f} deg" in text and phase.grade_words in text

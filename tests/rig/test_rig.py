@@ -286,3 +286,30 @@ def test_platform_test_replay_shows_lateral_motion_and_force() -> None:
     # The readout names the lateral force.
     pose = rig_pose(GEOMETRY, FrameState(**{**STATE.__dict__, "lateral_force_n": -420.0}))
     assert "F_y -0.42 kN" in pose.status and pose.lateral_force_tip_dy_m < 0
+
+
+def test_lateral_mode_replay_follows_the_lateral_cycles_and_names_the_joint_condition() -> None:
+    from models.macpherson import MacPhersonCorner
+    from models.platform import PlatformTest, simulate_platform_test
+    from models.vehicle import load_macpherson
+
+    vehicle = load_macpherson("citroen-ax-front")
+    corner = MacPhersonCorner.from_vehicle(vehicle, "bush_damage")
+    rec, _ = simulate_platform_test(
+        corner, SensorOptions(seed=4, wheel="FL"), PlatformTest("lateral")
+    )
+    result = analyze_recording(rec, vehicle)
+    assert result.test_kind == "joint_play"
+    track = frame_track(rec, None, result, GEOMETRY, max_frames=200)
+    # The vertical plate is sensor noise: the frequencies come from the lateral cycles, so
+    # the run-down reads 25 Hz down to the end frequency, not the noise's crossings.
+    f = np.array([s.f_hz for s in track.states if s.f_hz is not None])
+    assert f.size > 100 and 20 < f.max() < 27 and f.min() < 6
+    assert all(s.phi_deg is None for s in track.states)  # no phase curve to show
+    assert len({round(s.plate_lateral_m, 4) for s in track.states}) > 10
+    assert all(s.lateral_force_n is not None for s in track.states)
+    assert "Joint-play test (lateral mode), no phase-angle grade" in track.caption
+    assert "damaged arm bushes" in track.caption
+    doc = embedded_recording(replay_html(rec, None, result, max_frames=120))
+    shown = node_messages(doc, "/rig/lateral_force", "SetSceneNodeVisibilityMessage")
+    assert shown and shown[-1][1]["visible"]

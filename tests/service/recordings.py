@@ -25,3 +25,19 @@ def empty_plate_csv(plate_mass_kg: float = 16.0, delay_s: float = 0.001) -> byte
     """A simulated empty-plate self-test run."""
     rec = empty_plate_recording(plate_mass_kg, SensorOptions(seed=3, force_delay_s=delay_s))
     return to_csv(rec).encode()
+
+
+@cache
+def platform_csv(condition: str, mode: str = "lateral", wheel: str = "FL", seed: int = 1) -> bytes:
+    """A simulated multi-purpose platform test of the Citroen AX front corner."""
+    from models.macpherson import MacPhersonCorner
+    from models.platform import PlatformTest, simulate_platform_test
+    from models.vehicle import load_macpherson
+
+    corner = MacPhersonCorner.from_vehicle(load_macpherson("citroen-ax-front"), condition)
+    rec, _ = simulate_platform_test(
+        corner,
+        SensorOptions(seed=seed, wheel=wheel, stand_id="stand-1"),
+        PlatformTest(mode),  # type: ignore[arg-type]
+    )
+    return to_csv(rec).encode()

@@ -216,7 +216,7 @@ def _local_scatter(v: NDArray) -> NDArray[np.float64]:
 
 def measured_features(prep: PreparedRecording) -> FeatureTarget:
     """The fit target of a prepared recording: its features in the band and their noise."""
-    c = prep.curves
+    c = prep.phase_curves
     values = fit_values(c)
     mask = c.in_band(FIT_BAND_HZ)
     for v in values.values():

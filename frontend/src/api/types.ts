@@ -45,11 +45,15 @@ export interface HistoryPoint {
   test_session_id: number;
   tested_at: string;
   wheel: WheelId;
-  phi_min_deg: number;
-  grade: Grade;
-  egea_pass: boolean;
+  /** joint_play: a lateral-mode test, no Phi_min, grade or EGEA verdict (null). */
+  test_kind?: "phase" | "joint_play";
+  phi_min_deg: number | null;
+  grade: Grade | null;
+  egea_pass: boolean | null;
   simulated: boolean;
   friction_warning: string | null;
+  joint_play_condition?: string | null;
+  joint_play_warning?: string | null;
 }
 
 export interface VehicleDetail extends Vehicle {
@@ -115,9 +119,22 @@ export interface EgeaResult {
   passed: boolean;
 }
 
-export interface AnalysisResult {
+/** What every result has, whichever test it is. */
+interface ResultBase {
   wheel: WheelId | null;
   simulated: boolean;
+  model: { name: string | null; identified: boolean };
+  friction: FrictionResult | null;
+  warnings: Notice[];
+  static_load_n: number;
+  code_version: string;
+  lateral?: LateralResult | null;
+}
+
+/** A phase-angle test (vertical or mixed platform mode): the whole phase-angle diagnosis. */
+export interface PhaseResult extends ResultBase {
+  /** Absent in results stored before joint-play tests existed. */
+  test_kind?: "phase";
   phi_min_deg: number;
   phi_min_uncertainty_deg: number | null;
   f_at_phi_min_hz: number;
@@ -135,14 +152,24 @@ export interface AnalysisResult {
   rfa_max_pct: number;
   tyre_rigidity_n_per_mm: number;
   tyre_rigidity_flag: "low" | "high" | null;
-  model: { name: string | null; identified: boolean };
   theta1_estimate: { linear: number | null; nonlinear: number | null };
-  friction: FrictionResult | null;
-  warnings: Notice[];
   curve: Curves;
-  static_load_n: number;
-  code_version: string;
-  lateral?: LateralResult | null;
+}
+
+/** The phase-angle fields, all null in a joint-play test (they do not apply). */
+type NoPhase = { [K in Exclude<keyof PhaseResult, keyof ResultBase | "test_kind">]: null };
+
+/** A joint-play test (lateral platform mode): W_y and the joint condition, no phase angle. */
+export interface JointPlayResult extends ResultBase, NoPhase {
+  test_kind: "joint_play";
+  friction: null;
+  lateral: LateralResult;
+}
+
+export type AnalysisResult = PhaseResult | JointPlayResult;
+
+export function isJointPlay(r: AnalysisResult): r is JointPlayResult {
+  return r.test_kind === "joint_play";
 }
 
 /** One suspension condition's simulated W_y reference against the measured curve. */
@@ -198,6 +225,8 @@ export interface SessionAxle {
   left_measurement_id: number | null;
   right_measurement_id: number | null;
   relative: AxleRelative | null;
+  /** Why the relative criteria were not applied (a joint-play wheel), if so. */
+  relative_note?: string | null;
 }
 
 export interface TestSession {
@@ -245,29 +274,44 @@ export const EFFECTS = [
 ] as const;
 export type Effect = (typeof EFFECTS)[number];
 
+export type PlatformMode = "vertical" | "lateral" | "mixed";
+
 export interface SimulationRequest {
   vehicle_model: string;
-  model: "linear" | "nonlinear";
+  /** Quarter car only. */
+  model?: "linear" | "nonlinear";
   setting?: number;
   damper_scale?: number;
   theta1?: number;
-  without: Effect[];
+  without?: Effect[];
   friction_n?: number;
+  /** MacPherson corner only: joint condition and platform mode (lateral: joint-play test). */
+  condition?: string;
+  mode?: PlatformMode;
   noise: boolean;
   seed?: number;
   wheel: WheelId;
   store?: { vin: string; odometer_km?: number };
 }
 
+export interface QuarterCarSimulation {
+  vehicle_model: string;
+  damper_scale: number;
+  theta1: number;
+  theta1_source: string;
+  effects: string[];
+  ats1_n: number;
+}
+
+export interface CornerSimulation {
+  vehicle_model: string;
+  condition: string;
+  mode: PlatformMode;
+  damper_scale: number;
+}
+
 export interface SimulationAnswer {
-  simulation: {
-    vehicle_model: string;
-    damper_scale: number;
-    theta1: number;
-    theta1_source: string;
-    effects: string[];
-    ats1_n: number;
-  };
+  simulation: QuarterCarSimulation | CornerSimulation;
   stored: { id: number; test_session_id: number; vehicle_id: number } | null;
   result: AnalysisResult;
 }

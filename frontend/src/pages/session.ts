@@ -1,12 +1,13 @@
 // A test session: every wheel's diagnosis, Phi(f) of each axle, the axle criteria, the report.
 
 import type { PageContext } from "../app";
-import type { AxleName, AxleRelative, Measurement, TestSession, WheelId } from "../api/types";
+import { isJointPlay, type AxleName, type AxleRelative, type Measurement, type TestSession, type WheelId } from "../api/types";
 import { figure, lateralChart, phiChart, type ChartHandle, type WheelCurve } from "../charts";
 import { errorBox, facts, loading, pageHeader, passBadge, simulatedBadge } from "../components";
 import { h, replace } from "../dom";
 import { downloadButton } from "../download";
 import { DASH, axleName, dateTime, num, pct, vehicleTitle, wheelName } from "../format";
+import { jointPlayLook } from "../grades";
 import { wheelCard } from "../result";
 
 const AXLE_WHEELS: Record<AxleName, [WheelId, WheelId]> = { front: ["FL", "FR"], rear: ["RL", "RR"] };
@@ -26,9 +27,11 @@ export function relativeRows(rel: AxleRelative): { label: string; value: number;
   ].map((r) => ({ ...r, ok: r.value <= r.limit }));
 }
 
-function relativeTable(rel: AxleRelative | null): HTMLElement {
+function relativeTable(rel: AxleRelative | null, note: string | null): HTMLElement {
   if (!rel) {
-    return h("p", { class: "muted" }, "Axle criteria need both wheels of the axle.");
+    // The service says why when both wheels were tested (a joint-play wheel has no grade).
+    const why = note ? `${note.charAt(0).toUpperCase()}${note.slice(1)}.` : "Axle criteria need both wheels of the axle.";
+    return h("p", { class: "muted", "data-testid": "relative-note" }, why);
   }
   return h(
     "div",
@@ -140,23 +143,25 @@ export async function renderSession(ctx: PageContext): Promise<void> {
         },
       });
     });
-    const curves: WheelCurve[] = [lw, rw]
+    const tested = [lw, rw]
       .map((w) => latest.get(w))
       .filter((m): m is Measurement => !!m && !!m.result)
       .map((m) => ({ wheel: m.wheel, result: m.result! }));
+    // Joint-play tests (lateral mode) have no phase curve: only their W_y chart below.
+    const curves: WheelCurve[] = tested.flatMap((c) => (isJointPlay(c.result) ? [] : [{ wheel: c.wheel, result: c.result }]));
     const { fig, box } = figure(
       `\u03a6(f) of the ${axle} axle: corrected (solid) and uncorrected (dashed); the ring marks \u03a6min. Bands: grades at 30/60/90\u00b0.`,
       `Phase angle against frequency for ${curves.map((c) => `${c.wheel}: minimum ${num(c.result.phi_min_deg, 1)} degrees`).join(", ")}`,
     );
     // Platform tests: the joint-play verdict in words and W_y(f) with the condition references.
-    const lateral = curves
+    const lateral = tested
       .filter((c) => c.result.lateral)
       .map((c) => {
         const lat = c.result.lateral!;
         const verdict =
           lat.condition === null
             ? "No vehicle model to compare with: the curve and its level only."
-            : `Most likely: ${lat.condition.replace(/_/g, " ")} (confidence ${num(lat.confidence ?? 0, 2)}). ` +
+            : `Most likely: ${jointPlayLook(lat.condition).words} (confidence ${num(lat.confidence ?? 0, 2)}). ` +
               (lat.warning ? "Joint play suspected." : "No joint play detected.");
         const chart = figure(
           `W_y(f) of ${c.wheel}: measured (solid) and the simulated reference of each condition (dashed).`,
@@ -176,7 +181,7 @@ export async function renderSession(ctx: PageContext): Promise<void> {
       h("h2", { id: `axle-${axle}` }, axleName(axle)),
       h("div", { class: "wheel-grid" }, cards),
       curves.length ? fig : null,
-      relativeTable(rel),
+      relativeTable(rel, ts.axles.find((a) => a.axle === axle)?.relative_note ?? null),
       ...lateral.map((l) => l.node),
     );
     if (curves.length) charts.push(phiChart(box, curves));

@@ -4,7 +4,9 @@ import type { PageContext } from "../app";
 import { isAbort } from "../api/errors";
 import {
   EFFECTS,
+  isJointPlay,
   type CalibrationCurve,
+  type PlatformMode,
   type Effect,
   type Measurement,
   type SimulationAnswer,
@@ -13,10 +15,11 @@ import {
   type WheelId,
 } from "../api/types";
 import { tableSettings } from "../calibration";
-import { figure, phiChart, type ChartHandle } from "../charts";
+import { figure, lateralChart, phiChart, type ChartHandle } from "../charts";
 import { errorBox, facts, infoBox, loading, pageHeader, progressBar, simulatedBadge } from "../components";
 import { h, replace, uid } from "../dom";
 import { WHEELS, num, vinProblem, wheelName } from "../format";
+import { CONDITIONS, jointPlayLook } from "../grades";
 import { wheelCard } from "../result";
 
 export const EFFECT_LABELS: Record<Effect, string> = {
@@ -45,10 +48,16 @@ export interface SimForm {
   noise: boolean;
   seed: string;
   wheel: WheelId;
+  /** A MacPherson corner on the multi-purpose platform instead of a quarter car. */
+  corner?: { condition: string; mode: PlatformMode };
 }
 
 /** The request body for the form (a table setting is sent as its exact damper scale). */
 export function simulationRequest(f: SimForm, seed: number): SimulationRequest {
+  if (f.corner) {
+    // The corner's own options only: the quarter-car ones would be refused.
+    return { vehicle_model: f.vehicle_model, condition: f.corner.condition, mode: f.corner.mode, noise: f.noise, seed, wheel: f.wheel };
+  }
   const allowed = switchableEffects(f.model);
   const req: SimulationRequest = {
     vehicle_model: f.vehicle_model,
@@ -74,12 +83,15 @@ export async function renderSimulate(ctx: PageContext): Promise<void> {
   const holder = h("div", null, loading("Loading the vehicle models\u2026"));
   ctx.root.append(holder);
   const all = await api.get<VehicleModelInfo[]>("/api/v1/vehicle-models", { signal: ctx.signal });
-  const models = all.filter((m) => m.kind === "quarter-car");
-  const others = all.filter((m) => m.kind !== "quarter-car");
+  // Quarter cars first: the stand test is the usual one (and the first is preselected).
+  const models = [...all.filter((m) => m.kind === "quarter-car"), ...all.filter((m) => m.kind === "macpherson-front")];
+  const others = all.filter((m) => !models.includes(m));
+  const isCorner = () => models.find((m) => m.name === vm.value)?.kind === "macpherson-front";
 
   const ids = {
     vm: uid("vm"), setting: uid("setting"), scale: uid("scale"), theta: uid("theta"),
     fr: uid("fr"), seed: uid("seed"), wheel: uid("wheel"), noise: uid("noise"),
+    condition: uid("condition"), mode: uid("mode"),
   };
   const vm = h("select", { id: ids.vm, name: "vehicle_model" },
     models.map((m) => h("option", { value: m.name }, `${m.name} \u2014 ${m.description}`)));
@@ -110,20 +122,29 @@ export async function renderSimulate(ctx: PageContext): Promise<void> {
   const seed = h("input", { id: ids.seed, type: "number", min: "0", max: "4294967295", step: "1", placeholder: "random" });
   const wheel = h("select", { id: ids.wheel }, WHEELS.map((w) => h("option", { value: w, selected: w === "RL" }, `${w} \u2013 ${wheelName(w)}`)));
   const settingsNote = h("p", { class: "hint", "aria-live": "polite" });
+  const condition = h("select", { id: ids.condition, name: "condition" },
+    CONDITIONS.map((c) => h("option", { value: c }, `${jointPlayLook(c).words} (${c.replace(/_/g, " ")})`)));
+  const mode = h("select", { id: ids.mode, name: "mode" },
+    ([["mixed", "Mixed (vertical and lateral)"], ["vertical", "Vertical"], ["lateral", "Lateral: joint-play test, no phase-angle grade"]] as const)
+      .map(([v, label]) => h("option", { value: v }, label)));
   const run = h("button", { type: "submit", class: "btn btn-primary btn-wide" }, "Run simulation");
   const out = h("div", { class: "sim-result", "aria-live": "polite" });
 
   const form = h("form", { class: "form sim-form card" },
     h("div", { class: "field" }, h("label", { for: ids.vm }, "Vehicle model"), vm,
-      others.length ? h("p", { class: "hint" }, `Only quarter-car models are simulated here (${others.map((o) => o.name).join(", ")} is for the lateral analysis).`) : null),
-    h("fieldset", null, h("legend", null, "Model"), h("div", { class: "choices-inline" }, mNon.el, mLin.el)),
-    h("fieldset", null, h("legend", null, "Damper"),
+      others.length ? h("p", { class: "hint" }, `Not simulated here: ${others.map((o) => o.name).join(", ")}.`) : null),
+    h("fieldset", { class: "corner-only" }, h("legend", null, "MacPherson corner on the multi-purpose platform"),
+      h("div", { class: "field-row" },
+        h("div", { class: "field" }, h("label", { for: ids.condition }, "Joint condition"), condition),
+        h("div", { class: "field" }, h("label", { for: ids.mode }, "Platform mode"), mode))),
+    h("fieldset", { class: "quarter-car-only" }, h("legend", null, "Model"), h("div", { class: "choices-inline" }, mNon.el, mLin.el)),
+    h("fieldset", { class: "quarter-car-only" }, h("legend", null, "Damper"),
       h("div", { class: "damper-grid" },
         dSet.el, setting,
         dScale.el, scale,
         dTheta.el, theta),
       settingsNote),
-    h("fieldset", null, h("legend", null, "Effects (switch off to see what each does)"), effectList,
+    h("fieldset", { class: "quarter-car-only" }, h("legend", null, "Effects (switch off to see what each does)"), effectList,
       h("div", { class: "field field-narrow" }, h("label", { for: ids.fr }, "Suspension friction Ats1 (N)"), friction)),
     h("fieldset", null, h("legend", null, "Stand"),
       h("div", { class: "field-row" },
@@ -138,6 +159,9 @@ export async function renderSimulate(ctx: PageContext): Promise<void> {
     dScale.input.checked ? "scale" : dTheta.input.checked ? "theta1" : "setting";
   const modelKind = (): "linear" | "nonlinear" => (mLin.input.checked ? "linear" : "nonlinear");
   const syncEnabled = () => {
+    const corner = isCorner();
+    for (const el of form.querySelectorAll<HTMLElement>(".quarter-car-only")) el.hidden = corner;
+    for (const el of form.querySelectorAll<HTMLElement>(".corner-only")) el.hidden = !corner;
     const mode = damperMode();
     setting.disabled = mode !== "setting";
     scale.disabled = mode !== "scale";
@@ -152,6 +176,12 @@ export async function renderSimulate(ctx: PageContext): Promise<void> {
   let settingsSeq = 0;
   async function loadSettings(): Promise<void> {
     const my = ++settingsSeq;
+    if (isCorner()) {
+      // A corner has no damper table (its settings are the joint conditions).
+      if (!wheel.value.startsWith("F")) wheel.value = "FL";
+      syncEnabled();
+      return;
+    }
     setting.disabled = true;
     replace(setting, h("option", null, "loading\u2026"));
     replace(settingsNote);
@@ -192,6 +222,7 @@ export async function renderSimulate(ctx: PageContext): Promise<void> {
     noise: noise.checked,
     seed: seed.value,
     wheel: wheel.value as WheelId,
+    corner: isCorner() ? { condition: condition.value, mode: mode.value as PlatformMode } : undefined,
   });
 
   form.addEventListener("submit", async (e) => {
@@ -224,19 +255,40 @@ export async function renderSimulate(ctx: PageContext): Promise<void> {
       simulated: true,
       onUpdated: (fresh) => showResult(req, answer, fresh),
     });
-    const { fig, box } = figure(
-      "\u03a6(f) of the simulated test: corrected (solid) and uncorrected (dashed); the ring marks \u03a6min.",
-      `Phase angle against frequency, minimum ${num(result.phi_min_deg, 1)} degrees`,
+    const phase = isJointPlay(result) ? null : result;
+    const phaseFig = phase
+      ? figure(
+          "\u03a6(f) of the simulated test: corrected (solid) and uncorrected (dashed); the ring marks \u03a6min.",
+          `Phase angle against frequency, minimum ${num(phase.phi_min_deg, 1)} degrees`,
+        )
+      : null;
+    const lat = result.lateral ?? null;
+    const lateralFig = lat
+      ? figure(
+          "W_y(f) of the simulated test: measured (solid) and the simulated reference of each condition (dashed).",
+          `Lateral stiffness index, level ${num(lat.w_y_mean, 3)}`,
+        )
+      : null;
+    const what = facts(
+      "theta1" in s
+        ? [
+            ["Vehicle model", s.vehicle_model],
+            ["Model", req.model === "linear" ? "Linear" : "Non-linear"],
+            ["Damper scale", num(s.damper_scale, 3)],
+            ["\u03b81", `${num(s.theta1, 3)} (${s.theta1_source})`],
+            ["Effects on", s.effects.length ? s.effects.join(", ") : "none"],
+            ["Friction Ats1", `${num(s.ats1_n, 0)} N`],
+            ["Noise", req.noise ? `on, seed ${req.seed}` : "off"],
+          ]
+        : [
+            ["Vehicle model", s.vehicle_model],
+            ["Joint condition", s.condition.replace(/_/g, " ")],
+            ["Platform mode", s.mode],
+            ["Damper scale", num(s.damper_scale, 3)],
+            ["Noise", req.noise ? `on, seed ${req.seed}` : "off"],
+          ],
+      "facts facts-inline",
     );
-    const what = facts([
-      ["Vehicle model", s.vehicle_model],
-      ["Model", req.model === "linear" ? "Linear" : "Non-linear"],
-      ["Damper scale", num(s.damper_scale, 3)],
-      ["\u03b81", `${num(s.theta1, 3)} (${s.theta1_source})`],
-      ["Effects on", s.effects.length ? s.effects.join(", ") : "none"],
-      ["Friction Ats1", `${num(s.ats1_n, 0)} N`],
-      ["Noise", req.noise ? `on, seed ${req.seed}` : "off"],
-    ], "facts facts-inline");
     const storeArea = h("div", { class: "store-area" });
     if (stored || answer.stored) {
       const sid = stored?.test_session_id ?? answer.stored!.test_session_id;
@@ -245,8 +297,9 @@ export async function renderSimulate(ctx: PageContext): Promise<void> {
       replace(storeArea, storeForm(req, answer));
     }
     replace(out, h("section", { class: "card", "aria-labelledby": "sim-h" },
-      h("h2", { id: "sim-h" }, "Result ", simulatedBadge()), what, card, fig, storeArea));
-    charts.push(phiChart(box, [{ wheel: req.wheel, result }]));
+      h("h2", { id: "sim-h" }, "Result ", simulatedBadge()), what, card, phaseFig?.fig ?? null, lateralFig?.fig ?? null, storeArea));
+    if (phase && phaseFig) charts.push(phiChart(phaseFig.box, [{ wheel: req.wheel, result: phase }]));
+    if (lat && lateralFig) charts.push(lateralChart(lateralFig.box, lat));
   }
 
   function storeForm(req: SimulationRequest, answer: SimulationAnswer): HTMLElement {

@@ -3,10 +3,11 @@
 
 import type { PageContext } from "../app";
 import { ApiError, isAbort, recordingLines } from "../api/errors";
-import type { UploadAnswer } from "../api/types";
+import { isJointPlay, type UploadAnswer } from "../api/types";
 import { errorBox, gradeBadge, pageHeader, progressBar, simulatedBadge } from "../components";
 import { h, replace, uid } from "../dom";
 import { WHEELS, bytes, deg, vinProblem, wheelName } from "../format";
+import { jointPlayLook } from "../grades";
 import { EXCERPT_READ_BYTES, excerpt, sniffRecording, wheelFromName } from "../recording";
 
 type RowState = "ready" | "uploading" | "done" | "failed";
@@ -246,8 +247,18 @@ export function renderUpload(ctx: PageContext): void {
           "div",
           { class: "row-result" },
           h("span", { class: "ok" }, "\u2714 Stored. "),
-          h("span", { class: "row-phi" }, `${wheelName(res.wheel)}: \u03a6min ${deg(res.phi_min_deg)}`),
-          gradeBadge(res.grade, { words: res.grade_words, size: "s" }),
+          ...(isJointPlay(res)
+            ? [
+                h(
+                  "span",
+                  { class: "row-phi" },
+                  `${wheelName(res.wheel)}: joint-play test \u2013 ${jointPlayLook(res.lateral.condition).words}`,
+                ),
+              ]
+            : [
+                h("span", { class: "row-phi" }, `${wheelName(res.wheel)}: \u03a6min ${deg(res.phi_min_deg)}`),
+                gradeBadge(res.grade, { words: res.grade_words, size: "s" }),
+              ]),
           res.simulated ? simulatedBadge() : null,
           h("a", { href: `/sessions/${answer.test_session_id}` }, "Open the test session"),
         ),

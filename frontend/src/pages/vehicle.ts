@@ -6,6 +6,7 @@ import { figure, trendChart, type ChartHandle } from "../charts";
 import { errorBox, gradeBadge, loading, pageHeader, passBadge, simulatedBadge } from "../components";
 import { h, replace, uid } from "../dom";
 import { dateTime, deg, shortDateTime, vehicleTitle, wheelName } from "../format";
+import { jointPlayLook } from "../grades";
 
 type Editable = "registration" | "make" | "model" | "year" | "vehicle_model_name";
 
@@ -80,7 +81,7 @@ export async function renderVehicle(ctx: PageContext): Promise<void> {
       "section",
       { class: "card", "aria-labelledby": "trend-h" },
       h("h2", { id: "trend-h" }, "\u03a6min trend"),
-      history.length ? fig : h("p", { class: "empty" }, "No tests yet."),
+      history.some((p) => p.phi_min_deg !== null) ? fig : h("p", { class: "empty" }, history.length ? "No phase-angle tests yet (joint-play tests have no \u03a6min)." : "No tests yet."),
     ),
     h(
       "section",
@@ -89,7 +90,7 @@ export async function renderVehicle(ctx: PageContext): Promise<void> {
       history.length ? historyTable(history) : h("p", { class: "empty" }, "No tests yet."),
     ),
   );
-  if (history.length) chart = trendChart(box, history);
+  if (history.some((p) => p.phi_min_deg !== null)) chart = trendChart(box, history);
 }
 
 function sessionList(vehicle: VehicleDetail, history: HistoryPoint[]): HTMLElement {
@@ -141,11 +142,23 @@ function historyTable(history: HistoryPoint[]): HTMLElement {
             null,
             h("td", null, h("a", { href: `/sessions/${p.test_session_id}` }, h("time", { datetime: p.tested_at }, shortDateTime(p.tested_at)))),
             h("td", null, h("abbr", { title: wheelName(p.wheel) }, p.wheel)),
-            h("td", { class: "num strong" }, deg(p.phi_min_deg)),
-            h("td", null, gradeBadge(p.grade, { size: "s" })),
-            h("td", null, passBadge(p.egea_pass)),
+            ...(p.phi_min_deg === null || p.grade === null || p.egea_pass === null
+              ? // A joint-play test (lateral mode): its condition where Phi_min and grade would be.
+                [h("td", { colspan: "3", "data-testid": "joint-play-point" }, `Joint-play test: ${jointPlayLook(p.joint_play_condition ?? null).words}`)]
+              : [
+                  h("td", { class: "num strong" }, deg(p.phi_min_deg)),
+                  h("td", null, gradeBadge(p.grade, { size: "s" })),
+                  h("td", null, passBadge(p.egea_pass)),
+                ]),
             h("td", null, p.simulated ? simulatedBadge() : null),
           ),
+          p.joint_play_warning
+            ? h(
+                "tr",
+                { class: "history-note" },
+                h("td", { colspan: "6" }, h("span", { "aria-hidden": "true" }, "\u26a0 "), `${p.joint_play_warning}.`),
+              )
+            : null,
           p.friction_warning
             ? h(
                 "tr",
