@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 from typing import Any
 
-from sqlalchemy import Engine, create_engine, event
+from sqlalchemy import Connection, Engine, create_engine, event
 from sqlalchemy.engine import make_url
+from sqlalchemy.exc import OperationalError
 from sqlalchemy.orm import Session, sessionmaker
 
 # Seconds a SQLite connection waits for another writer before giving up.
@@ -29,7 +31,7 @@ def make_engine(url: str) -> Engine:
     path.parent.mkdir(parents=True, exist_ok=True)
     engine = create_engine(url, connect_args={"timeout": SQLITE_BUSY_TIMEOUT_S})
     event.listen(engine, "connect", _sqlite_on_connect)
-    event.listen(engine, "begin", _sqlite_on_begin)
+    _WriterTurn(engine)
     return engine
 
 
@@ -47,10 +49,51 @@ def _sqlite_on_connect(dbapi_connection: Any, connection_record: Any) -> None:
         cursor.close()
 
 
-def _sqlite_on_begin(connection: Any) -> None:
-    # Take the write lock up front: a deferred transaction that reads, then writes, fails
-    # with SQLITE_BUSY (no busy wait) when another connection wrote in between.
-    connection.exec_driver_sql("BEGIN IMMEDIATE")
+class _WriterTurn:
+    """The engine's transactions take SQLite's write lock up front, one at a time.
+
+    BEGIN IMMEDIATE: a deferred transaction that reads, then writes, fails with
+    SQLITE_BUSY (no busy wait) when another connection wrote in between. The threads of
+    this process queue on a lock before it rather than in SQLite's busy handler, which
+    polls with sleeps of up to 100 ms and is not fair: with 8 uploads at once some waited
+    2.4 s for the lock (median 9 ms). Other processes still meet the busy timeout. The
+    turn belongs to the connection, not the thread: a request's session may end in
+    another thread than it began.
+    """
+
+    _KEY = "shocklab_write_turn"
+
+    def __init__(self, engine: Engine) -> None:
+        self._lock = threading.Lock()
+        event.listen(engine, "begin", self.begin)
+        event.listen(engine, "commit", self.end)
+        event.listen(engine, "rollback", self.end)
+        # A connection handed back or thrown away without either still passes it on.
+        event.listen(engine.pool, "checkin", self._released)
+        event.listen(engine.pool, "invalidate", self._released)
+
+    def begin(self, connection: Connection) -> None:
+        if not self._lock.acquire(timeout=SQLITE_BUSY_TIMEOUT_S):
+            raise OperationalError(
+                "BEGIN IMMEDIATE", None, Exception("database is locked by this process")
+            )
+        connection.info[self._KEY] = True
+        try:
+            connection.exec_driver_sql("BEGIN IMMEDIATE")
+        except BaseException:
+            self.end(connection)
+            raise
+
+    def end(self, connection: Connection) -> None:
+        self._pass_on(connection.info)
+
+    def _released(self, dbapi_connection: Any, record: Any, *exc: Any) -> None:
+        if record is not None:
+            self._pass_on(record.info)
+
+    def _pass_on(self, info: dict[Any, Any]) -> None:
+        if info.pop(self._KEY, False):
+            self._lock.release()
 
 
 class Database:

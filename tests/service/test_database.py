@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import sqlite3
+import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from itertools import pairwise
 from pathlib import Path
 
 import pytest
@@ -80,6 +83,54 @@ def test_sqlite_transactions_take_the_write_lock_up_front(tmp_path: Path) -> Non
         with pytest.raises(sqlite3.OperationalError, match="locked"):
             other.execute("BEGIN IMMEDIATE")
         other.close()
+    database.dispose()
+
+
+def test_sqlite_write_turns_pass_on_at_commit_and_rollback(tmp_path: Path) -> None:
+    # Eight threads at once, each holding its transaction open for a while; half of them
+    # roll back. They queue for the write lock in this process: each turn is passed on
+    # when its transaction ends either way (else the next waits out the busy timeout and
+    # fails), and no two transactions overlap.
+    settings = Settings(data_dir=tmp_path)
+    database = Database(settings.database_url)
+    upgrade(database.engine)
+    spans: list[tuple[float, float]] = []
+
+    def transaction(n: int) -> None:
+        with database.session() as session:
+            session.execute(
+                text("INSERT INTO workshops (name, created_at) VALUES (:n, '2026-12-12')"),
+                {"n": f"w{n}"},
+            )
+            start = time.monotonic()  # in the transaction: it holds the write lock
+            time.sleep(0.02)
+            end = time.monotonic()
+            session.commit() if n % 2 else session.rollback()
+            spans.append((start, end))
+
+    with ThreadPoolExecutor(8) as pool:
+        list(pool.map(transaction, range(8)))
+    spans.sort()
+    assert len(spans) == 8
+    assert all(a_end <= b_start for (_, a_end), (b_start, _) in pairwise(spans))
+    with database.session() as session:
+        names = session.execute(text("SELECT name FROM workshops ORDER BY name")).scalars()
+        assert list(names) == ["w1", "w3", "w5", "w7"]
+    database.dispose()
+
+
+def test_sqlite_write_turn_passes_on_when_another_thread_ends_the_transaction(
+    tmp_path: Path,
+) -> None:
+    # FastAPI may close a request's session in another thread than the one that used it.
+    database = Database(Settings(data_dir=tmp_path).database_url)
+    upgrade(database.engine)
+    with ThreadPoolExecutor(1) as first, ThreadPoolExecutor(1) as second:
+        session = database.session()
+        first.submit(session.execute, text("SELECT count(*) FROM workshops")).result()
+        second.submit(session.close).result()
+    with database.session() as other:
+        assert other.execute(text("SELECT count(*) FROM workshops")).scalar_one() == 0
     database.dispose()
 
 
