@@ -9,6 +9,7 @@ import {
   jointPlay,
   stepParams,
   stepWhere,
+  testSummary,
 } from "../src/pages/discrepancy";
 
 const point = (id: number, at: string): HistoryPoint => ({
@@ -33,6 +34,19 @@ describe("discrepancy page helpers", () => {
     ];
     expect(defaultSelection(history)).toEqual([4, 2, 3]);
     expect(defaultSelection(history.slice(0, 2))).toEqual([2, 1]);
+  });
+
+  it("lists a test by its Phi_min, a joint-play test by its condition", () => {
+    expect(testSummary(point(1, "2026-01-01T10:00:00Z"))).toBe("\u03a6min 40.0\u00b0");
+    const lateral: HistoryPoint = {
+      ...point(2, "2026-01-02T10:00:00Z"),
+      phi_min_deg: null,
+      grade: null,
+      egea_pass: null,
+      test_kind: "joint_play",
+      joint_play_condition: "ball_joint_backlash",
+    };
+    expect(testSummary(lateral)).toBe("joint-play test: play at the ball joint");
   });
 
   it("builds the request body the service expects", () => {

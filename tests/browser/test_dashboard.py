@@ -494,3 +494,12 @@ def test_discrepancy_model_check_runs_and_shows_the_result(
         expect(table.locator("tbody tr")).to_have_count(len(res["steps"]))
         assert res["steps"][0]["effect"] in table.inner_text()
     screenshot(page, "14-discrepancy-steps")
+
+    # The runs are stored with the vehicle and listed under the form; "Show" opens one.
+    earlier = page.get_by_test_id("earlier-runs")
+    expect(earlier.locator("tbody tr")).to_have_count(len(runs))
+    first = runs[0]
+    earlier.get_by_role("button", name=f"Show model check {first['id']}").click()
+    expect(result.get_by_test_id("gap-before")).to_have_text(f"{first['result']['gap_before']:.2f}")
+    expect(result.get_by_test_id("verdict")).to_contain_text(first["result"]["message"][1:])
+    screenshot(page, "14-discrepancy-earlier")

@@ -14,6 +14,7 @@ import {
   type VehicleModelInfo,
 } from "../api/types";
 import { comparisonChart, figure, type ChartHandle } from "../charts";
+import { jointPlayLook } from "../grades";
 import { errorBox, facts, loading, pageHeader, progressBar, simulatedBadge } from "../components";
 import { h, replace, uid } from "../dom";
 import { sleep } from "../jobs";
@@ -34,6 +35,12 @@ export function discrepancyRequest(
   without: readonly DiscrepancyEffect[],
 ): DiscrepancyRequest {
   return { measurement_ids: [...ids], base: { model, without: [...without] } };
+}
+
+/** What a listed test found: its Phi_min, or a joint-play test's condition. */
+export function testSummary(p: HistoryPoint): string {
+  if (p.test_kind === "joint_play") return `joint-play test: ${jointPlayLook(p.joint_play_condition ?? null).words.toLowerCase()}`;
+  return `\u03a6min ${deg(p.phi_min_deg)}`;
 }
 
 /** Candidates of the lateral workflow (a MacPherson corner model), not engine effects. */
@@ -136,7 +143,7 @@ export async function renderDiscrepancy(ctx: PageContext): Promise<void> {
         boxes.set(p.measurement_id, box);
         return h("li", { class: "choice" }, box, h("label", { for: bid },
           h("time", { datetime: p.tested_at }, shortDateTime(p.tested_at)),
-          ` \u00b7 ${p.wheel} (${wheelName(p.wheel)}) \u00b7 \u03a6min ${deg(p.phi_min_deg)} \u00b7 #${p.measurement_id} `,
+          ` \u00b7 ${p.wheel} (${wheelName(p.wheel)}) \u00b7 ${testSummary(p)} \u00b7 #${p.measurement_id} `,
           p.simulated ? simulatedBadge() : null));
       }))
     : h("p", { class: "empty" }, "No tests yet: upload or simulate one first.");
@@ -173,10 +180,41 @@ export async function renderDiscrepancy(ctx: PageContext): Promise<void> {
     status,
     h("div", { class: "actions" }, run));
 
+  const earlier = h("section", { class: "card", "aria-labelledby": "earlier-h", "data-testid": "earlier-runs" });
   replace(holder,
     pageHeader(`Model check \u2013 ${vehicleTitle(vehicle)}`, h("a", { class: "btn", href: `/vehicles/${id}` }, "Back to the vehicle")),
     facts([["Vehicle model", vehicle.vehicle_model_name ?? "none"]], "facts facts-inline"),
-    form, out);
+    form, out, earlier);
+
+  /** The vehicle's stored runs, newest first; a finished one opens above on "Show". */
+  async function listEarlier(): Promise<void> {
+    const runs = await api.get<DiscrepancyRun[]>("/api/v1/discrepancy-runs", { query: { vehicle_id: id }, signal: ctx.signal });
+    const rows = [...runs].reverse().map((r) => {
+      const show = r.status === "done" && r.result
+        ? h("button", { type: "button", class: "btn btn-small", "aria-label": `Show model check ${r.id}` }, "Show")
+        : null;
+      show?.addEventListener("click", () => {
+        charts.splice(0).forEach((c) => c.destroy());
+        showResult(r.result!);
+        out.scrollIntoView({ block: "start" });
+      });
+      return h("tr", { "data-run": String(r.id) },
+        h("td", null, h("time", { datetime: r.created_at }, shortDateTime(r.created_at))),
+        h("td", { class: "num" }, String((r.request.measurement_ids as unknown[] | undefined)?.length ?? "")),
+        h("td", null, r.result ? capitalise(r.result.message) : r.status === "failed" ? `Failed: ${r.error ?? "unknown error"}` : `${capitalise(r.status)}\u2026`),
+        h("td", { class: "num" }, r.result ? `${num(r.result.gap_before, 2)} \u2192 ${num(r.result.gap_after, 2)}` : "\u2013"),
+        h("td", null, show));
+    });
+    replace(earlier, h("h2", { id: "earlier-h" }, "Earlier model checks"), rows.length
+      ? h("div", { class: "table-wrap" }, h("table", { class: "table" },
+          h("thead", null, h("tr", null, ["When", "Tests", "Result", "Gap before \u2192 after", ""].map((t) => h("th", { scope: "col" }, t)))),
+          h("tbody", null, rows)))
+      : h("p", { class: "empty" }, "No model check of this vehicle yet."));
+  }
+  const refreshEarlier = () => listEarlier().catch((err: unknown) => {
+    if (!isAbort(err)) replace(earlier, errorBox(err, "The earlier model checks could not be loaded"));
+  });
+  void refreshEarlier();
 
   form.addEventListener("submit", async (e) => {
     e.preventDefault();
@@ -213,6 +251,7 @@ export async function renderDiscrepancy(ctx: PageContext): Promise<void> {
         r = await api.get<DiscrepancyRun>(`/api/v1/discrepancy-runs/${r.id}`, { signal: ctx.signal });
       }
       showResult(r.result!);
+      void refreshEarlier();
     } catch (err) {
       if (!isAbort(err)) replace(out, errorBox(err, "The model check could not be run"));
     } finally {
