@@ -90,8 +90,10 @@ class WorkerProcess:
             if self._stopping.is_set():
                 return None
             # Started from the supervising thread: the kernel's parent-death signal is tied
-            # to the thread that forked, which lives as long as the child.
-            self._proc = subprocess.Popen(self.command(), env=self._env)
+            # to the thread that forked, which lives as long as the child. In a session of
+            # its own: Ctrl+C in the terminal interrupts the server only, which then stops
+            # the worker gracefully (huey takes SIGINT as "stop now", abandoning jobs).
+            self._proc = subprocess.Popen(self.command(), env=self._env, start_new_session=True)
             return self._proc
 
     def _supervise(self) -> None:

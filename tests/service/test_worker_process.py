@@ -80,6 +80,8 @@ def test_jobs_run_in_a_niced_child_process(
 ) -> None:
     pid = wait_for(lambda: _worker(server).pid)
     assert _parent_pid(pid) == os.getpid()
+    # Not in the server's process group: a terminal's Ctrl+C reaches the server only.
+    assert os.getpgid(pid) != os.getpgid(os.getpid())
     wait_for(lambda: os.getpriority(os.PRIO_PROCESS, pid) == WORKER_NICENESS)
     _friction_done(client, tenant, seed=21)
     assert _worker(server).pid == pid
