@@ -21,7 +21,7 @@ from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session
 
 from backend.jobs.registry import import_kind_modules, kind_function
-from backend.jobs.runner import run_job
+from backend.jobs.runner import fail_abandoned, run_job
 from backend.settings import QUEUE_FILE, Settings
 from backend.storage.database import Database
 from backend.storage.migrations import QUEUE_TABLE_PREFIX
@@ -122,6 +122,7 @@ class JobQueue:
     def consumer(self, threads: int) -> Consumer:
         """A consumer for `shocklab worker`, which owns its process and signals."""
         import_kind_modules()
+        fail_abandoned(self.database)
         # TERM stops gracefully: what service managers send before they kill.
         return self.huey.create_consumer(
             workers=threads, graceful_signal="TERM", **_CONSUMER_OPTIONS
@@ -145,11 +146,13 @@ class BackgroundWorker:
 
     def __init__(self, queue: JobQueue, threads: int) -> None:
         import_kind_modules()
+        self._database = queue.database
         self._consumer = _HostedConsumer(queue.huey, workers=threads, **_CONSUMER_OPTIONS)
         self._thread = threading.Thread(target=self._consumer.run, name="job-consumer", daemon=True)
 
     def start(self) -> None:
-        """Start taking jobs."""
+        """Start taking jobs (after failing those a stopped worker process left running)."""
+        fail_abandoned(self._database)
         self._thread.start()
 
     def stop(self) -> None:

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import json
 import logging
+import os
+import socket
 from typing import Any
 
 from backend.jobs.registry import JobContext, kind_function
 from backend.storage.database import Database
 from backend.storage.models import JOB_MESSAGE_LENGTH
-from backend.storage.repositories import JobRepository
+from backend.storage.repositories import JobRepository, fail_abandoned_jobs
 
 log = logging.getLogger(__name__)
 
@@ -26,11 +28,36 @@ def _json_result(result: Any) -> dict[str, Any]:
     return result
 
 
+def worker_id() -> str:
+    """This process as the jobs table names a job's worker: "host:pid"."""
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process: it exists
+        return True
+    return True
+
+
+def fail_abandoned(database: Database) -> int:
+    """Fail the running jobs of this host's worker processes that are gone; how many."""
+    with database.session() as session:
+        n = fail_abandoned_jobs(session, socket.gethostname(), _alive)
+        session.commit()
+    if n:
+        log.warning("%d job(s) of a stopped worker process marked failed (retry them)", n)
+    return n
+
+
 def run_job(database: Database, workshop_id: int, job_id: int) -> None:
     """Run a queued job to its end; a message for a job that is not queued is dropped."""
     with database.session() as session:
         jobs = JobRepository(session, workshop_id)
-        if not jobs.claim(job_id):
+        if not jobs.claim(job_id, worker_id()):
             log.info("job %s of workshop %s is not queued: message dropped", job_id, workshop_id)
             return
         job = jobs.get(job_id)

@@ -36,6 +36,7 @@ NAMING_CONVENTION = {
 STAND_NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$"
 # Longest progress message of a job, characters.
 JOB_MESSAGE_LENGTH = 500
+WORKER_ID_LENGTH = 300  # host name (up to 253) and process id
 
 
 class Role(StrEnum):
@@ -257,6 +258,9 @@ class Job(TenantOwned, Base):
     started_at: Mapped[datetime | None]
     finished_at: Mapped[datetime | None]
     attempts: Mapped[int] = mapped_column(default=0)
+    # "host:pid" of the worker process running it: a worker starting on that host fails
+    # the jobs of a process that is gone (killed mid-job), so none stays running forever.
+    worker: Mapped[str | None] = mapped_column(String(WORKER_ID_LENGTH))
     # The stand whose key enqueued the job: that key may read it.
     stand_id: Mapped[int | None] = mapped_column(ForeignKey("stands.id", ondelete="SET NULL"))
 

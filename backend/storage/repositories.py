@@ -9,7 +9,7 @@ from __future__ import annotations
 import gzip
 import hashlib
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from datetime import datetime, timedelta
 from typing import Any, ClassVar, Generic, TypeVar
 
@@ -456,6 +456,37 @@ class AnalysisRepository(Scoped[Analysis]):
         return self.session.scalars(stmt.order_by(Analysis.id)).all()
 
 
+def fail_abandoned_jobs(session: Session, host: str, alive: Callable[[int], bool]) -> int:
+    """Fail the running jobs of this host's worker processes that are gone; how many.
+
+    Across workshops: a maintenance step of a worker starting on `host`. Jobs of other
+    hosts are left alone (their processes cannot be checked from here).
+    """
+    prefix = f"{host}:"
+    running = session.execute(
+        select(Job.id, Job.worker).where(
+            Job.status == JobStatus.running, Job.worker.startswith(prefix, autoescape=True)
+        )
+    ).all()
+    gone = [
+        (job_id, worker)
+        for job_id, worker in running
+        if worker[len(prefix) :].isdigit() and not alive(int(worker[len(prefix) :]))
+    ]
+    for job_id, worker in gone:
+        session.execute(
+            update(Job)
+            .where(Job.id == job_id, Job.status == JobStatus.running, Job.worker == worker)
+            .values(
+                status=JobStatus.failed,
+                error=f"the worker process {worker} stopped during this job; retry it",
+                finished_at=utcnow(),
+            )
+            .execution_options(synchronize_session=False)
+        )
+    return len(gone)
+
+
 class JobRepository(Scoped[Job]):
     """Background jobs: the API reads them, the worker moves them through their states."""
 
@@ -485,12 +516,14 @@ class JobRepository(Scoped[Job]):
         )
         return bool(result.rowcount)  # type: ignore[attr-defined]
 
-    def claim(self, job_id: int) -> bool:
-        """Move a queued job to running; False if it is not queued (e.g. a duplicate message)."""
+    def claim(self, job_id: int, worker: str) -> bool:
+        """Move a queued job to running by `worker` ("host:pid"); False if it is not queued
+        (e.g. a duplicate message)."""
         return self._set(
             job_id,
             Job.status == JobStatus.queued,
             status=JobStatus.running,
+            worker=worker,
             started_at=utcnow(),
             finished_at=None,
             attempts=Job.attempts + 1,

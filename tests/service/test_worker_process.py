@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import signal
+import socket
 import subprocess
 import sys
 from collections.abc import Callable
@@ -14,6 +15,9 @@ import pytest
 
 from backend.jobs.process import WORKER_NICENESS, WorkerProcess
 from backend.settings import Settings
+from backend.storage.database import Database
+from backend.storage.migrations import upgrade
+from backend.storage.repositories import JobRepository, WorkshopRepository
 from tests.service.conftest import (
     LiveServer,
     Tenant,
@@ -128,3 +132,38 @@ def test_the_worker_ends_when_the_server_is_killed(
         serve.kill()  # SIGKILL: the server cannot stop its worker itself
         serve.wait()
     wait_for(lambda: _ended(worker_pid), timeout=20)
+
+
+def test_a_starting_worker_fails_the_jobs_a_killed_worker_left_running(
+    make_settings: Callable[..., Settings],
+) -> None:
+    settings = make_settings(worker_threads=0)
+    database = Database(settings.database_url)
+    upgrade(database.engine)
+    exited = subprocess.Popen([sys.executable, "-c", "pass"])
+    exited.wait()  # reaped: its pid names no process now
+    host = socket.gethostname()
+    workers = {
+        "killed": f"{host}:{exited.pid}",
+        "alive": f"{host}:{os.getpid()}",
+        "elsewhere": f"another-host.example:{exited.pid}",
+    }
+    with database.session() as s:
+        workshop_id = WorkshopRepository(s).create(f"w-{exited.pid}").id
+        jobs = JobRepository(s, workshop_id)
+        ids = {name: jobs.add("complete_analysis", {"measurement_id": 0}).id for name in workers}
+        for name, worker in workers.items():
+            assert jobs.claim(ids[name], worker)
+        s.commit()
+
+    def status(name: str) -> tuple[str, str | None]:
+        with database.session() as s:
+            job = JobRepository(s, workshop_id).get(ids[name])
+            return job.status.value, job.error
+
+    with running_server(settings.model_copy(update={"worker_threads": 1})):
+        _, error = wait_for(lambda: (st := status("killed"))[0] == "failed" and st, 30)
+    assert error == f"the worker process {workers['killed']} stopped during this job; retry it"
+    assert status("alive") == ("running", None)
+    assert status("elsewhere") == ("running", None)
+    database.dispose()
