@@ -41,6 +41,13 @@ AX = "citroen-ax-front"
 BIN = Path(sys.executable).parent
 
 
+def _shocklab(*args: str) -> subprocess.CompletedProcess[str]:
+    """Run the `shocklab` command; its exit status and output."""
+    return subprocess.run(
+        [str(BIN / "shocklab"), *args], capture_output=True, text=True, check=False
+    )
+
+
 def _recording(
     condition: str,
     damper_scale: float = 1.0,
@@ -272,19 +279,9 @@ def test_the_result_model_keeps_each_test_kind_whole() -> None:
 def test_cli_analyses_a_lateral_mode_recording(tmp_path: Path) -> None:
     out = tmp_path / "lateral.csv"
     args = ["--condition", "ball_joint_backlash", "--mode", "lateral", "--seed", "5"]
-    sim = subprocess.run(
-        [str(BIN / "shocklab"), "simulate", "--vehicle", AX, *args, "--out", str(out)],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    sim = _shocklab("simulate", "--vehicle", AX, *args, "--out", str(out))
     assert sim.returncode == 0, sim.stderr
-    res = subprocess.run(
-        [str(BIN / "shocklab"), "analyze", str(out), "--vehicle", AX, "--json"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    res = _shocklab("analyze", str(out), "--vehicle", AX, "--json")
     assert res.returncode == 0, res.stderr
     doc = json.loads(res.stdout)
     assert doc["test_kind"] == "joint_play" and doc["friction"] is None
@@ -292,12 +289,7 @@ def test_cli_analyses_a_lateral_mode_recording(tmp_path: Path) -> None:
     assert doc["lateral"]["condition"] == "ball_joint_backlash"
     assert doc["lateral"]["warning"].startswith("joint play suspected")
     assert doc["static_load_source"] == "metadata" and doc["static_load_n"] > 1000
-    text = subprocess.run(
-        [str(BIN / "shocklab"), "analyze", str(out), "--vehicle", AX],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    text = _shocklab("analyze", str(out), "--vehicle", AX)
     assert text.returncode == 0, text.stderr
     first = text.stdout.splitlines()[0]
     assert "joint-play test (lateral mode): no phase-angle grade" in first
@@ -307,34 +299,23 @@ def test_cli_analyses_a_lateral_mode_recording(tmp_path: Path) -> None:
 
 def test_cli_simulates_and_analyses_a_corner(tmp_path: Path) -> None:
     out = tmp_path / "corner.csv"
-    sim = subprocess.run(
-        [
-            str(BIN / "shocklab"),
-            "simulate",
-            "--vehicle",
-            AX,
-            "--condition",
-            "strut_mount_backlash",
-            "--mode",
-            "mixed",
-            "--seed",
-            "4",
-            "--out",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
+    sim = _shocklab(
+        "simulate",
+        "--vehicle",
+        AX,
+        "--condition",
+        "strut_mount_backlash",
+        "--mode",
+        "mixed",
+        "--seed",
+        "4",
+        "--out",
+        str(out),
     )
     assert sim.returncode == 0, sim.stderr
     rec, issues = read_recording(out.read_bytes(), filename=out.name)
     assert issues == [] and rec.meta.mode == "mixed" and rec.meta.wheel == "FL"
-    res = subprocess.run(
-        [str(BIN / "shocklab"), "analyze", str(out), "--vehicle", AX, "--json"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    res = _shocklab("analyze", str(out), "--vehicle", AX, "--json")
     assert res.returncode == 0, res.stderr
     doc = json.loads(res.stdout)
     lat = doc["lateral"]
@@ -362,20 +343,14 @@ def test_cli_simulates_and_analyses_a_corner(tmp_path: Path) -> None:
 def test_cli_refuses_options_of_the_other_kind(
     tmp_path: Path, args: list[str], message: str
 ) -> None:
-    res = subprocess.run(
-        [str(BIN / "shocklab"), "simulate", *args, "--out", str(tmp_path / "x.csv")],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    res = _shocklab("simulate", *args, "--out", str(tmp_path / "x.csv"))
     assert res.returncode == 1 and message in res.stderr
     assert not (tmp_path / "x.csv").exists()
 
 
 def test_cli_lists_the_corner_model() -> None:
-    res = subprocess.run(
-        [str(BIN / "shocklab"), "vehicles", "--json"], capture_output=True, text=True, check=True
-    )
+    res = _shocklab("vehicles", "--json")
+    assert res.returncode == 0, res.stderr
     rows = {r["name"]: r for r in json.loads(res.stdout)}
     assert rows[AX]["kind"] == "macpherson-front"
     assert rows[AX]["conditions"] == list(CONDITION_NAMES)
