@@ -73,6 +73,7 @@ export function wheelCard(opts: WheelCardOptions): HTMLElement {
       downloadButton(opts.app.api, "Download recording", `/api/v1/measurements/${m.id}/recording`, m.filename, setStatus),
       replayButton(opts.app, m, title, setStatus),
     );
+    if (opts.onUpdated) actions.append(reanalyzeButton(opts, m, setStatus));
   }
   if (isJointPlay(r)) {
     card.append(head, ...jointPlayBody(r), actions, status);
@@ -213,6 +214,46 @@ function followJob(el: HTMLElement, opts: WheelCardOptions, m: Measurement, jobI
     }
   };
   void run();
+}
+
+/** Analyses the stored recording again with the service's code; the old result is kept. */
+export function reanalyzeButton(
+  opts: WheelCardOptions,
+  m: Measurement,
+  setStatus: (msg: string | null, err?: unknown) => void,
+): HTMLButtonElement {
+  const { app, signal } = opts;
+  const b = h("button", {
+    type: "button",
+    class: "btn",
+    title: `Run the analysis again with the service's current code${m.code_version ? ` (this result: version ${m.code_version})` : ""}; the earlier result is kept`,
+  }, "Analyse again");
+  b.addEventListener("click", async () => {
+    b.disabled = true;
+    b.setAttribute("aria-busy", "true");
+    setStatus("Analysing the stored recording again\u2026");
+    try {
+      const queued = await app.api.post<Job>(`/api/v1/measurements/${m.id}/reanalyze`, { signal });
+      const fetchJob = (id: number, s?: AbortSignal) => app.api.get<Job>(`/api/v1/jobs/${id}`, { signal: s });
+      const job = await pollJob(fetchJob, queued.id, {
+        signal,
+        onUpdate: (j) => setStatus(`Analysing again\u2026 ${Math.round(j.progress * 100)} %${j.message ? ` (${j.message})` : ""}`),
+      });
+      if (job.status === "failed") {
+        setStatus(null, new Error(`The new analysis failed: ${job.error ?? "unknown error"}`));
+        return;
+      }
+      const fresh = await app.api.get<Measurement>(`/api/v1/measurements/${m.id}`, { signal });
+      setStatus(null);
+      opts.onUpdated?.(fresh);
+    } catch (err) {
+      if (!isAbort(err)) setStatus(null, err);
+    } finally {
+      b.disabled = false;
+      b.removeAttribute("aria-busy");
+    }
+  });
+  return b;
 }
 
 let replayDialog: HTMLDialogElement | null = null;

@@ -125,6 +125,43 @@ def test_test_session_reads_phi_min_and_grade_and_downloads(
     assert rec.read_bytes() == service.seed["recording_csv"]
 
 
+def test_a_stored_test_is_analysed_again_and_keeps_its_earlier_result(
+    open_page: Any, service: Service
+) -> None:
+    mid = service.seed["measurements"]["RR"]["id"]
+    with service.client(service.token()) as c:
+        before = c.get(f"/api/v1/measurements/{mid}").json()["analyses"]
+    page = open_page()
+    sign_in(page)
+    page.goto(f"/sessions/{service.seed['session_id']}")
+    card = page.get_by_test_id("wheel-RR")
+    card.get_by_test_id("phi-min").wait_for()
+    service.start_worker()
+    try:
+        card.get_by_role("button", name="Analyse again").click()
+        expect(card.get_by_text("Analysing")).to_be_visible()
+
+        def analysed_again() -> list[dict[str, Any]] | None:
+            with service.client(service.token()) as c:
+                now = c.get(f"/api/v1/measurements/{mid}").json()["analyses"]
+            return now if len(now) == len(before) + 1 else None
+
+        deadline = time.monotonic() + 120
+        while (after := analysed_again()) is None:
+            assert time.monotonic() < deadline, "the new analysis did not appear in 120 s"
+            time.sleep(0.5)
+    finally:
+        service.stop_worker()
+    # The card shows the new current result; the earlier one is kept beside it.
+    expect(card.get_by_text("Analysing")).to_have_count(0, timeout=30_000)
+    current = [a for a in after if a["is_current"]]
+    assert len(current) == 1 and current[0]["id"] not in {a["id"] for a in before}
+    assert {a["id"] for a in before} < {a["id"] for a in after}
+    with service.client(service.token()) as c:
+        phi = c.get(f"/api/v1/measurements/{mid}").json()["result"]["phi_min_deg"]
+    assert card.get_by_test_id("phi-min").inner_text() == _deg(phi)
+
+
 def test_tablet_portrait_and_keyboard(open_page: Any, service: Service) -> None:
     page = open_page(800, 1280)
     sign_in(page)
