@@ -67,42 +67,38 @@ def bench_fast(vehicle: VehicleModel) -> Result:
     return Result("analysis.fast", "median_ms", FAST_TARGET_MS, metrics)
 
 
-def bench_friction(vehicle: VehicleModel) -> Result:
-    """The whole analysis with the friction fit on the vehicle's own model."""
+def _bench_whole(
+    name: str, model: VehicleModel | None, recs: list, runs: int, target_ms: float
+) -> Result:
+    """The whole analysis (with the friction fit) of `recs` against `model`."""
     from backend.diagnostics.analysis import analyze_recording
 
-    recs = recordings(vehicle, FRICTION_RUNS + WARMUP, 200)
-    t, res = _time_each(lambda r: analyze_recording(r, vehicle), recs)
+    t, res = _time_each(lambda r: analyze_recording(r, model), recs)
     fr = res.friction
     metrics = {
         **t,
-        "target_ms": FRICTION_TARGET_MS,
-        "runs": FRICTION_RUNS,
+        "target_ms": target_ms,
+        "runs": runs,
         "status": fr.status,
         "ats1_true_n": ATS1_N,
         "ats1_est_n": fr.estimate_n,
         "ats1_sigma_n": fr.uncertainty_n,
     }
-    return Result("analysis.friction_fit", "median_ms", FRICTION_TARGET_MS, metrics)
+    return Result(name, "median_ms", target_ms, metrics)
+
+
+def bench_friction(vehicle: VehicleModel) -> Result:
+    """The whole analysis with the friction fit on the vehicle's own model."""
+    recs = recordings(vehicle, FRICTION_RUNS + WARMUP, 200)
+    return _bench_whole("analysis.friction_fit", vehicle, recs, FRICTION_RUNS, FRICTION_TARGET_MS)
 
 
 def bench_identified(vehicle: VehicleModel) -> Result:
     """The whole analysis without a vehicle model: identification, theta1 and friction."""
-    from backend.diagnostics.analysis import analyze_recording
-
     recs = recordings(vehicle, IDENTIFIED_RUNS + WARMUP, 300)
-    t, res = _time_each(lambda r: analyze_recording(r, None), recs)
-    fr = res.friction
-    metrics = {
-        **t,
-        "target_ms": IDENTIFIED_TARGET_MS,
-        "runs": IDENTIFIED_RUNS,
-        "status": fr.status,
-        "ats1_true_n": ATS1_N,
-        "ats1_est_n": fr.estimate_n,
-        "ats1_sigma_n": fr.uncertainty_n,
-    }
-    return Result("analysis.identify_and_friction_fit", "median_ms", IDENTIFIED_TARGET_MS, metrics)
+    return _bench_whole(
+        "analysis.identify_and_friction_fit", None, recs, IDENTIFIED_RUNS, IDENTIFIED_TARGET_MS
+    )
 
 
 def run() -> list[dict[str, Any]]:

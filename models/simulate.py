@@ -185,7 +185,7 @@ def sensor_channels(
             f_y = CubicSpline(t, f_y)(t_late)
     zeta = zeta.copy()
     acc = zeta_ddot.copy()
-    y = None if lateral is None or lateral.displacement_m is None else lateral.displacement_m
+    y = None if lateral is None else lateral.displacement_m
     if sensors.noise:
         rng = np.random.default_rng(sensors.seed)
         zeta += rng.normal(0.0, NOISE_SIGMA_DISPLACEMENT_M, zeta.shape)

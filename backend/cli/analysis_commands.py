@@ -43,7 +43,7 @@ def _analyse(
         fail(f"--band must be two frequencies 0 < LO < HI <= 30 Hz, got {band[0]} {band[1]}")
     try:
         rec, issues = read_recording_file(path)
-        notices = [Notice(code=i.code, message=i.message) for i in issues]
+        notices = Notice.of_issues(issues)
         return analyze_recording(
             rec, vehicle, band, friction=friction, notices=notices, progress=progress
         )

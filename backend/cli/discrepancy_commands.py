@@ -38,7 +38,7 @@ def _prepared(path: Path, json_out: bool) -> PreparedRecording:
 
     try:
         rec, issues = read_recording_file(path)
-        prep = prepare(rec, notices=[Notice(code=i.code, message=i.message) for i in issues])
+        prep = prepare(rec, notices=Notice.of_issues(issues))
         measured_features(prep)  # the features the comparison needs exist
         return prep
     except (RecordingError, AnalysisError) as exc:

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import butter, sosfiltfilt
+from scipy.signal import sosfiltfilt
 
-from backend.diagnostics.signals import AnalysisError, StandSignals
+from backend.diagnostics.signals import AnalysisError, StandSignals, lowpass_sos
 from models.harmonics import CycleFit, rundown_fit
 from models.phase import phase_angle_deg, uncorrected_phase_angle_deg
 
@@ -113,14 +112,8 @@ def sweep_curves(sig: StandSignals) -> SweepCurves:
     )
 
 
-@cache
-def _lowpass_sos(fs: float) -> NDArray:
-    # Designed once per sample rate: the design costs as much as the filtering.
-    return butter(4, ADHESION_LOWPASS_HZ, fs=fs, output="sos")
-
-
 def _lowpass(x: NDArray, fs: float) -> NDArray:
-    return sosfiltfilt(_lowpass_sos(fs), x)
+    return sosfiltfilt(lowpass_sos(ADHESION_LOWPASS_HZ, fs), x)
 
 
 def _hold(full: CycleFit, down: CycleFit) -> tuple[float, float, float]:

@@ -49,14 +49,14 @@ from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import butter, sosfiltfilt
+from scipy.signal import sosfiltfilt
 from scipy.stats import chi2 as chi2_dist
 from scipy.stats import norm
 
 from backend.diagnostics.calibration_cache import matched_test
 from backend.diagnostics.friction import integrated_autocorrelation, robust_scatter
 from backend.diagnostics.result import LateralCurve, LateralReference, LateralResult, Notice
-from backend.diagnostics.signals import AnalysisError
+from backend.diagnostics.signals import AnalysisError, lowpass_sos
 from models.excitation import StandardTest
 from models.harmonics import rundown_fit
 from models.macpherson import MacPhersonCorner
@@ -143,7 +143,7 @@ def w_y_curve(rec: Recording, f_z0_n: float, force_delay_s: float = 0.0) -> WyCu
         f_y = np.interp(t + force_delay_s, t, f_y)
     fs = rec.sample_rate_hz
     if 0.45 * fs > LOWPASS_HZ:
-        f_y = sosfiltfilt(butter(4, LOWPASS_HZ, fs=fs, output="sos"), f_y)
+        f_y = sosfiltfilt(lowpass_sos(LOWPASS_HZ, fs), f_y)
     zeta = rec.plate_displacement_m
     y = rec.channels.get("plate_lateral_displacement_m")
     y_rel = np.zeros_like(t) if y is None else y - y[0]
@@ -168,6 +168,17 @@ def w_y_curve(rec: Recording, f_z0_n: float, force_delay_s: float = 0.0) -> WyCu
         # The lateral mean offset is +A_y outward or -A_y inward (lateral axis + outward).
         lateral_direction="inward" if np.median(down.mean[1]) < 0 else "outward",
     )
+
+
+def band_cycles(curve: WyCurve, band_hz: tuple[float, float]) -> NDArray[np.bool_]:
+    """The curve's cycles in the band; AnalysisError when there are too few to compare."""
+    m = curve.in_band(band_hz)
+    if m.sum() < MIN_CYCLES:
+        raise AnalysisError(
+            "band_not_covered",
+            f"only {int(m.sum())} platform cycles in the band {band_hz[0]:g}-{band_hz[1]:g} Hz",
+        )
+    return m
 
 
 def _slope_hz_per_s(curve: WyCurve, band_hz: tuple[float, float]) -> float:
@@ -356,12 +367,7 @@ def lateral_result(
     curve = w_y_curve(rec, f_z0_n, force_delay_s)
     if curve is None:
         return None, []
-    m = curve.in_band(band_hz)
-    if m.sum() < MIN_CYCLES:
-        raise AnalysisError(
-            "band_not_covered",
-            f"only {int(m.sum())} platform cycles in the band {band_hz[0]:g}-{band_hz[1]:g} Hz",
-        )
+    m = band_cycles(curve, band_hz)
     notices: list[Notice] = []
     references = None
     condition = confidence = z = warning = None

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from backend.diagnostics.grading import Grade
+from backend.diagnostics.recording_io import RecordingIssue
 
 TestKind = Literal["phase", "joint_play"]
 
@@ -20,6 +22,11 @@ class Notice(_Model):
 
     code: str
     message: str
+
+    @classmethod
+    def of_issues(cls, issues: Iterable[RecordingIssue]) -> list[Notice]:
+        """The reader's warnings about a recording as notices of its diagnosis."""
+        return [cls(code=i.code, message=i.message) for i in issues]
 
 
 class Curves(_Model):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -53,13 +54,20 @@ class StandSignals:
     sample_rate_hz: float
 
 
+@cache
+def lowpass_sos(cutoff_hz: float, fs: float) -> NDArray[np.float64]:
+    """4th-order Butterworth low-pass as second-order sections, designed once per (cutoff,
+    rate): the design costs as much as filtering a recording."""
+    return butter(4, cutoff_hz, fs=fs, output="sos")
+
+
 def derived_acceleration_m_s2(t_s: NDArray[np.float64], zeta_m: NDArray[np.float64]) -> NDArray:
     """zeta'' from the displacement: zero-phase low-pass, then the central second difference."""
     dt = float((t_s[-1] - t_s[0]) / (t_s.size - 1))
     fs = 1.0 / dt
     z = zeta_m
     if 0.45 * fs > DERIVED_ACCELERATION_CUTOFF_HZ:
-        sos = butter(4, DERIVED_ACCELERATION_CUTOFF_HZ, fs=fs, output="sos")
+        sos = lowpass_sos(DERIVED_ACCELERATION_CUTOFF_HZ, fs)
         z = sosfiltfilt(sos, zeta_m - zeta_m[0]) + zeta_m[0]
     acc = np.empty_like(z)
     acc[1:-1] = (z[2:] - 2 * z[1:-1] + z[:-2]) / (dt * dt)

@@ -18,12 +18,13 @@ import threading
 import time
 from collections.abc import Mapping
 
-from backend.jobs.queue import SHUTDOWN_TIMEOUT_S
+from backend.jobs.queue import JOB_THREAD_NICENESS, SHUTDOWN_TIMEOUT_S
 
 log = logging.getLogger(__name__)
 
-# Niceness of the worker process: the OS gives the requests the CPU first.
-WORKER_NICENESS = 10
+# Niceness of the worker process, as of job threads inside the server: the OS gives the
+# requests the CPU first.
+WORKER_NICENESS = JOB_THREAD_NICENESS
 # Seconds between restarts of a worker that keeps dying, doubling up to the maximum.
 RESTART_DELAY_S, MAX_RESTART_DELAY_S = 1.0, 30.0
 # A worker that ran this long before it died is restarted after the first delay again.

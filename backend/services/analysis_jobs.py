@@ -72,7 +72,7 @@ def _prepared(ctx: JobContext, measurement_id: int) -> tuple[PreparedRecording, 
     raw, model_name, stand = _load(ctx, measurement_id)
     rec, issues = read_recording(raw)
     plate_mass, delay = stand_defaults(stand)
-    notices = [Notice(code=i.code, message=i.message) for i in issues]
+    notices = Notice.of_issues(issues)
     return prepare(rec, plate_mass, delay, notices), model_name
 
 

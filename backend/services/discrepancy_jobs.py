@@ -74,10 +74,7 @@ def run_for_vehicle(
     """
     if isinstance(vehicle, MacPhersonVehicle):
         if base.get("without"):
-            raise ValueError(
-                "base.without switches off quarter-car effects: a MacPherson model's base is "
-                "its good condition"
-            )
+            raise ValueError(MACPHERSON_WITHOUT)
         inputs = []
         for r in recordings:
             try:
@@ -102,6 +99,11 @@ def run_for_vehicle(
     )
 
 
+MACPHERSON_WITHOUT = (
+    "base.without switches off quarter-car effects: a MacPherson model's base is its good condition"
+)
+
+
 def request_problem(
     vehicle: Vehicle, base_model: str, without: Sequence[str]
 ) -> tuple[str, str] | None:
@@ -112,12 +114,7 @@ def request_problem(
     recordings have a lateral channel is checked by the job, before anything is fitted.
     """
     if isinstance(vehicle, MacPhersonVehicle):
-        if without:
-            return "invalid_base", (
-                "base.without switches off quarter-car effects: a MacPherson model's base is "
-                "its good condition"
-            )
-        return None
+        return ("invalid_base", MACPHERSON_WITHOUT) if without else None
     if not isinstance(vehicle, VehicleModel):
         return "no_discrepancy_workflow", f"vehicle model {vehicle.name!r} has no workflow"
     try:
@@ -139,7 +136,7 @@ def _recordings(ctx: JobContext, measurement_ids: list[int]) -> tuple[list[Store
             stand = s.get(Stand, ts.stand_id) if ts.stand_id is not None else None
             plate_mass, delay = stand_defaults(stand)
             rec, issues = read_recording(measurements.recording(m))
-            notices = [Notice(code=i.code, message=i.message) for i in issues]
+            notices = Notice.of_issues(issues)
             label = f"measurement {mid} ({m.wheel.value})"
             out.append(StoredRecording(label, rec, plate_mass, delay, tuple(notices)))
     if not model_name:

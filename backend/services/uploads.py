@@ -246,17 +246,18 @@ def _earlier(
 
 @dataclass(frozen=True)
 class _Known:
-    """What the read before the analysis found: the vehicle, its model, the stand."""
+    """What the read before the analysis found: the vehicle, its model, the stand.
+
+    The model name is copied out: after the read transaction ends (SQLite) the vehicle
+    object is expired, and reading it again would start a transaction, and take the
+    write lock, for the whole analysis.
+    """
 
     vehicle: Vehicle | None
     stand: Stand | None
+    model_name: str | None
     plate_mass_kg: float | None
     force_delay_s: float | None
-
-    @property
-    def model_name(self) -> str | None:
-        """The vehicle model the analysis uses."""
-        return None if self.vehicle is None else self.vehicle.vehicle_model_name
 
 
 def _read(
@@ -272,7 +273,8 @@ def _read(
         return earlier
     stand = _stand_for_reading(session, caller, rec.meta.stand_id)
     plate_mass, delay = stand_defaults(stand)
-    return _Known(known, stand, plate_mass, delay)
+    model_name = None if known is None else known.vehicle_model_name
+    return _Known(known, stand, model_name, plate_mass, delay)
 
 
 def _hold_vehicle(session: Session, caller: Caller, vin: str) -> bool:
@@ -295,15 +297,15 @@ def _ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
     # SQLite a short read, the analysis outside any transaction, then one short write
     # that checks the read again; on PostgreSQL one transaction under the vehicle's lock.
     rec, issues, wheel = _parse(up)
-    # zlib releases the interpreter lock: the recording compresses beside the analysis.
-    compressing = _COMPRESSION.submit(compress_recording, up.data)
     held = _hold_vehicle(session, caller, up.vin)
     known = _read(session, caller, up, rec, wheel)
     if isinstance(known, Outcome):
         return known
+    # zlib releases the interpreter lock: the recording compresses beside the analysis.
+    compressing = _COMPRESSION.submit(compress_recording, up.data)
     if not held:
         session.rollback()  # ends the read transaction (on SQLite: releases the write lock)
-    notices = [Notice(code=i.code, message=i.message) for i in issues]
+    notices = Notice.of_issues(issues)
     try:
         prep = prepare(rec, known.plate_mass_kg, known.force_delay_s, notices)
         result = analyze_prepared(prep, vehicle_model_of(known.model_name))

@@ -367,7 +367,6 @@ class MeasurementRepository(Scoped[Measurement]):
             workshop_id=self.workshop_id,
             test_session_id=test_session_id,
             wheel=wheel,
-            # mtime=0: the same recording always compresses to the same bytes.
             recording_gz=compressed if compressed is not None else compress_recording(recording),
             sha256=sha256 or hashlib.sha256(recording).hexdigest(),
             **fields,

@@ -64,10 +64,6 @@ export function wheelName(w: WheelId | string | null | undefined): string {
   return WHEEL_NAMES[w as WheelId] ?? w;
 }
 
-export function axleOf(w: WheelId): AxleName {
-  return w === "FL" || w === "FR" ? "front" : "rear";
-}
-
 export function axleName(a: AxleName): string {
   return a === "front" ? "Front axle" : "Rear axle";
 }

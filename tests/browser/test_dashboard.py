@@ -473,6 +473,25 @@ def test_platform_test_shows_joint_play_with_the_w_y_chart(
     screenshot(page, "13-joint-play")
 
 
+def _run_model_check(page: Any, service: Service, shown_first: Any = None) -> list[Any]:
+    """Run the model check with a worker until its result shows; the vehicle's stored runs."""
+    service.start_worker()
+    try:
+        page.get_by_role("button", name="Run the model check").click()
+        if shown_first is not None:
+            shown_first.wait_for()
+        page.get_by_test_id("discrepancy-result").get_by_test_id("gap-after").wait_for(
+            timeout=180_000
+        )
+    finally:
+        service.stop_worker()
+    with service.client(service.token()) as c:
+        runs: list[Any] = c.get(
+            "/api/v1/discrepancy-runs", params={"vehicle_id": service.seed["vehicle_id"]}
+        ).json()
+    return runs
+
+
 def test_discrepancy_model_check_runs_and_shows_the_result(
     open_page: Any, service: Service
 ) -> None:
@@ -485,17 +504,8 @@ def test_discrepancy_model_check_runs_and_shows_the_result(
     expect(checks.first).to_be_visible()
     n = checks.count()
     assert sum(checks.nth(i).is_checked() for i in range(n)) == min(3, n)
-    service.start_worker()
-    try:
-        page.get_by_role("button", name="Run the model check").click()
-        result = page.get_by_test_id("discrepancy-result")
-        result.get_by_test_id("gap-after").wait_for(timeout=180_000)
-    finally:
-        service.stop_worker()
-    with service.client(service.token()) as c:
-        runs = c.get(
-            "/api/v1/discrepancy-runs", params={"vehicle_id": service.seed["vehicle_id"]}
-        ).json()
+    result = page.get_by_test_id("discrepancy-result")
+    runs = _run_model_check(page, service)
     res = runs[-1]["result"]
     assert result.get_by_test_id("gap-before").inner_text() == f"{res['gap_before']:.2f}"
     assert result.get_by_test_id("gap-after").inner_text() == f"{res['gap_after']:.2f}"
@@ -510,26 +520,16 @@ def test_discrepancy_model_check_runs_and_shows_the_result(
 
     # Without sliding friction in the base, the check names an effect: the steps table.
     page.get_by_label("Sliding (Coulomb) friction of the suspension").check()
-    service.start_worker()
-    try:
-        page.get_by_role("button", name="Run the model check").click()
-        result.get_by_test_id("discrepancy-progress").wait_for()
-        result.get_by_test_id("gap-after").wait_for(timeout=180_000)
-    finally:
-        service.stop_worker()
-    with service.client(service.token()) as c:
-        runs = c.get(
-            "/api/v1/discrepancy-runs", params={"vehicle_id": service.seed["vehicle_id"]}
-        ).json()
+    runs = _run_model_check(page, service, result.get_by_test_id("discrepancy-progress"))
     res = runs[-1]["result"]
     assert res["base"]["without"] == ["sliding_friction"]
     assert result.get_by_test_id("gap-before").inner_text() == f"{res['gap_before']:.2f}"
     assert result.get_by_test_id("gap-after").inner_text() == f"{res['gap_after']:.2f}"
-    if res["steps"]:
-        table = result.locator("table[data-testid=steps]")
-        expect(table).to_be_visible()
-        expect(table.locator("tbody tr")).to_have_count(len(res["steps"]))
-        assert res["steps"][0]["effect"] in table.inner_text()
+    assert res["steps"], "the base without friction must miss an effect"
+    table = result.locator("table[data-testid=steps]")
+    expect(table).to_be_visible()
+    expect(table.locator("tbody tr")).to_have_count(len(res["steps"]))
+    assert res["steps"][0]["effect"] in table.inner_text()
     screenshot(page, "14-discrepancy-steps")
 
     # The runs are stored with the vehicle and listed under the form; "Show" opens one.

@@ -93,8 +93,8 @@ from backend.diagnostics.friction import (
 from backend.diagnostics.identification import recording_sha256
 from backend.diagnostics.lateral import (
     LATERAL_BAND_HZ,
-    MIN_CYCLES,
     WyCurve,
+    band_cycles,
     measured_sigma,
     on_measured,
     platform_test_of,
@@ -111,11 +111,6 @@ from models.vehicle import RESTITUTION_MIN, MacPhersonVehicle
 CANDIDATE = "joint_backlash"
 BASE_CONDITION = "good"
 JOINTS = ("ball_joint", "bush", "top_mount")
-JOINT_LABELS = {
-    "ball_joint": "ball joint (lateral play, arm to knuckle)",
-    "bush": "arm bushes (lateral play, arm to body)",
-    "top_mount": "strut top mount (vertical play of the damper rod)",
-}
 JOINT_NAMES = {"ball_joint": "ball joint", "bush": "arm bushes", "top_mount": "strut top mount"}
 NO_LATERAL_CHANNEL = "no_lateral_channel"
 DAMPER_BOUNDS = (0.2, 3.0)  # strut damper multiplier
@@ -233,12 +228,7 @@ class Target:
         curve = w_y_curve(inp.recording, inp.static_load_n, inp.force_delay_s)
         if curve is None:
             raise AnalysisError(NO_LATERAL_CHANNEL, "the recording has no lateral_force_N")
-        m = curve.in_band(band_hz)
-        if m.sum() < MIN_CYCLES:
-            raise AnalysisError(
-                "band_not_covered",
-                f"only {int(m.sum())} platform cycles in the band {band_hz[0]:g}-{band_hz[1]:g} Hz",
-            )
+        m = band_cycles(curve, band_hz)
         platform, test = platform_test_of(curve, band_hz)
         return cls(
             label,
@@ -445,9 +435,13 @@ class LateralFit:
         """1 sigma of `params_`, same keys and units."""
         return self._by_name(self.sigma_)
 
+    @property
+    def param_names(self) -> list[str]:
+        """Gap and restitution names of each joint with play, in vector order."""
+        return [name for j in self.joints for name in _params_of(j)]
+
     def _by_name(self, v: NDArray[np.float64]) -> dict[str, float]:
-        names = [name for j in self.joints for name in _params_of(j)]
-        return {k: float(x) for k, x in zip(names, v[self.n_scales :], strict=True)}
+        return {k: float(x) for k, x in zip(self.param_names, v[self.n_scales :], strict=True)}
 
     def starts_with(self, joint: str) -> list[NDArray[np.float64]]:
         """Start vectors of this fit with play at one more joint: the current values, the
@@ -457,11 +451,10 @@ class LateralFit:
 
     def undetermined(self) -> set[str]:
         """Parameters the recordings barely determine: posterior sigma near the prior's."""
-        names = [name for j in self.joints for name in _params_of(j)]
         sd = self.sigma_[self.n_scales :]
         return {
             name
-            for k, name in enumerate(names)
+            for k, name in enumerate(self.param_names)
             if k % 2 == 1 and sd[k] >= UNDETERMINED_SHARE * RESTITUTION_PRIOR_SD
         }
 
