@@ -112,13 +112,20 @@ def session_view(session: Session, workshop_id: int, test_session_id: int) -> di
 
 def vehicle_history(session: Session, workshop_id: int, vehicle_id: int) -> list[dict[str, Any]]:
     """Phi_min per wheel over time: one point per measurement, oldest first."""
-    sessions = TestSessionRepository(session, workshop_id).for_vehicle(vehicle_id)
+    return vehicle_histories(session, workshop_id, [vehicle_id])[vehicle_id]
+
+
+def vehicle_histories(
+    session: Session, workshop_id: int, vehicle_ids: Sequence[int]
+) -> dict[int, list[dict[str, Any]]]:
+    """`vehicle_history` of each of the vehicles, in three queries for all of them."""
+    sessions = TestSessionRepository(session, workshop_id).for_vehicles(vehicle_ids)
     by_id: dict[int, TestSession] = {s.id: s for s in sessions}
     ms = MeasurementRepository(session, workshop_id).for_sessions(list(by_id))
     current = _current(
         AnalysisRepository(session, workshop_id).for_measurements([m.id for m in ms])
     )
-    points = []
+    histories: dict[int, list[dict[str, Any]]] = {v: [] for v in vehicle_ids}
     for m in ms:
         a = current.get(m.id)
         if a is None:
@@ -128,7 +135,7 @@ def vehicle_history(session: Session, workshop_id: int, vehicle_id: int) -> list
         # A joint-play test (lateral mode) has no Phi_min: its point carries the condition.
         lat = r.get("lateral") or {}
         joint_play = r.get("test_kind", "phase") == "joint_play"
-        points.append(
+        histories[by_id[m.test_session_id].vehicle_id].append(
             {
                 "measurement_id": m.id,
                 "test_session_id": m.test_session_id,
@@ -144,13 +151,22 @@ def vehicle_history(session: Session, workshop_id: int, vehicle_id: int) -> list
                 "joint_play_warning": lat.get("warning") if joint_play else None,
             }
         )
-    points.sort(key=lambda p: (p["tested_at"], p["measurement_id"]))
-    return points
+    for points in histories.values():
+        points.sort(key=lambda p: (p["tested_at"], p["measurement_id"]))
+    return histories
 
 
-def last_grades(session: Session, workshop_id: int, vehicle_id: int) -> dict[str, Any] | None:
-    """The last test session's grade per axle (worst wheel), for vehicle listings."""
-    history = vehicle_history(session, workshop_id, vehicle_id)
+def last_grades(
+    session: Session, workshop_id: int, vehicle_ids: Sequence[int]
+) -> dict[int, dict[str, Any] | None]:
+    """The last test session's grade per axle (worst wheel) of each vehicle, for listings."""
+    return {
+        v: _last_grades(history)
+        for v, history in vehicle_histories(session, workshop_id, vehicle_ids).items()
+    }
+
+
+def _last_grades(history: list[dict[str, Any]]) -> dict[str, Any] | None:
     if not history:
         return None
     last = history[-1]["test_session_id"]

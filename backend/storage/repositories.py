@@ -337,7 +337,11 @@ class TestSessionRepository(Scoped[TestSession]):
 
     def for_vehicle(self, vehicle_id: int) -> Sequence[TestSession]:
         """The sessions of a vehicle, oldest first."""
-        stmt = self._select().where(TestSession.vehicle_id == vehicle_id)
+        return self.for_vehicles([vehicle_id])
+
+    def for_vehicles(self, vehicle_ids: Sequence[int]) -> Sequence[TestSession]:
+        """The sessions of the given vehicles, oldest first."""
+        stmt = self._select().where(TestSession.vehicle_id.in_(vehicle_ids))
         return self.session.scalars(stmt.order_by(TestSession.started_at, TestSession.id)).all()
 
 

@@ -57,12 +57,10 @@ def list_vehicles(
 ) -> Page[VehicleListItem]:
     """Vehicles whose VIN or registration contains q, a page at a time."""
     items, total = vehicles.search(q.strip() if q else None, limit, offset)
+    last = last_grades(vehicles.session, vehicles.workshop_id, [v.id for v in items])
     return Page(
         items=[
-            VehicleListItem(
-                **VehicleOut.model_validate(v).model_dump(),
-                last_test=last_grades(vehicles.session, vehicles.workshop_id, v.id),
-            )
+            VehicleListItem(**VehicleOut.model_validate(v).model_dump(), last_test=last[v.id])
             for v in items
         ],
         total=total,
