@@ -39,6 +39,7 @@ run: $(STAMP) frontend
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/lint-imports
 
 test: lint frontend-test browsers
 	$(BIN)/python -m pytest -n 2 --dist loadgroup -q

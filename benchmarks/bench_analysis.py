@@ -59,7 +59,8 @@ def _time_each(fn: Any, recs: list[Recording], warmup: int = WARMUP) -> tuple[di
 
 def bench_fast(vehicle: VehicleModel) -> Result:
     """`prepare` + `analyze_prepared` with the vehicle model (calibration curves cached)."""
-    from backend.diagnostics.analysis import analyze_prepared, prepare
+    from backend.diagnostics.phase import analyze_prepared
+    from backend.diagnostics.prepared import prepare
 
     recs = recordings(vehicle, FAST_RUNS + 3, 100)
     t, res = _time_each(lambda r: analyze_prepared(prepare(r), vehicle), recs, warmup=3)
@@ -71,7 +72,7 @@ def _bench_whole(
     name: str, model: VehicleModel | None, recs: list, runs: int, target_ms: float
 ) -> Result:
     """The whole analysis (with the friction fit) of `recs` against `model`."""
-    from backend.diagnostics.analysis import analyze_recording
+    from backend.diagnostics.pipeline import analyze_recording
 
     t, res = _time_each(lambda r: analyze_recording(r, model), recs)
     fr = res.friction

@@ -55,8 +55,8 @@ def timed_run(
     vehicle: VehicleModel, base: str, without: tuple[str, ...], seed: int
 ) -> tuple[float, float, DiscrepancyResult]:
     """One run on new recordings: wall time, longest silence between progress messages, result."""
-    from backend.diagnostics.analysis import prepare
     from backend.diagnostics.discrepancy.workflow import run_discrepancy
+    from backend.diagnostics.prepared import prepare
 
     recs = recordings(vehicle, seed)
     stamps: list[float] = []

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gzip
+import hashlib
 import io
 import json
 from dataclasses import dataclass, field
@@ -195,3 +196,14 @@ def write_recording(rec: Recording, path: str) -> None:
         raise ValueError(f"{path}: output must end in .csv or .json (optionally .gz)")
     data = text.encode("utf-8")
     p.write_bytes(gzip.compress(data, mtime=0) if gz else data)
+
+
+def recording_sha256(rec: Recording) -> str:
+    """SHA-256 of a recording's metadata pairs and channel samples (hex)."""
+    h = hashlib.sha256()
+    for k, v in rec.meta.as_pairs():
+        h.update(f"{k}={v}\n".encode())
+    for name in sorted(rec.channels):
+        h.update(name.encode())
+        h.update(np.ascontiguousarray(rec.channels[name], dtype="<f8").tobytes())
+    return h.hexdigest()

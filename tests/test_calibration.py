@@ -8,7 +8,8 @@ from functools import cache
 import numpy as np
 import pytest
 
-from backend.diagnostics.analysis import analyze_prepared, prepare
+from backend.diagnostics.phase import analyze_prepared
+from backend.diagnostics.prepared import prepare
 from models.calibration import CalibrationCurve, calibration_curve, calibration_scales
 from models.damping import theta1_for_scale
 from models.effects import ALL_EFFECTS, Effect

@@ -16,7 +16,6 @@ import pytest
 from typer.testing import CliRunner
 
 from backend.cli.main import app as cli
-from backend.diagnostics.analysis import PreparedRecording, prepare
 from backend.diagnostics.discrepancy.candidates import CANDIDATE_BY_NAME, Structure
 from backend.diagnostics.discrepancy.estimator import JointFit, RunData
 from backend.diagnostics.discrepancy.features import FEATURES, measured_features
@@ -28,7 +27,8 @@ from backend.diagnostics.discrepancy.model_file import (
 )
 from backend.diagnostics.discrepancy.where import localise
 from backend.diagnostics.discrepancy.workflow import base_structure, run_discrepancy
-from backend.diagnostics.friction import forward_jacobian
+from backend.diagnostics.prepared import PreparedRecording, prepare
+from backend.diagnostics.replay_fit import forward_jacobian
 from models.effects import ALL_EFFECTS, Effect
 from models.quarter_car import QuarterCar, effects_for
 from models.recording import Recording, write_recording

@@ -11,9 +11,9 @@ from dataclasses import dataclass, field
 
 import pytest
 
-from backend.diagnostics.analysis import prepare
 from backend.diagnostics.discrepancy.result import DiscrepancyResult
 from backend.diagnostics.discrepancy.workflow import run_discrepancy
+from backend.diagnostics.prepared import prepare
 from models.effects import ALL_EFFECTS, Effect
 from models.quarter_car import QuarterCar
 from models.simulate import SensorOptions, simulate_standard_test

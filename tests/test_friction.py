@@ -10,16 +10,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from backend.diagnostics import friction as friction_module
-from backend.diagnostics.analysis import (
-    AnalysisResult,
-    PreparedRecording,
-    analyze_prepared,
-    prepare,
-)
-from backend.diagnostics.friction import robust_scatter, separate_friction, warning_text
+from backend.diagnostics import replay_fit as replay_fit_module
+from backend.diagnostics.friction import separate_friction, warning_text
 from backend.diagnostics.grading import grade_phi_min
-from backend.diagnostics.result import FrictionResult
+from backend.diagnostics.phase import analyze_prepared
+from backend.diagnostics.prepared import PreparedRecording, prepare
+from backend.diagnostics.result import AnalysisResult, FrictionResult
+from backend.diagnostics.stats import robust_scatter
 from models.quarter_car import QuarterCar
 from models.simulate import SensorOptions, simulate_standard_test
 from models.vehicle import load_vehicle
@@ -116,7 +113,7 @@ def test_replay_excitation_is_built_once_and_jacobian_columns_run_in_parallel(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     calls = {"replay": 0, "batches": []}
-    real_replay, real_many = friction_module.replay_excitation, friction_module.run_many
+    real_replay, real_many = replay_fit_module.replay_excitation, replay_fit_module.run_many
 
     def counting_replay(rec):  # type: ignore[no-untyped-def]
         calls["replay"] += 1
@@ -126,8 +123,8 @@ def test_replay_excitation_is_built_once_and_jacobian_columns_run_in_parallel(
         calls["batches"].append(len(cars))
         return real_many(cars, exc)
 
-    monkeypatch.setattr(friction_module, "replay_excitation", counting_replay)
-    monkeypatch.setattr(friction_module, "run_many", counting_many)
+    monkeypatch.setattr(replay_fit_module, "replay_excitation", counting_replay)
+    monkeypatch.setattr(replay_fit_module, "run_many", counting_many)
     prep, fast = simulated("opel-agila-rear", 10, 20.0)
     fr = separate_friction(prep, load_vehicle("opel-agila-rear"), fast)
     assert fr.status == "done"
@@ -142,7 +139,7 @@ def test_a_fit_that_cannot_run_reports_failed_instead_of_raising(
     def broken(cars, exc):  # type: ignore[no-untyped-def]
         raise RuntimeError("integrator exploded")
 
-    monkeypatch.setattr(friction_module, "run_many", broken)
+    monkeypatch.setattr(replay_fit_module, "run_many", broken)
     prep, fast = simulated("opel-agila-rear", 10, 20.0)
     fr = separate_friction(prep, load_vehicle("opel-agila-rear"), fast)
     assert isinstance(fr, FrictionResult)

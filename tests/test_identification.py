@@ -15,19 +15,20 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from backend.diagnostics.analysis import analyze_prepared, complete_analysis, prepare
 from backend.diagnostics.identification import (
     identify_model,
     linear_fit,
     load_template,
-    recording_sha256,
     scaled_vehicle,
 )
+from backend.diagnostics.phase import analyze_prepared
+from backend.diagnostics.pipeline import complete_analysis
+from backend.diagnostics.prepared import prepare
 from models import kernel
 from models.damping import equivalent_c1_n_s_per_m
 from models.linear import critical_damping_n_s_per_m
 from models.quarter_car import QuarterCar, effects_for
-from models.recording import Recording
+from models.recording import Recording, recording_sha256
 from models.simulate import SensorOptions, simulate_standard_test
 from models.vehicle import G, VehicleModel, load_vehicle
 

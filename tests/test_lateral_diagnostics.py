@@ -12,13 +12,6 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from backend.diagnostics.analysis import (
-    analyze_prepared,
-    analyze_recording,
-    complete_analysis,
-    needs_completion,
-    prepare,
-)
 from backend.diagnostics.lateral import (
     LATERAL_BAND_HZ,
     MODEL_SIGMA_REL,
@@ -26,6 +19,9 @@ from backend.diagnostics.lateral import (
     reference_curves,
     w_y_curve,
 )
+from backend.diagnostics.phase import analyze_prepared
+from backend.diagnostics.pipeline import analyze_recording, complete_analysis, needs_completion
+from backend.diagnostics.prepared import prepare
 from backend.diagnostics.recording_io import read_recording
 from backend.diagnostics.result import PHASE_FIELDS, AnalysisResult
 from backend.diagnostics.signals import AnalysisError

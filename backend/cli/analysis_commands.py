@@ -29,7 +29,7 @@ def _analyse(
     path: Path, vehicle_name: str | None, band: tuple[float, float], friction: bool, json_out: bool
 ):  # type: ignore[no-untyped-def]
     """Read, validate and analyse one file; invalid input exits 2 with the structured error."""
-    from backend.diagnostics.analysis import analyze_recording
+    from backend.diagnostics.pipeline import analyze_recording
     from backend.diagnostics.recording_io import RecordingError, read_recording_file
     from backend.diagnostics.result import Notice
     from backend.diagnostics.signals import AnalysisError

@@ -16,9 +16,9 @@ import typer
 from backend.cli.output import fail, invalid_input, print_json, progress
 
 if TYPE_CHECKING:
-    from backend.diagnostics.analysis import PreparedRecording
     from backend.diagnostics.discrepancy.lateral import LateralInput
     from backend.diagnostics.discrepancy.result import DiscrepancyResult
+    from backend.diagnostics.prepared import PreparedRecording
 
 NAME_PATTERN = r"^[a-z0-9][a-z0-9._-]{0,63}$"
 
@@ -30,8 +30,8 @@ def register(app: typer.Typer) -> None:
 
 def _prepared(path: Path, json_out: bool) -> PreparedRecording:
     """Read, validate and prepare one file; invalid input exits 2 with the structured error."""
-    from backend.diagnostics.analysis import prepare
     from backend.diagnostics.discrepancy.features import measured_features
+    from backend.diagnostics.prepared import prepare
     from backend.diagnostics.recording_io import RecordingError, read_recording_file
     from backend.diagnostics.result import Notice
     from backend.diagnostics.signals import AnalysisError

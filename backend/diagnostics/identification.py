@@ -10,7 +10,7 @@ Method
 3. Non-linear refinement: the class template's non-linear shapes
    (models/data/templates/, `scaled_vehicle`) scaled to the parameters, driven by the
    recording's own plate motion and passed through the measurement's own curve
-   extraction (backend.diagnostics.friction.ReplayModel), fitted by bounded least
+   extraction (backend.diagnostics.replay_fit.ReplayModel), fitted by bounded least
    squares with m2, k1, k2, the damper scale, the friction amplitude Ats1 and an offset
    of both damper exponents free (the exponent sets how damping varies with speed,
    which friction, a zero-exponent force, would otherwise absorb: a template exponent
@@ -24,7 +24,6 @@ Method
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
@@ -34,8 +33,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq, least_squares
 
-from backend.diagnostics.analysis import PreparedRecording
-from backend.diagnostics.friction import (
+from backend.diagnostics.prepared import PreparedRecording
+from backend.diagnostics.replay_fit import (
     ATS1_BOUNDS_N,
     ATS1_STEP_N,
     SCALE_BOUNDS,
@@ -47,7 +46,7 @@ from backend.diagnostics.signals import AnalysisError
 from models.damping import equivalent_c1_n_s_per_m
 from models.linear import critical_damping_n_s_per_m, h_fdz
 from models.quarter_car import QuarterCar
-from models.recording import Recording
+from models.recording import recording_sha256
 from models.vehicle import (
     PACKAGE_DATA_DIR,
     DamperSetting,
@@ -105,17 +104,6 @@ def load_template(name: str = DEFAULT_TEMPLATE) -> VehicleModel:
     if not isinstance(model, VehicleModel):
         raise VehicleModelError(f"{path}: a class template must be a quarter-car model")
     return model
-
-
-def recording_sha256(rec: Recording) -> str:
-    """SHA-256 of a recording's metadata pairs and channel samples (hex)."""
-    h = hashlib.sha256()
-    for k, v in rec.meta.as_pairs():
-        h.update(f"{k}={v}\n".encode())
-    for name in sorted(rec.channels):
-        h.update(name.encode())
-        h.update(np.ascontiguousarray(rec.channels[name], dtype="<f8").tobytes())
-    return h.hexdigest()
 
 
 def _static_point(force: Callable[[float], float], load_n: float) -> tuple[float, float]:

@@ -54,9 +54,9 @@ from scipy.stats import chi2 as chi2_dist
 from scipy.stats import norm
 
 from backend.diagnostics.calibration_cache import matched_test
-from backend.diagnostics.friction import integrated_autocorrelation, robust_scatter
 from backend.diagnostics.result import LateralCurve, LateralReference, LateralResult, Notice
 from backend.diagnostics.signals import AnalysisError, lowpass_sos
+from backend.diagnostics.stats import integrated_autocorrelation, robust_scatter
 from models.excitation import StandardTest
 from models.harmonics import rundown_fit
 from models.macpherson import MacPhersonCorner

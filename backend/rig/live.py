@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
-from backend.diagnostics.analysis import analyze_recording
+from backend.diagnostics.pipeline import analyze_recording
 from backend.diagnostics.result import AnalysisResult
 from backend.rig.frames import FrameTrack, frame_track
 from backend.rig.geometry import DEFAULT_EXAGGERATION, RigGeometry

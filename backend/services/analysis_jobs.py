@@ -5,12 +5,9 @@ from __future__ import annotations
 from typing import Any
 
 from backend import __version__
-from backend.diagnostics.analysis import (
-    PreparedRecording,
-    analyze_prepared,
-    complete_analysis,
-    prepare,
-)
+from backend.diagnostics.phase import analyze_prepared
+from backend.diagnostics.pipeline import complete_analysis
+from backend.diagnostics.prepared import PreparedRecording, prepare
 from backend.diagnostics.recording_io import read_recording
 from backend.diagnostics.result import AnalysisResult, Notice
 from backend.jobs import JobContext, job_kind

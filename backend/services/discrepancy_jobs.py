@@ -11,11 +11,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from backend.diagnostics.analysis import prepare
 from backend.diagnostics.discrepancy.lateral import lateral_input, run_lateral_discrepancy
 from backend.diagnostics.discrepancy.model_file import free_name
 from backend.diagnostics.discrepancy.result import DiscrepancyResult
 from backend.diagnostics.discrepancy.workflow import base_structure, run_discrepancy
+from backend.diagnostics.prepared import prepare
 from backend.diagnostics.recording_io import read_recording
 from backend.diagnostics.result import Notice
 from backend.diagnostics.signals import AnalysisError

@@ -12,7 +12,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 from sqlalchemy.orm import Session
 
-from backend.diagnostics.analysis import analyze_recording
+from backend.diagnostics.pipeline import analyze_recording
 from backend.diagnostics.recording_io import read_recording
 from backend.services.uploads import Caller, Upload, ingest
 from models.effects import Effect

@@ -13,12 +13,9 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from backend import __version__
-from backend.diagnostics.analysis import (
-    analyze_prepared,
-    needs_completion,
-    pending_friction,
-    prepare,
-)
+from backend.diagnostics.phase import analyze_prepared
+from backend.diagnostics.pipeline import needs_completion, pending_friction
+from backend.diagnostics.prepared import prepare
 from backend.diagnostics.recording_io import RecordingError, RecordingIssue, read_recording
 from backend.diagnostics.result import Notice
 from backend.diagnostics.signals import AnalysisError

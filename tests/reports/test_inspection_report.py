@@ -7,7 +7,8 @@ from datetime import UTC, datetime
 
 from pypdf import PdfReader
 
-from backend.diagnostics.analysis import analyze_prepared, prepare
+from backend.diagnostics.phase import analyze_prepared
+from backend.diagnostics.prepared import prepare
 from backend.diagnostics.result import FrictionResult
 from backend.reports.inspection import ReportData, WheelEntry, render_inspection_report
 from models.quarter_car import QuarterCar

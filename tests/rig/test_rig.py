@@ -17,7 +17,7 @@ import viser
 import zstandard
 from websockets.sync.client import connect
 
-from backend.diagnostics.analysis import analyze_recording
+from backend.diagnostics.pipeline import analyze_recording
 from backend.diagnostics.result import AnalysisResult
 from backend.rig.frames import APPARENT_HZ, frame_track, measured_channels, strobe_times
 from backend.rig.geometry import RigGeometry

@@ -4,7 +4,7 @@ Free parameters: one damper scale per recording (each recording may be another w
 another damper setting, and the damper's condition is what the stand tests, so it is
 never assumed known or equal), and the added candidates' parameters shared by all
 recordings (one car on one stand). Bounded least squares on the weighted normalised
-feature residuals (friction.fit_on_replay); each recording's Jacobian column of
+feature residuals (replay_fit.fit_on_replay); each recording's Jacobian column of
 another recording's damper scale costs no simulation.
 """
 
@@ -19,7 +19,6 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import lsq_linear
 
-from backend.diagnostics.analysis import PreparedRecording
 from backend.diagnostics.curves import SweepCurves
 from backend.diagnostics.discrepancy.candidates import Parameter, Structure
 from backend.diagnostics.discrepancy.features import (
@@ -28,11 +27,11 @@ from backend.diagnostics.discrepancy.features import (
     FeatureTarget,
     measured_features,
 )
-from backend.diagnostics.friction import (
+from backend.diagnostics.prepared import PreparedRecording, ProgressFn
+from backend.diagnostics.replay_fit import (
     SCALE_BOUNDS,
     SCALE_REL_STEP,
     FitOutcome,
-    ProgressFn,
     ReplayModel,
     evaluate_on_replay,
     fit_on_replay,

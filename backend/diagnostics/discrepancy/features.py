@@ -7,7 +7,7 @@ fraction; per recording: Phi_min and the EUSAMA adhesion in `SEARCH_BAND_HZ`.
 
 Noise: the scatter of a per-cycle estimate from white force noise is proportional to
 sqrt(f) / |F| (fewer samples per cycle at higher f; relative to the force amplitude |F|,
-|F_dz| or |F_md|). The measured curve's robust local scatter (friction.robust_scatter)
+|F_dz| or |F_md|). The measured curve's robust local scatter (stats.robust_scatter)
 divided by that shape gives one noise level per group of features sharing a noise
 source, pooled over all cycles (median): the fundamental (Phi in rad and ln|F_dz/zeta|),
 the harmonics (both parts of both), and Phi_m. A sharp feature of the curve inflates the
@@ -25,10 +25,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from backend.diagnostics.analysis import PreparedRecording
 from backend.diagnostics.curves import SweepCurves, eusama_adhesion
-from backend.diagnostics.friction import integrated_autocorrelation, robust_scatter
+from backend.diagnostics.prepared import PreparedRecording
 from backend.diagnostics.signals import AnalysisError
+from backend.diagnostics.stats import integrated_autocorrelation, robust_scatter
 from models.calibration import REFINE_HALFWIDTH_HZ
 from models.phase import DEFAULT_BAND_HZ, find_phi_min
 
@@ -114,7 +114,7 @@ def _noise_level(series: list[NDArray], shape: NDArray) -> float:
 class FeatureTarget:
     """One recording's measured features in the fit band, with their noise.
 
-    Implements friction.Target: residuals are (model - measurement) / sigma times
+    Implements replay_fit.Target: residuals are (model - measurement) / sigma times
     sqrt(weight), in the order of `blocks`.
     """
 

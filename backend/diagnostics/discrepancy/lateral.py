@@ -36,7 +36,7 @@ questions as the vertical one (workflow.py), on the lateral index W_y(f):
 3. Add and show. Gap before and after (the vertical workflow's definition, on W_y), the
    fitted gap and restitution with 1-sigma uncertainties (Jacobian at the solution,
    inflated by the residual variance and the autocorrelation time:
-   friction.inflated_sigma), the curves of measurement, base and enlarged model, and the
+   stats.inflated_sigma), the curves of measurement, base and enlarged model, and the
    enlarged model saved as a macpherson-front vehicle file whose `good` condition carries
    the fitted play (model_file.enlarged_macpherson).
 
@@ -85,12 +85,6 @@ from backend.diagnostics.discrepancy.workflow import (
     verdict,
     where_items,
 )
-from backend.diagnostics.friction import (
-    inflated_sigma,
-    integrated_autocorrelation,
-    pooled_autocorrelation,
-)
-from backend.diagnostics.identification import recording_sha256
 from backend.diagnostics.lateral import (
     LATERAL_BAND_HZ,
     WyCurve,
@@ -102,10 +96,15 @@ from backend.diagnostics.lateral import (
     w_y_curve,
 )
 from backend.diagnostics.signals import AnalysisError, stand_signals
+from backend.diagnostics.stats import (
+    inflated_sigma,
+    integrated_autocorrelation,
+    pooled_autocorrelation,
+)
 from models.excitation import StandardTest
 from models.macpherson import MacPhersonCorner
 from models.platform import MAX_STEP_S, PlatformTest
-from models.recording import Recording
+from models.recording import Recording, recording_sha256
 from models.vehicle import RESTITUTION_MIN, MacPhersonVehicle
 
 CANDIDATE = "joint_backlash"

@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 
-from backend.diagnostics.analysis import PreparedRecording
 from backend.diagnostics.discrepancy.candidates import (
     STRUCTURAL_EFFECTS,
     Candidate,
@@ -47,9 +46,10 @@ from backend.diagnostics.discrepancy.selection import (
     forward_selection,
 )
 from backend.diagnostics.discrepancy.where import Region, localise
-from backend.diagnostics.identification import recording_sha256
+from backend.diagnostics.prepared import PreparedRecording
 from models.effects import Effect
 from models.quarter_car import ModelKind, effects_for
+from models.recording import recording_sha256
 from models.vehicle import VehicleModel
 
 FractionFn = Callable[[float, str], None]

@@ -1,105 +1,31 @@
-"""One wheel's diagnosis from its stand recording: the single analysis path of the product."""
+"""The fast part of one wheel's diagnosis: phase minimum, grades, adhesion, theta1, W_y."""
 
 from __future__ import annotations
-
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from backend import __version__
 from backend.diagnostics import grading
 from backend.diagnostics.calibration_cache import curves_for, matched_test
-from backend.diagnostics.curves import SweepCurves, eusama_adhesion, sweep_curves
+from backend.diagnostics.curves import SweepCurves, eusama_adhesion
+from backend.diagnostics.lateral import lateral_result
+from backend.diagnostics.prepared import PreparedRecording
 from backend.diagnostics.result import (
     PHASE_FIELDS,
     AnalysisResult,
     Curves,
     EgeaResult,
-    FrictionResult,
     LateralResult,
     ModelRef,
     Notice,
-    TestKind,
     Theta1Estimate,
 )
-from backend.diagnostics.signals import AnalysisError, StandSignals, stand_signals
+from backend.diagnostics.signals import AnalysisError
 from models.calibration import REFINE_HALFWIDTH_HZ
 from models.phase import DEFAULT_BAND_HZ, PhaseMinimum, find_phi_min
-from models.recording import Recording
 from models.vehicle import MacPhersonVehicle, Vehicle, VehicleModel
 
 RIGIDITY_RANGE_N_PER_MM = (160.0, 400.0)
-ProgressFn = Callable[[str], None]
-
-
-@dataclass(frozen=True)
-class PreparedRecording:
-    """A recording with its corrected signals and curves, shared by the fast and slow parts.
-
-    `curves` is None for a joint-play test: a lateral-mode recording has no vertical
-    excitation, so no phase-angle curves.
-    """
-
-    recording: Recording
-    signals: StandSignals
-    curves: SweepCurves | None
-    notices: tuple[Notice, ...] = field(default_factory=tuple)
-
-    @property
-    def test_kind(self) -> TestKind:
-        """Which diagnosis the recording allows (see `AnalysisResult.test_kind`)."""
-        return "phase" if self.curves is not None else "joint_play"
-
-    @property
-    def phase_curves(self) -> SweepCurves:
-        """The run-down curves of a phase test."""
-        if self.curves is None:
-            raise AnalysisError(
-                "lateral_mode",
-                "a lateral-mode recording has no vertical excitation: the phase-angle "
-                "diagnosis needs a vertical or mixed-mode test",
-            )
-        return self.curves
-
-
-def test_kind_of(rec: Recording) -> TestKind:
-    """The test a recording is: the lateral mode moves the wheel only sideways."""
-    return "joint_play" if rec.meta.mode == "lateral" else "phase"
-
-
-def prepare(
-    rec: Recording,
-    plate_mass_kg: float | None = None,
-    force_delay_s: float | None = None,
-    notices: Sequence[Notice] = (),
-) -> PreparedRecording:
-    """Correct the signals and extract the run-down curves (stand values fill missing metadata).
-
-    A lateral-mode recording gets no run-down curves: its vertical displacement is sensor
-    noise, cycles found in it would be meaningless. Its signals still give the static wheel
-    load F_z0 that W_y is divided by (metadata or rest period, and the plate mass).
-    """
-    sig = stand_signals(rec, plate_mass_kg, force_delay_s)
-    out = list(notices)
-    joint_play = test_kind_of(rec) == "joint_play"
-    if sig.acceleration_source == "derived" and not joint_play:
-        # The plate acceleration only enters the inertia correction of the phase analysis.
-        out.append(
-            Notice(
-                code="acceleration_derived",
-                message="no plate accelerometer channel: the plate acceleration for the "
-                "inertia correction was derived from the displacement",
-            )
-        )
-    if rec.meta.plate_mass_kg is None:
-        out.append(
-            Notice(
-                code="plate_mass_from_stand",
-                message=f"plate mass {sig.plate_mass_kg:.2f} kg taken from the stand's self-test",
-            )
-        )
-    return PreparedRecording(rec, sig, None if joint_play else sweep_curves(sig), tuple(out))
 
 
 def rundown_slope_hz_per_s(curves: SweepCurves, band_hz: tuple[float, float]) -> float:
@@ -161,9 +87,6 @@ def analyze_prepared(
 
     A joint-play test (lateral mode) gets W_y and the joint-play classification only.
     """
-    # Imported here: the lateral part reuses the friction module's helpers, which import this.
-    from backend.diagnostics.lateral import lateral_result
-
     sig, rec = prep.signals, prep.recording
     notices = list(prep.notices)
     lateral, lateral_notices = lateral_result(rec, sig.static_load_n, vehicle, sig.force_delay_s)
@@ -298,87 +221,3 @@ def _joint_play_result(
         duration_s=rec.duration_s,
         code_version=__version__,
     )
-
-
-def needs_completion(result: AnalysisResult) -> bool:
-    """Whether a fast result has a slow part to queue (identification, friction).
-
-    A joint-play test has none: no phase angle, so no friction to separate from damping.
-    """
-    return result.test_kind == "phase"
-
-
-def pending_friction(job_id: int | None = None) -> FrictionResult:
-    """The friction part of a result whose separation is queued."""
-    return FrictionResult(status="pending", job_id=job_id)
-
-
-def complete_analysis(
-    prep: PreparedRecording,
-    fast: AnalysisResult,
-    vehicle: Vehicle | None,
-    band_hz: tuple[float, float] = DEFAULT_BAND_HZ,
-    friction: bool = True,
-    progress: ProgressFn | None = None,
-) -> AnalysisResult:
-    """The slow part: model identification (no vehicle model) and the friction separation.
-
-    A joint-play test has no slow part: it is returned as it is (friction null).
-    """
-    if not needs_completion(fast):
-        return fast
-    if isinstance(vehicle, MacPhersonVehicle):
-        # No quarter car to separate friction on (the fast part's notice says so).
-        unavailable = FrictionResult(
-            status="unavailable",
-            message=f"{vehicle.name} is a MacPherson corner model: friction separation needs a "
-            "quarter-car model",
-        )
-        return fast.model_copy(update={"friction": unavailable if friction else None})
-    from backend.diagnostics.friction import separate_friction
-    from backend.diagnostics.identification import identify_model
-
-    update: dict[str, object] = {}
-    model = vehicle
-    if model is None:
-        if progress:
-            progress("identifying a quarter-car model from the recording")
-        ident = identify_model(prep, progress=progress)
-        model = ident.vehicle
-        curves = prep.phase_curves
-        minimum = find_phi_min(curves.f_hz, curves.phi_deg, band_hz, REFINE_HALFWIDTH_HZ)
-        assert minimum is not None  # the fast part found it already
-        update["model"] = ModelRef(
-            name=ident.vehicle.name,
-            identified=True,
-            parameters=ident.parameters,
-            uncertainties=ident.uncertainties,
-        )
-        update["theta1_estimate"] = theta1_estimates(model, prep, band_hz, minimum)
-    if friction:
-        if progress:
-            progress("separating suspension friction from damping")
-        fr = separate_friction(prep, model, fast.model_copy(update=update), progress=progress)
-        update["friction"] = fr
-        if fr.warning:
-            update["warnings"] = [
-                *fast.warnings,
-                Notice(code="friction_masks_damper", message=fr.warning),
-            ]
-    return fast.model_copy(update=update)
-
-
-def analyze_recording(
-    rec: Recording,
-    vehicle: Vehicle | None = None,
-    band_hz: tuple[float, float] = DEFAULT_BAND_HZ,
-    friction: bool = True,
-    plate_mass_kg: float | None = None,
-    force_delay_s: float | None = None,
-    notices: Sequence[Notice] = (),
-    progress: ProgressFn | None = None,
-) -> AnalysisResult:
-    """The whole diagnosis of one wheel: the fast part, then identification and friction."""
-    prep = prepare(rec, plate_mass_kg, force_delay_s, notices)
-    fast = analyze_prepared(prep, vehicle, band_hz)
-    return complete_analysis(prep, fast, vehicle, band_hz, friction, progress)

@@ -1,0 +1,363 @@
+"""The replay fit: a model of the measured wheel on the recording's own plate motion.
+
+The generic engine behind the friction separation, the model identification and the
+discrepancy workflow: the model is driven by the recording's plate displacement, its
+simulated stand recording goes through the same extraction as the measurement, and
+bounded least squares fits its parameters to the measured per-cycle curves.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import least_squares
+
+from backend.diagnostics.curves import SweepCurves
+from backend.diagnostics.prepared import PreparedRecording, ProgressFn, prepare
+from backend.diagnostics.signals import AnalysisError
+from backend.diagnostics.stats import (
+    inflated_sigma,
+    integrated_autocorrelation,
+    pooled_autocorrelation,
+    robust_scatter,
+)
+from models.quarter_car import QuarterCar
+from models.simulate import SensorOptions, Truth, replay_excitation, run, run_many, to_recording
+
+FIT_BAND_HZ = (3.0, 20.0)
+# Bounds of the parameters every quarter-car replay fit frees: damper scale and friction.
+SCALE_BOUNDS = (0.02, 3.0)
+ATS1_BOUNDS_N = (0.0, 300.0)
+# Finite-difference steps of the Jacobian: relative for the scale, absolute for Ats1.
+SCALE_REL_STEP = 0.02
+ATS1_STEP_N = 3.0
+MAX_NFEV = 30
+MIN_SIGMA_PHI_DEG = 0.02
+MIN_SIGMA_LOG_MAG = 2e-4
+
+
+class Target(Protocol):
+    """Measured curves a model is fitted to: what the replay fit needs of them."""
+
+    def residuals(self, c: SweepCurves | None) -> NDArray[np.float64]:
+        """Normalised residuals (model - measurement) / scatter of simulated curves `c`."""
+        ...
+
+    def autocorrelation_time(self, r: NDArray[np.float64]) -> float:
+        """Integrated autocorrelation time of a residual vector from `residuals`."""
+        ...
+
+
+@dataclass(frozen=True)
+class MeasuredCurves:
+    """The measured per-cycle curves the model is fitted to, with their scatter."""
+
+    f_hz: NDArray[np.float64]
+    phi_deg: NDArray[np.float64]
+    log_mag: NDArray[np.float64]  # ln |F_dz / zeta| (N/m)
+    sigma_phi_deg: NDArray[np.float64]
+    sigma_log_mag: NDArray[np.float64]
+    mask: NDArray[np.bool_]  # which cycles of the full run-down are in the fit band
+    n_cycles: int  # run-down cycles of the measurement
+
+    def on_target(self, c: SweepCurves) -> tuple[NDArray, NDArray]:
+        """Model Phi and ln|F_dz/zeta| at the measured cycles of the fit band."""
+        phi, lm = c.phi_deg, np.log(np.abs(c.ratio_dz))
+        if c.f_hz.size == self.n_cycles and np.allclose(
+            c.f_hz[self.mask], self.f_hz, rtol=2e-3, atol=0.0
+        ):
+            return phi[self.mask], lm[self.mask]
+        # Different cycle counts: interpolate the model on f (run-down: f falls with time).
+        order = np.argsort(c.f_hz)
+        return (
+            np.interp(self.f_hz, c.f_hz[order], phi[order]),
+            np.interp(self.f_hz, c.f_hz[order], lm[order]),
+        )
+
+    def residuals(self, c: SweepCurves | None) -> NDArray[np.float64]:
+        """Normalised residuals (model - measurement) / scatter, Phi then ln|F_dz/zeta|."""
+        if c is None:
+            return np.full(2 * self.f_hz.size, 1e3)
+        phi, lm = self.on_target(c)
+        r = np.concatenate(
+            [(phi - self.phi_deg) / self.sigma_phi_deg, (lm - self.log_mag) / self.sigma_log_mag]
+        )
+        return np.where(np.isfinite(r), r, 1e3)
+
+    def autocorrelation_time(self, r: NDArray[np.float64]) -> float:
+        """The larger of the Phi and the ln|F_dz/zeta| residuals' autocorrelation times."""
+        half = r.size // 2
+        return max(integrated_autocorrelation(r[:half]), integrated_autocorrelation(r[half:]))
+
+
+def measured_curves(curves: SweepCurves, band_hz: tuple[float, float]) -> MeasuredCurves:
+    """The fit targets: Phi and ln|F_dz/zeta| per cycle in `band_hz`, with their scatter."""
+    phi = curves.phi_deg
+    lm = np.log(np.abs(curves.ratio_dz))
+    s_phi = np.maximum(robust_scatter(phi), MIN_SIGMA_PHI_DEG)
+    s_lm = np.maximum(robust_scatter(lm), MIN_SIGMA_LOG_MAG)
+    m = curves.in_band(band_hz) & np.isfinite(phi) & np.isfinite(lm)
+    return MeasuredCurves(
+        f_hz=curves.f_hz[m],
+        phi_deg=phi[m],
+        log_mag=lm[m],
+        sigma_phi_deg=s_phi[m],
+        sigma_log_mag=s_lm[m],
+        mask=m,
+        n_cycles=int(curves.f_hz.size),
+    )
+
+
+class ReplayModel:
+    """A model of the measured wheel on the recording's own plate motion.
+
+    Built once per analysis: the replayed excitation and the measured targets are
+    prepared here and reused by every model evaluation. Simulated curves are kept per
+    car for the model's lifetime, so a car met again (a start point, a Jacobian column
+    of another recording's parameter) is not simulated twice.
+
+    The cars' `plate_mass_kg` is the plate's true moving mass; the simulated stand
+    corrects its force with the recording's plate mass, as the measuring stand did.
+    """
+
+    def __init__(
+        self,
+        prep: PreparedRecording,
+        band_hz: tuple[float, float] = FIT_BAND_HZ,
+        target: Target | None = None,
+    ):
+        self.prep = prep
+        self.band_hz = band_hz
+        self.exc = replay_excitation(prep.recording)
+        self.plate_mass_kg = prep.signals.plate_mass_kg
+        # The simulated stand reports like the measuring one: with an accelerometer
+        # channel only if the recording had one (else zeta'' is derived in both).
+        self.sensors = SensorOptions(
+            noise=False,
+            plate_mass_meta_kg=self.plate_mass_kg,
+            accelerometer=prep.signals.acceleration_source == "accelerometer",
+        )
+        self.target: Target = (
+            measured_curves(prep.phase_curves, band_hz) if target is None else target
+        )
+        self.n_evaluations = 0
+        self._seen: dict[QuarterCar, tuple[SweepCurves | None, NDArray[np.float64]]] = {}
+        self._count_lock = threading.Lock()  # threads may simulate cars of one model
+
+    def pending(self, cars: Sequence[QuarterCar]) -> list[QuarterCar]:
+        """The cars (once each) whose curves are not known yet."""
+        return list(dict.fromkeys(qc for qc in cars if qc not in self._seen))
+
+    def simulate(self, cars: Sequence[QuarterCar], parallel: bool = True) -> None:
+        """Simulate the cars not seen yet, in parallel unless the caller runs several models.
+
+        With `parallel` False each car runs on the calling thread (the caller spreads
+        several models over threads instead).
+        """
+        todo = self.pending(cars)
+        if not todo:
+            return
+        if parallel and len(todo) > 1:
+            truths: list[Truth] = run_many(todo, self.exc)
+        else:
+            truths = [run(qc, self.exc) for qc in todo]
+        with self._count_lock:
+            self.n_evaluations += len(todo)
+        for qc, tr in zip(todo, truths, strict=True):
+            c: SweepCurves | None = None
+            if np.all(np.isfinite(tr.contact_force_n)):
+                try:
+                    c = prepare(to_recording(qc, tr, self.sensors)).phase_curves
+                except AnalysisError:
+                    c = None
+            self._seen[qc] = (c, self.target.residuals(c))
+
+    def curves(self, cars: Sequence[QuarterCar]) -> list[SweepCurves | None]:
+        """Simulated per-cycle curves of each car through the measurement's extraction."""
+        self.simulate(cars)
+        return [self._seen[qc][0] for qc in cars]
+
+    def residuals(self, cars: Sequence[QuarterCar]) -> list[NDArray[np.float64]]:
+        """The target's normalised residuals of each car's simulated curves."""
+        self.simulate(cars)
+        return [self._seen[qc][1] for qc in cars]
+
+
+def simulate_models(models: Sequence[ReplayModel], cars: Sequence[Sequence[QuarterCar]]) -> None:
+    """Simulate each model's new cars; several models with work run on parallel threads."""
+    busy = [(m, c) for m, c in zip(models, cars, strict=True) if m.pending(c)]
+    if len(busy) == 1:
+        busy[0][0].simulate(busy[0][1])
+    elif busy:
+        # One thread per core, each taking one (model, car) at a time and simulating and
+        # extracting it serially (the kernel and the curve extraction release the GIL).
+        tasks = [(m, qc) for m, c in busy for qc in m.pending(c)]
+        with ThreadPoolExecutor(max_workers=min(len(tasks), os.cpu_count() or 1)) as pool:
+            list(pool.map(lambda t: t[0].simulate([t[1]], parallel=False), tasks))
+
+
+@dataclass(frozen=True)
+class FitOutcome:
+    """A bounded least-squares fit on the replayed excitation of one or more recordings."""
+
+    x: NDArray[np.float64]
+    sigma: NDArray[np.float64]
+    cost: float
+    residual_variance: float  # per degree of freedom
+    autocorrelation_time: float
+    curves: tuple[SweepCurves | None, ...]  # per model, at the solution
+    residuals: tuple[NDArray[np.float64], ...]  # per model, at the solution
+    jacobian: NDArray[np.float64]  # of the concatenated residuals, at the solution
+    nfev: int
+    success: bool
+    message: str
+
+
+CarsFn = Callable[[NDArray[np.float64]], Sequence[QuarterCar]]
+
+
+def evaluate_on_replay(
+    models: Sequence[ReplayModel], make_cars: CarsFn, xs: Sequence[NDArray[np.float64]]
+) -> list[NDArray[np.float64]]:
+    """The concatenated residuals of all models at each parameter vector of `xs`."""
+    cars = [make_cars(x) for x in xs]
+    simulate_models(models, [[c[i] for c in cars] for i in range(len(models))])
+    per_model = [m.residuals([c[i] for c in cars]) for i, m in enumerate(models)]
+    return [np.concatenate([r[k] for r in per_model]) for k in range(len(xs))]
+
+
+def forward_jacobian(
+    models: Sequence[ReplayModel],
+    make_cars: CarsFn,
+    x: NDArray[np.float64],
+    h: NDArray[np.float64],
+    upper: NDArray[np.float64],
+    columns: Sequence[int] | None = None,
+) -> NDArray[np.float64]:
+    """Finite-difference Jacobian columns at `x` (all, or `columns`), simulated together.
+
+    Each parameter steps forward by `h` unless that leaves the upper bound.
+    """
+    cols = range(x.size) if columns is None else columns
+    shifted = []
+    for j in cols:
+        xj = x.copy()
+        xj[j] = x[j] + h[j] if x[j] + h[j] <= upper[j] else x[j] - h[j]
+        shifted.append(xj)
+    r0, *rs = evaluate_on_replay(models, make_cars, [x, *shifted])
+    return np.column_stack(
+        [(rj - r0) / (xj[j] - x[j]) for j, rj, xj in zip(cols, rs, shifted, strict=True)]
+    )
+
+
+def outcome_at(
+    models: Sequence[ReplayModel],
+    make_cars: CarsFn,
+    x: NDArray[np.float64],
+    jacobian: NDArray[np.float64],
+    nfev: int,
+    success: bool,
+    message: str,
+) -> FitOutcome:
+    """The fit's outcome at `x`: residuals, curves, autocorrelation and 1-sigma uncertainty.
+
+    Uncertainty: covariance (J^T J)^-1 of the normalised residuals, multiplied by the
+    residual variance per degree of freedom (never less than 1) and by the residuals'
+    integrated autocorrelation time (each model's, weighted by its share of the cost).
+    """
+    cars = make_cars(x)
+    per_model = [m.residuals([qc])[0] for m, qc in zip(models, cars, strict=True)]
+    r = np.concatenate(per_model)
+    taus = [m.target.autocorrelation_time(rm) for m, rm in zip(models, per_model, strict=True)]
+    tau = pooled_autocorrelation(per_model, taus)
+    sigma, s2 = inflated_sigma(jacobian, r, tau)
+    return FitOutcome(
+        x=x,
+        sigma=sigma,
+        cost=0.5 * float(r @ r),
+        residual_variance=s2,
+        autocorrelation_time=tau,
+        curves=tuple(m.curves([qc])[0] for m, qc in zip(models, cars, strict=True)),
+        residuals=tuple(per_model),
+        jacobian=jacobian,
+        nfev=nfev,
+        success=success,
+        message=message,
+    )
+
+
+def fit_on_replay(
+    models: Sequence[ReplayModel],
+    make_cars: CarsFn,
+    starts: Sequence[NDArray[np.float64]],
+    lower: NDArray[np.float64],
+    upper: NDArray[np.float64],
+    steps: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+    x_scale: NDArray[np.float64],
+    progress: ProgressFn | None = None,
+    label: str = "fit",
+    max_nfev: int = MAX_NFEV,
+    tol: float = 1e-4,
+) -> FitOutcome:
+    """Bounded least squares of the models' curves to the measured ones, jointly.
+
+    Parameters
+    ----------
+    models : sequence of ReplayModel
+        The measured wheels (recordings) and their replayed excitations; their
+        residuals are concatenated.
+    make_cars : callable
+        Parameter vector -> one QuarterCar per model. A parameter that leaves a model's
+        car unchanged costs that model no simulation (its curves are kept per car).
+    starts : sequence of ndarray
+        Start vectors; all are simulated in one parallel batch and the best one starts
+        the fit.
+    lower, upper : ndarray
+        Bounds of the parameters.
+    steps : callable
+        Parameter vector -> finite-difference steps (positive), per parameter.
+    x_scale : ndarray
+        Characteristic scale of each parameter for the trust region.
+    tol : float
+        Relative tolerance on the parameters and on the cost (`xtol`, `ftol`).
+    """
+    x_starts = [np.clip(np.asarray(s, float), lower, upper) for s in starts]
+    r_starts = evaluate_on_replay(models, make_cars, x_starts)
+    x0 = x_starts[int(np.argmin([float(r @ r) for r in r_starts]))]
+    iteration = [0]
+
+    def fun(x: NDArray) -> NDArray:
+        return evaluate_on_replay(models, make_cars, [np.asarray(x, float)])[0]
+
+    def jac(x: NDArray) -> NDArray:
+        x = np.asarray(x, float)
+        J = forward_jacobian(models, make_cars, x, steps(x), upper)
+        iteration[0] += 1
+        if progress:
+            r0 = fun(x)
+            progress(f"{label}: iteration {iteration[0]}, cost {0.5 * float(r0 @ r0):.1f}")
+        return J
+
+    sol = least_squares(
+        fun,
+        x0,
+        jac=jac,
+        bounds=(lower, upper),
+        method="trf",
+        x_scale=x_scale,
+        xtol=tol,
+        ftol=tol,
+        gtol=1e-8,
+        max_nfev=max_nfev,
+    )
+    x = np.asarray(sol.x, float)
+    return outcome_at(
+        models, make_cars, x, jac(x), int(sol.nfev), bool(sol.status > 0), str(sol.message)
+    )
