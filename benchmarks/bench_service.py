@@ -8,12 +8,8 @@ Usage: `python benchmarks/bench_service.py [sqlite|postgresql ...]` (default: bo
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import secrets
-import signal
-import socket
-import subprocess
 import sys
 import tempfile
 import threading
@@ -33,8 +29,14 @@ if str(ROOT) not in sys.path:  # run as a script, not through run_all.py
     sys.path.insert(0, str(ROOT))
 
 from benchmarks.common import Metric, Result, format_line  # noqa: E402
+from tests.live_service import (  # noqa: E402
+    ServeProcess,
+    hermetic_env,
+    log_tail,
+    serving,
+    shocklab_json,
+)
 
-BIN = Path(sys.executable).parent
 BACKENDS = ("sqlite", "postgresql")
 PG_ADMIN = "postgresql://postgres@127.0.0.1:5432/postgres"
 
@@ -48,8 +50,6 @@ MEDIAN_TARGET_MS = 60.0
 P99_TARGET_MS = 200.0
 THROUGHPUT_TARGET_PER_S = 20.0
 
-START_TIMEOUT_S = 60.0
-STOP_TIMEOUT_S = 45.0  # above the server's own 30 s grace for running jobs
 REQUEST_TIMEOUT_S = 60.0
 DRAIN_TIMEOUT_S = 900.0
 POLL_INTERVAL_S = 0.25
@@ -87,8 +87,7 @@ class Server:
     url: str
     database_url: str
     env: dict[str, str]
-    proc: subprocess.Popen[bytes]
-    log: Path
+    process: ServeProcess
     token: str = ""
     stand_keys: list[str] = field(default_factory=list)
     vins: list[str] = field(default_factory=list)
@@ -134,13 +133,6 @@ def recordings(n: int, first_seed: int = 1000) -> list[Item]:
     return items
 
 
-def _free_port() -> int:
-    """A TCP port free on 127.0.0.1 right now."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 @contextmanager
 def _database(backend: str, data_dir: Path) -> Iterator[str]:
     """The SQLAlchemy URL of a fresh database; a PostgreSQL one is dropped afterwards."""
@@ -159,26 +151,6 @@ def _database(backend: str, data_dir: Path) -> Iterator[str]:
             conn.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
 
 
-def _log_tail(path: Path, lines: int = 20) -> str:
-    """The last lines of the server's log."""
-    try:
-        return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])
-    except OSError:
-        return ""
-
-
-def _stop(proc: subprocess.Popen[bytes]) -> None:
-    """SIGTERM, wait for the graceful shutdown, kill only if it hangs."""
-    if proc.poll() is not None:
-        return
-    proc.send_signal(signal.SIGTERM)
-    try:
-        proc.wait(STOP_TIMEOUT_S)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
-
-
 @contextmanager
 def serve(backend: str, settings: dict[str, str] | None = None) -> Iterator[Server]:
     """A `shocklab serve` on a free port with its own data dir and database, until exit.
@@ -188,58 +160,11 @@ def serve(backend: str, settings: dict[str, str] | None = None) -> Iterator[Serv
     with tempfile.TemporaryDirectory(prefix=f"shocklab-bench-{backend}-") as tmp:
         data_dir = Path(tmp) / "data"
         with _database(backend, data_dir) as database_url:
-            env = {k: v for k, v in os.environ.items() if not k.startswith("SHOCKLAB_")}
-            env |= {"SHOCKLAB_DATA_DIR": str(data_dir), "SHOCKLAB_DATABASE_URL": database_url}
-            env |= settings or {}
-            port = _free_port()
-            log = Path(tmp) / "serve.log"
-            with log.open("wb") as out:
-                proc = subprocess.Popen(
-                    [str(BIN / "shocklab"), "serve", "--port", str(port)],
-                    cwd=ROOT,
-                    env=env,
-                    stdout=out,
-                    stderr=subprocess.STDOUT,
-                )
-            server = Server(backend, f"http://127.0.0.1:{port}", database_url, env, proc, log)
-            try:
-                _wait_healthy(server)
-                yield server
-            except BaseException:
-                _show_log(server, "the benchmark failed")
-                raise
-            finally:
-                _stop(proc)
-
-
-def _show_log(server: Server, why: str) -> None:
-    """The tail of the server's log on stderr (its temporary directory is removed after)."""
-    sys.stderr.write(f"[{server.backend}] {why}; server log tail:\n{_log_tail(server.log, 60)}\n")
-
-
-def _wait_healthy(server: Server) -> None:
-    """Wait until /healthz answers; an error with the log if the server dies or hangs."""
-    deadline = time.monotonic() + START_TIMEOUT_S
-    while time.monotonic() < deadline:
-        if server.proc.poll() is not None:
-            raise RuntimeError(f"shocklab serve exited early:\n{_log_tail(server.log)}")
-        try:
-            if httpx.get(f"{server.url}/healthz", timeout=2.0).status_code == 200:
-                return
-        except httpx.TransportError:
-            pass
-        time.sleep(0.1)
-    raise RuntimeError(f"shocklab serve not healthy after {START_TIMEOUT_S:g} s")
-
-
-def _cli(server: Server, *args: str) -> dict[str, Any]:
-    """Run `shocklab ARGS` against the server's database; its JSON output."""
-    cmd = [str(BIN / "shocklab"), *args]
-    proc = subprocess.run(cmd, cwd=ROOT, env=server.env, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise RuntimeError(f"{' '.join(args[:2])} exited {proc.returncode}: {proc.stderr}")
-    doc: dict[str, Any] = json.loads(proc.stdout)
-    return doc
+            env = hermetic_env(
+                data_dir, {"SHOCKLAB_DATABASE_URL": database_url, **(settings or {})}
+            )
+            with serving(env, Path(tmp) / "serve.log") as proc:
+                yield Server(backend, proc.url, database_url, env, proc)
 
 
 def _vin(n: int) -> str:
@@ -249,13 +174,13 @@ def _vin(n: int) -> str:
 
 def provision(server: Server, stands: int, vehicles: int) -> None:
     """Workshop, admin and stand keys by the CLI; a bearer token and the vehicles by the API."""
-    _cli(server, "admin", "create-workshop", "Bench")
+    shocklab_json(server.env, "admin", "create-workshop", "Bench")
     password = secrets.token_urlsafe(16)
     user = ("--workshop", "Bench", "--email", EMAIL, "--password", password, "--role", "admin")
-    _cli(server, "admin", "create-user", *user)
+    shocklab_json(server.env, "admin", "create-user", *user)
     for i in range(1, stands + 1):
-        key = _cli(
-            server, "admin", "create-stand-key", "--workshop", "Bench", "--stand-id", f"s{i}"
+        key = shocklab_json(
+            server.env, "admin", "create-stand-key", "--workshop", "Bench", "--stand-id", f"s{i}"
         )
         server.stand_keys.append(str(key["key"]))
     with httpx.Client(base_url=server.url, timeout=REQUEST_TIMEOUT_S) as client:
@@ -540,7 +465,10 @@ def bench_backend(backend: str, items: Sequence[Item]) -> list[Result]:
         }
         if errors:
             metrics["first_error"] = errors[0][:200]
-            _show_log(server, f"{len(errors)} upload(s) failed")
+            sys.stderr.write(
+                f"[{backend}] {len(errors)} upload(s) failed; server log tail:\n"
+                f"{log_tail(server.process.log, 60)}\n"
+            )
         results.append(Result(f"service.upload_errors[{backend}]", "errors", 0, metrics))
         results.append(bench_durability(server, acks))
         results.append(bench_job_drain(server, acks, uploads_end))

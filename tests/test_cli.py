@@ -30,6 +30,15 @@ def recordings(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     return left, right
 
 
+def _spec_grade(phi_min_deg: float) -> str:
+    """The grade of a Phi_min by the table of domain.md section 6 (30/60/90 deg)."""
+    if phi_min_deg < 30:
+        return "fail"
+    if phi_min_deg < 60:
+        return "acceptable"
+    return "strong" if phi_min_deg < 90 else "very_good"
+
+
 def test_analyze_prints_the_documented_json(recordings: tuple[Path, Path]) -> None:
     r = _run("analyze", str(recordings[0]), "--vehicle", "opel-astra-van-rear", "--json")
     assert r.returncode == 0, r.stderr
@@ -41,14 +50,13 @@ def test_analyze_prints_the_documented_json(recordings: tuple[Path, Path]) -> No
         "theta1_estimate", "friction", "warnings", "curve",
     ):  # fmt: skip
         assert key in doc, key
-    assert doc["grade"] in ("fail", "acceptable", "strong", "very_good")
+    assert doc["grade"] == _spec_grade(doc["phi_min_deg"])
     assert doc["model"] == {"name": "opel-astra-van-rear", "identified": False,
                             "parameters": None, "uncertainties": None}  # fmt: skip
     assert doc["theta1_estimate"]["nonlinear"] == pytest.approx(0.496, abs=0.03)
     fr = doc["friction"]
-    assert abs(fr["estimate_n"] - 40.0) < 10 and fr["damper_only_grade"] in (
-        "fail", "acceptable", "strong", "very_good",
-    )  # fmt: skip
+    assert abs(fr["estimate_n"] - 40.0) < 10
+    assert fr["damper_only_grade"] == _spec_grade(fr["damper_only_phi_min_deg"])
     assert set(doc["curve"]) >= {"f_hz", "phi_deg", "phi_uncorrected_deg", "dyn_stiffness_n_per_m"}
     quick = _run("analyze", str(recordings[0]), "--no-friction", "--json",
                  "--vehicle", "opel-astra-van-rear")  # fmt: skip

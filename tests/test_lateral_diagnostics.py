@@ -332,7 +332,10 @@ def test_cli_simulates_and_analyses_a_corner(tmp_path: Path) -> None:
         (["--vehicle", AX, "--model", "linear"], "--model cannot be used"),
         (["--vehicle", "opel-agila-rear", "--condition", "good"], "--condition cannot be used"),
         (["--vehicle", "opel-agila-rear", "--mode", "mixed"], "--mode cannot be used"),
-        (["--vehicle", AX, "--mode", "sideways"], "--mode must be one of"),
+        (
+            ["--vehicle", AX, "--mode", "sideways"],
+            "--mode must be 'vertical', 'lateral' or 'mixed'",
+        ),
         (["--vehicle", AX, "--condition", "rusty"], "unknown condition 'rusty'"),
     ],
 )

@@ -13,12 +13,11 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from backend.cli.output import fail, invalid_input, print_json, progress
+from backend.cli.output import clear_errors, fail, invalid_input, print_json, progress
 
 if TYPE_CHECKING:
-    from backend.diagnostics.discrepancy.lateral import LateralInput
     from backend.diagnostics.discrepancy.result import DiscrepancyResult
-    from backend.diagnostics.prepared import PreparedRecording
+    from backend.services.discrepancy_jobs import StoredRecording
 
 NAME_PATTERN = r"^[a-z0-9][a-z0-9._-]{0,63}$"
 
@@ -28,38 +27,19 @@ def register(app: typer.Typer) -> None:
     app.command("discrepancy")(discrepancy)
 
 
-def _prepared(path: Path, json_out: bool) -> PreparedRecording:
-    """Read, validate and prepare one file; invalid input exits 2 with the structured error."""
-    from backend.diagnostics.discrepancy.features import measured_features
-    from backend.diagnostics.prepared import prepare
+def _stored(path: Path, json_out: bool) -> StoredRecording:
+    """Read and validate one file (invalid input exits 2 with the structured error)."""
     from backend.diagnostics.recording_io import RecordingError, read_recording_file
     from backend.diagnostics.result import Notice
-    from backend.diagnostics.signals import AnalysisError
+    from backend.services.discrepancy_jobs import StoredRecording
 
     try:
         rec, issues = read_recording_file(path)
-        prep = prepare(rec, notices=Notice.of_issues(issues))
-        measured_features(prep)  # the features the comparison needs exist
-        return prep
-    except (RecordingError, AnalysisError) as exc:
+    except RecordingError as exc:
         invalid_input(exc.to_dict(), path, json_out)
     except OSError as exc:
         fail(f"{path}: {exc.strerror or exc}")
-
-
-def _lateral(path: Path, json_out: bool) -> LateralInput:
-    """Read and validate one file for the lateral workflow (exit 2 without a lateral channel)."""
-    from backend.diagnostics.discrepancy.lateral import lateral_input
-    from backend.diagnostics.recording_io import RecordingError, read_recording_file
-    from backend.diagnostics.signals import AnalysisError
-
-    try:
-        rec, _ = read_recording_file(path)
-        return lateral_input(rec)
-    except (RecordingError, AnalysisError) as exc:
-        invalid_input(exc.to_dict(), path, json_out)
-    except OSError as exc:
-        fail(f"{path}: {exc.strerror or exc}")
+    return StoredRecording(str(path), rec, None, None, tuple(Notice.of_issues(issues)))
 
 
 def _summary(res: DiscrepancyResult) -> str:
@@ -123,11 +103,13 @@ def discrepancy(
     json_out: Annotated[bool, typer.Option("--json", help="print JSON")] = False,
 ) -> None:
     """Compare recordings with a base model and name the physical effects it misses."""
-    from backend.diagnostics.discrepancy.workflow import base_structure, run_discrepancy
+    from backend.services.discrepancy_jobs import (
+        UnusableRecordingError,
+        request_problem,
+        run_for_vehicle,
+    )
     from models.vehicle import (
         PACKAGE_DATA_DIR,
-        MacPhersonVehicle,
-        VehicleModel,
         VehicleModelError,
         load_vehicle,
         model_dirs,
@@ -136,23 +118,11 @@ def discrepancy(
 
     if base not in ("linear", "nonlinear"):
         fail(f"--base must be linear or nonlinear, got {base!r}")
-    try:
+    with clear_errors(VehicleModelError):
         v = load_vehicle(vehicle)
-    except VehicleModelError as exc:
-        fail(str(exc))
-    if isinstance(v, MacPhersonVehicle):
-        if without:
-            fail(
-                "--without switches off quarter-car effects: a MacPherson model's base is "
-                "its good condition"
-            )
-    elif isinstance(v, VehicleModel):
-        try:
-            base_structure(v, base, without or [])  # type: ignore[arg-type]
-        except ValueError as exc:
-            fail(str(exc))
-    else:
-        fail(f"vehicle model {vehicle!r} is of kind {v.kind!r}: no discrepancy workflow for it")
+    problem = request_problem(v, base, without or [])
+    if problem is not None:
+        fail(problem[1])
     models_dir = next((d for d in model_dirs() if d != PACKAGE_DATA_DIR), None)
     if save_as is not None:
         if not re.fullmatch(NAME_PATTERN, save_as):
@@ -165,24 +135,15 @@ def discrepancy(
     def report(fraction: float, message: str) -> None:
         progress(f"{fraction:4.0%} {message}")
 
-    if isinstance(v, MacPhersonVehicle):
-        from backend.diagnostics.discrepancy.lateral import run_lateral_discrepancy
-
-        # Every file is checked before anything runs: one without a lateral channel
-        # stops the command with its structured error, nothing is fitted or saved.
-        inputs = [(str(f), _lateral(f, json_out)) for f in files]
-        res = run_lateral_discrepancy(inputs, v, save_as, models_dir, report)
-    else:
-        preps = [(str(f), _prepared(f, json_out)) for f in files]
-        res = run_discrepancy(
-            preps,
-            v,
-            base,  # type: ignore[arg-type]
-            without or [],
-            save_as,
-            models_dir,
-            report,
+    recordings = [_stored(f, json_out) for f in files]
+    try:
+        res = run_for_vehicle(
+            v, recordings, {"model": base, "without": without or []}, save_as, models_dir, report
         )
+    except UnusableRecordingError as exc:
+        invalid_input(exc.cause.to_dict(), exc.label, json_out)
+    except ValueError as exc:
+        fail(str(exc))
     if json_out:
         print_json(res.model_dump(mode="json"))
     else:

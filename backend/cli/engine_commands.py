@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
@@ -11,7 +10,8 @@ import typer
 from backend.cli.output import clear_errors, fail, print_json, progress
 
 if TYPE_CHECKING:
-    from models.simulate import SensorOptions
+    from pydantic import ValidationError
+
     from models.vehicle import MacPhersonVehicle, VehicleModel
 
 ModelOpt = Annotated[str, typer.Option("--model", help="linear or nonlinear")]
@@ -113,136 +113,54 @@ def simulate(
     vin: Annotated[str | None, typer.Option("--vin", help="vehicle VIN in the metadata")] = None,
 ) -> None:
     """Simulate one wheel's standard stand (or platform) test and write its recording."""
-    from models.recording import WHEELS
-    from models.simulate import SensorOptions
-    from models.vehicle import VehicleModel, VehicleModelError, load_vehicle
+    from pydantic import ValidationError
 
-    if not (math.isfinite(sample_rate) and 100 <= sample_rate <= 20_000):
-        fail(f"--sample-rate must be between 100 and 20000 Hz, got {sample_rate}")
-    if wheel is not None and wheel not in WHEELS:
-        fail(f"--wheel must be one of {', '.join(WHEELS)}, got {wheel!r}")
-    with clear_errors(VehicleModelError):
-        v = load_vehicle(vehicle)
-    if isinstance(v, VehicleModel):
-        given = {"--condition": condition, "--mode": mode}
-        _refuse_options(
-            given, f"{v.name} is a quarter-car model: it has no joint conditions or platform modes"
-        )
-        sensors = SensorOptions(noise=noise, seed=seed, wheel=wheel or "RL", vehicle_vin=vin)
-        _simulate_quarter_car(
-            v,
-            out,
-            _check_model(model or "nonlinear"),
-            setting=setting,
-            damper_scale=damper_scale,
-            theta1=theta1,
-            without=without or [],
-            friction_n=friction_n,
-            sensors=sensors,
-            sample_rate_hz=sample_rate,
-        )
-        return
-    given = {
-        "--model": model,
-        "--setting": setting,
-        "--theta1": theta1,
-        "--without": without,
-        "--friction-n": friction_n,
-    }
-    _refuse_options(given, f"{v.name} is a MacPherson corner model: these are quarter-car options")
-    _simulate_corner(
-        v,
-        out,
-        condition or "good",
-        mode=mode,
-        damper_scale=damper_scale,
-        sensors=SensorOptions(noise=noise, seed=seed, wheel=wheel or "FL", vehicle_vin=vin),
-        sample_rate_hz=sample_rate,
-    )
-
-
-def _refuse_options(given: dict[str, object], why: str) -> None:
-    bad = [name for name, value in given.items() if value is not None]
-    if bad:
-        fail(f"{', '.join(bad)} cannot be used here: {why}")
-
-
-def _simulate_quarter_car(
-    v: VehicleModel,
-    out: Path,
-    kind: str,
-    *,
-    setting: int | None,
-    damper_scale: float | None,
-    theta1: float | None,
-    without: list[str],
-    friction_n: float | None,
-    sensors: SensorOptions,
-    sample_rate_hz: float,
-) -> None:
-    from models.effects import parse_effects
-    from models.quarter_car import car_for_choice
+    from backend.services.simulations import NotApplicableError, SimulationRequest, simulate_request
     from models.recording import write_recording
-    from models.simulate import simulate_standard_test
     from models.vehicle import VehicleModelError
 
-    if friction_n is not None and not 0 <= friction_n <= 2000:
-        fail(f"--friction-n must be between 0 and 2000 N, got {friction_n}")
+    options = {
+        "vehicle_model": vehicle,
+        "model": model,
+        "setting": setting,
+        "damper_scale": damper_scale,
+        "theta1": theta1,
+        "without": without or [],
+        "friction_n": friction_n,
+        "condition": condition,
+        "mode": mode,
+        "noise": noise,
+        "seed": seed,
+        "sample_rate_hz": sample_rate,
+        "wheel": wheel,
+    }
+    try:
+        req = SimulationRequest.model_validate(options)
+    except ValidationError as exc:
+        fail(_option_error(exc))
     with clear_errors(VehicleModelError, ValueError, OSError):
-        qc = car_for_choice(
-            v,
-            kind,  # type: ignore[arg-type]
-            setting,
-            damper_scale,
-            theta1,
-            parse_effects(without),
-            friction_n,
-        )
-        scale = qc.damper_scale
-        rec, truth = simulate_standard_test(qc, sensors, sample_rate_hz=sample_rate_hz)
-        write_recording(rec, str(out))
-    lost = float((~truth.in_contact).mean() * 100)
-    progress(
-        f"{v.name}: {kind} model, damper scale {scale:.3f} (theta1 {qc.theta1:.3f} from the "
-        f"{qc.theta1_source}), effects: {', '.join(sorted(qc.effects)) or 'none'}; "
-        f"{rec.duration_s:.2f} s at {rec.sample_rate_hz:.0f} Hz, tyre off the plate "
-        f"{lost:.1f} % of the time -> {out}"
-    )
+        try:
+            sim = simulate_request(req, vin)
+        except NotApplicableError as exc:
+            fail(f"{', '.join(map(_option, exc.fields))} cannot be used here: {exc.why}")
+        write_recording(sim.recording, str(out))
+    progress(f"{sim.summary} -> {out}")
 
 
-def _simulate_corner(
-    v: MacPhersonVehicle,
-    out: Path,
-    condition: str,
-    *,
-    mode: str | None,
-    damper_scale: float | None,
-    sensors: SensorOptions,
-    sample_rate_hz: float,
-) -> None:
-    from models.macpherson import MacPhersonCorner
-    from models.platform import PlatformTest, simulate_platform_test
-    from models.recording import MODES, write_recording
+# The request's fields as the command's options.
+_OPTION_NAMES = {"vehicle_model": "--vehicle", "sample_rate_hz": "--sample-rate"}
 
-    if mode is not None and mode not in MODES:
-        fail(f"--mode must be one of {', '.join(MODES)}, got {mode!r}")
-    if damper_scale is not None and not 0 < damper_scale <= 5:
-        fail(f"--damper-scale must be in (0, 5], got {damper_scale}")
-    with clear_errors(ValueError, OSError):
-        corner = MacPhersonCorner.from_vehicle(v, condition, damper_scale or 1.0)
-        rec, truth = simulate_platform_test(
-            corner,
-            sensors,
-            PlatformTest.of(v.platform, mode),  # type: ignore[arg-type]
-            sample_rate_hz=sample_rate_hz,
-        )
-        write_recording(rec, str(out))
-    lost = float((~truth.in_contact).mean() * 100)
-    progress(
-        f"{v.name}: condition {condition}, damper scale {corner.damper_scale:.3f}, "
-        f"{rec.meta.mode} platform; {rec.duration_s:.2f} s at {rec.sample_rate_hz:.0f} Hz, tyre "
-        f"off the plate {lost:.1f} % of the time -> {out}"
-    )
+
+def _option(field: str) -> str:
+    return _OPTION_NAMES.get(field, "--" + field.replace("_", "-"))
+
+
+def _option_error(exc: ValidationError) -> str:
+    """The first validation error of a simulation request in the command's own words."""
+    err = exc.errors()[0]
+    option = _option(str(err["loc"][0]) if err["loc"] else "")
+    words = err["msg"].replace("Input should be", "must be").replace("Value error, ", "")
+    return f"{option} {words}, got {err.get('input')!r}"
 
 
 def calibration(

@@ -131,12 +131,12 @@ def seed_demo(session: Session, data_dir: Path, progress: Callable[[str], None])
                     wheel=wheel,
                     store=StoreAs(vin=car.vin, test_session_id=visit.id),
                 )
-                data, _ = simulate_request(req)
+                sim = simulate_request(req)
                 ingest(
                     session,
                     caller,
                     Upload(
-                        data=data,
+                        data=sim.csv(),
                         filename=f"demo-{wheel}.csv",
                         content_type="text/csv",
                         vin=car.vin,

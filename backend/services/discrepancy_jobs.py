@@ -9,13 +9,14 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
+from backend.diagnostics.discrepancy.features import measured_features
 from backend.diagnostics.discrepancy.lateral import lateral_input, run_lateral_discrepancy
 from backend.diagnostics.discrepancy.model_file import free_name
 from backend.diagnostics.discrepancy.result import DiscrepancyResult
 from backend.diagnostics.discrepancy.workflow import base_structure, run_discrepancy
-from backend.diagnostics.prepared import prepare
+from backend.diagnostics.prepared import PreparedRecording, prepare
 from backend.diagnostics.recording_io import read_recording
 from backend.diagnostics.result import Notice
 from backend.diagnostics.signals import AnalysisError
@@ -32,6 +33,7 @@ from models.recording import Recording
 from models.vehicle import MacPhersonVehicle, Vehicle, VehicleModel, load_vehicle
 
 DISCREPANCY_RUN = "discrepancy_run"
+T = TypeVar("T")
 NO_MODELS_DIR = "no models directory configured (SHOCKLAB_MODELS_DIR): the model was not saved"
 
 
@@ -54,6 +56,27 @@ class StoredRecording:
     notices: tuple[Notice, ...] = ()
 
 
+class UnusableRecordingError(AnalysisError):
+    """A recording the workflow cannot use: its label and the structured error it gave."""
+
+    def __init__(self, label: str, cause: AnalysisError) -> None:
+        super().__init__(cause.code, f"{label}: {cause.message} [{cause.code}]")
+        self.label, self.cause = label, cause
+
+
+def _checked(label: str, check: Callable[[], T]) -> T:
+    try:
+        return check()
+    except AnalysisError as exc:
+        raise UnusableRecordingError(label, exc) from None
+
+
+def _vertical_input(r: StoredRecording) -> PreparedRecording:
+    prep = prepare(r.recording, r.plate_mass_kg, r.force_delay_s, list(r.notices))
+    measured_features(prep)  # the features the comparison needs exist
+    return prep
+
+
 def run_for_vehicle(
     vehicle: Vehicle,
     recordings: Sequence[StoredRecording],
@@ -62,32 +85,35 @@ def run_for_vehicle(
     models_dir: Path | None,
     progress: Callable[[float, str], None],
 ) -> DiscrepancyResult:
-    """The workflow of the vehicle model's kind on the recordings.
+    """The workflow of the vehicle model's kind on the recordings (the CLI's and the job's).
+
+    Every recording is checked before anything is fitted or saved.
 
     Raises
     ------
-    AnalysisError
+    UnusableRecordingError
         A recording the workflow cannot use; for a MacPherson model, one without a
-        lateral force channel (`no_lateral_channel`), before anything is fitted or saved.
+        lateral force channel (`no_lateral_channel`).
     ValueError
-        Quarter-car effects switched off for a MacPherson model.
+        A base the vehicle model cannot have (`request_problem`).
     """
+    problem = request_problem(vehicle, base["model"], base.get("without", []))
+    if problem is not None:
+        raise ValueError(problem[1])
     if isinstance(vehicle, MacPhersonVehicle):
-        if base.get("without"):
-            raise ValueError(MACPHERSON_WITHOUT)
-        inputs = []
-        for r in recordings:
-            try:
-                inputs.append(
-                    (r.label, lateral_input(r.recording, r.plate_mass_kg, r.force_delay_s))
-                )
-            except AnalysisError as exc:
-                raise AnalysisError(exc.code, f"{r.label}: {exc.message} [{exc.code}]") from None
+        inputs = [
+            (
+                r.label,
+                _checked(
+                    r.label,
+                    lambda r=r: lateral_input(r.recording, r.plate_mass_kg, r.force_delay_s),
+                ),
+            )
+            for r in recordings
+        ]
         return run_lateral_discrepancy(inputs, vehicle, save_as, models_dir, progress)
-    preps = [
-        (r.label, prepare(r.recording, r.plate_mass_kg, r.force_delay_s, list(r.notices)))
-        for r in recordings
-    ]
+    assert isinstance(vehicle, VehicleModel)  # request_problem refuses other kinds
+    preps = [(r.label, _checked(r.label, lambda r=r: _vertical_input(r))) for r in recordings]
     return run_discrepancy(
         preps,
         vehicle,
@@ -153,8 +179,6 @@ def run_discrepancy_job(ctx: JobContext, payload: dict[str, Any]) -> dict[str, A
     ctx.progress(0.01, "loading the recordings")
     recordings, model_name = _recordings(ctx, [int(i) for i in request["measurement_ids"]])
     vehicle = load_vehicle(model_name)
-    if not isinstance(vehicle, VehicleModel | MacPhersonVehicle):
-        raise ValueError(f"vehicle model {model_name!r} has no discrepancy workflow")
     models_dir = Path(payload["models_dir"]) if payload.get("models_dir") else None
     result = run_for_vehicle(
         vehicle,

@@ -9,6 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Literal
 
+import numpy as np
+from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 from sqlalchemy.orm import Session
 
@@ -19,7 +21,7 @@ from models.effects import Effect
 from models.macpherson import MacPhersonCorner
 from models.platform import PlatformTest, simulate_platform_test
 from models.quarter_car import QuarterCar, car_for_choice
-from models.recording import to_csv
+from models.recording import Recording, to_csv
 from models.simulate import SensorOptions, simulate_standard_test
 from models.vehicle import MacPhersonVehicle, PlatformMode, Vehicle, load_vehicle
 
@@ -63,6 +65,7 @@ class SimulationRequest(BaseModel):
     )
     noise: bool = True
     seed: int | None = Field(None, ge=0, le=2**32 - 1)
+    sample_rate_hz: float = Field(1000.0, ge=100, le=20_000)
     wheel: Literal["FL", "FR", "RL", "RR"] | None = Field(
         None, description="default RL for a quarter car, FL for a front corner"
     )
@@ -71,45 +74,81 @@ class SimulationRequest(BaseModel):
 
 @dataclass(frozen=True)
 class Simulated:
-    """What was simulated: the vehicle model the result is analysed with, and its description."""
+    """A simulated test: the recording, the vehicle model it is analysed with, what it is of."""
 
     vehicle: Vehicle
-    wheel: str
+    recording: Recording
     description: dict[str, Any]
+    summary: str  # one line for a person: the car, the damper, the test, contact lost
+
+    @property
+    def wheel(self) -> str:
+        """The wheel position in the recording's metadata."""
+        return self.recording.meta.wheel
+
+    def csv(self) -> bytes:
+        """The recording as stand-recording/1 CSV."""
+        return to_csv(self.recording).encode()
 
 
-def simulate_request(req: SimulationRequest) -> tuple[bytes, Simulated]:
-    """The simulated recording (CSV bytes) and what it is of; ValueError if invalid."""
+def simulate_request(req: SimulationRequest, vin: str | None = None) -> Simulated:
+    """Run the engine for a request (CLI and API alike); ValueError if it is not possible.
+
+    `vin` goes into the recording's metadata (by default the VIN it is stored for).
+    """
     vehicle = load_vehicle(req.vehicle_model)
-    vin = req.store.vin if req.store else None
+    vin = vin or (req.store.vin if req.store else None)
     if isinstance(vehicle, MacPhersonVehicle):
         return _simulate_corner(req, vehicle, vin)
     _refuse(req, ("condition", "mode"), f"{vehicle.name} is a quarter-car model")
+    kind = req.model or "nonlinear"
     qc = car_for_choice(
         vehicle,
-        req.model or "nonlinear",
+        kind,
         req.setting,
         req.damper_scale,
         req.theta1,
         frozenset(req.without),
         req.friction_n,
     )
-    wheel = req.wheel or "RL"
-    rec, _ = simulate_standard_test(
-        qc, SensorOptions(noise=req.noise, seed=req.seed, wheel=wheel, vehicle_vin=vin)
+    rec, truth = simulate_standard_test(
+        qc,
+        SensorOptions(noise=req.noise, seed=req.seed, wheel=req.wheel or "RL", vehicle_vin=vin),
+        sample_rate_hz=req.sample_rate_hz,
     )
-    return to_csv(rec).encode(), Simulated(qc.vehicle, wheel, describe(qc))
+    summary = (
+        f"{vehicle.name}: {kind} model, damper scale {qc.damper_scale:.3f} (theta1 "
+        f"{qc.theta1:.3f} from the {qc.theta1_source}), effects: "
+        f"{', '.join(sorted(qc.effects)) or 'none'}; {_test_words(rec, truth.in_contact)}"
+    )
+    return Simulated(qc.vehicle, rec, describe(qc), summary)
+
+
+def _test_words(rec: Recording, in_contact: NDArray[np.bool_]) -> str:
+    lost_pct = float((~in_contact).mean() * 100)
+    return (
+        f"{rec.duration_s:.2f} s at {rec.sample_rate_hz:.0f} Hz, tyre off the plate "
+        f"{lost_pct:.1f} % of the time"
+    )
+
+
+class NotApplicableError(ValueError):
+    """Options of the other vehicle kind were given; `fields` names them as in the request."""
+
+    def __init__(self, fields: list[str], why: str):
+        self.fields, self.why = fields, why
+        super().__init__(f"{', '.join(fields)} cannot be used here: {why}")
 
 
 def _refuse(req: SimulationRequest, names: tuple[str, ...], why: str) -> None:
     given = [n for n in names if getattr(req, n) not in (None, [])]
     if given:
-        raise ValueError(f"{', '.join(given)} cannot be used here: {why}")
+        raise NotApplicableError(given, why)
 
 
 def _simulate_corner(
     req: SimulationRequest, vehicle: MacPhersonVehicle, vin: str | None
-) -> tuple[bytes, Simulated]:
+) -> Simulated:
     _refuse(
         req,
         ("model", "setting", "theta1", "without", "friction_n"),
@@ -117,11 +156,11 @@ def _simulate_corner(
     )
     condition = req.condition or "good"
     corner = MacPhersonCorner.from_vehicle(vehicle, condition, req.damper_scale or 1.0)
-    wheel = req.wheel or "FL"
-    rec, _ = simulate_platform_test(
+    rec, truth = simulate_platform_test(
         corner,
-        SensorOptions(noise=req.noise, seed=req.seed, wheel=wheel, vehicle_vin=vin),
+        SensorOptions(noise=req.noise, seed=req.seed, wheel=req.wheel or "FL", vehicle_vin=vin),
         PlatformTest.of(vehicle.platform, req.mode),
+        sample_rate_hz=req.sample_rate_hz,
     )
     description = {
         "vehicle_model": vehicle.name,
@@ -129,7 +168,11 @@ def _simulate_corner(
         "mode": rec.meta.mode,
         "damper_scale": corner.damper_scale,
     }
-    return to_csv(rec).encode(), Simulated(vehicle, wheel, description)
+    summary = (
+        f"{vehicle.name}: condition {condition}, damper scale {corner.damper_scale:.3f}, "
+        f"{rec.meta.mode} platform; {_test_words(rec, truth.in_contact)}"
+    )
+    return Simulated(vehicle, rec, description, summary)
 
 
 def describe(qc: QuarterCar) -> dict[str, Any]:
@@ -146,9 +189,10 @@ def describe(qc: QuarterCar) -> dict[str, Any]:
 
 def run_simulation(session: Session, caller: Caller, req: SimulationRequest) -> dict[str, Any]:
     """Simulate and analyse; stored tests go through the upload path, marked simulated."""
-    data, sim = simulate_request(req)
+    sim = simulate_request(req)
     if req.store is None:
-        rec, _ = read_recording(data)
+        # Through the reader, as a stand's file: the analysis sees what a stored test would.
+        rec, _ = read_recording(sim.csv())
         result = analyze_recording(rec, sim.vehicle, friction=True)
         return {
             "simulation": sim.description,
@@ -159,7 +203,7 @@ def run_simulation(session: Session, caller: Caller, req: SimulationRequest) -> 
         session,
         caller,
         Upload(
-            data=data,
+            data=sim.csv(),
             filename=f"simulated-{sim.wheel}.csv",
             content_type="text/csv",
             vin=req.store.vin,

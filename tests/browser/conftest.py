@@ -7,15 +7,11 @@ test wants the queued friction separations done, so that a test can see a job st
 
 from __future__ import annotations
 
-import contextlib
 import fcntl
-import json
 import os
 import shutil
 import signal
-import socket
 import subprocess
-import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterator
@@ -25,6 +21,8 @@ from typing import Any
 
 import httpx
 import pytest
+
+from tests.live_service import SHOCKLAB, hermetic_env, serving, shocklab_json
 
 REPO = Path(__file__).resolve().parents[2]
 FRONTEND = REPO / "frontend"
@@ -44,8 +42,6 @@ PASSWORD = "browser-test-password"
 VIN = "W0L0XCF0812345678"
 REGISTRATION = "SL-AG 42"
 UPLOAD_VIN = "W0L0SDL0887654321"
-BIN = Path(sys.executable).parent
-SHOCKLAB = str(BIN / "shocklab") if (BIN / "shocklab").exists() else "shocklab"
 
 
 def _newest_source_mtime() -> float:
@@ -80,12 +76,6 @@ def dashboard_dist() -> Path:
             _run([npm, "run", "build"], FRONTEND)
     assert index.exists()
     return DIST
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @dataclass
@@ -149,26 +139,6 @@ class Service:
                     time.sleep(0.2)
 
 
-def _cli(env: dict[str, str], *args: str) -> dict[str, Any]:
-    done = subprocess.run([SHOCKLAB, *args], env=env, capture_output=True, text=True)
-    if done.returncode != 0:
-        raise RuntimeError(f"shocklab {' '.join(args)}: {done.stderr}")
-    out = done.stdout.strip()
-    return json.loads(out) if out.startswith("{") else {}
-
-
-def _wait_ready(url: str, proc: subprocess.Popen[bytes], log: Path, timeout: float = 60) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            raise RuntimeError(f"shocklab serve exited:\n{log.read_text()[-4000:]}")
-        with contextlib.suppress(httpx.HTTPError):
-            if httpx.get(f"{url}/readyz", timeout=2).status_code == 200:
-                return
-        time.sleep(0.2)
-    raise RuntimeError(f"shocklab serve not ready:\n{log.read_text()[-4000:]}")
-
-
 def _seed(service: Service) -> dict[str, Any]:
     """A vehicle with one visit (rear axle from simulations stored through the API)."""
     token = service.token()
@@ -228,18 +198,17 @@ def _seed(service: Service) -> dict[str, Any]:
 def service(dashboard_dist: Path) -> Iterator[Service]:
     """`shocklab serve` on a free port over a fresh SQLite database, seeded via CLI and API."""
     base = Path(tempfile.mkdtemp(prefix="shocklab-browser-"))
-    env = {
-        **os.environ,
-        "SHOCKLAB_DATA_DIR": str(base / "data"),
-        "SHOCKLAB_DASHBOARD_DIR": str(dashboard_dist),
-        "SHOCKLAB_WORKER_THREADS": "0",
-        "SHOCKLAB_RIG_PORT": "0",
-    }
-    for key in ("SHOCKLAB_DATABASE_URL", "SHOCKLAB_SECRET_KEY", "SHOCKLAB_MODELS_DIR"):
-        env.pop(key, None)
-    _cli(env, "db", "upgrade")
-    workshop = _cli(env, "admin", "create-workshop", "Browser tests")
-    user = _cli(
+    env = hermetic_env(
+        base / "data",
+        {
+            "SHOCKLAB_DASHBOARD_DIR": str(dashboard_dist),
+            "SHOCKLAB_WORKER_THREADS": "0",
+            "SHOCKLAB_RIG_PORT": "0",
+        },
+    )
+    shocklab_json(env, "db", "upgrade")
+    workshop = shocklab_json(env, "admin", "create-workshop", "Browser tests")
+    user = shocklab_json(
         env,
         "admin",
         "create-user",
@@ -252,28 +221,17 @@ def service(dashboard_dist: Path) -> Iterator[Service]:
         "--role",
         "admin",
     )
-    port = _free_port()
-    log = base / "serve.log"
-    proc = subprocess.Popen(
-        [SHOCKLAB, "serve", "--host", "127.0.0.1", "--port", str(port)],
-        env=env,
-        stdout=open(log, "ab"),  # noqa: SIM115
-        stderr=subprocess.STDOUT,
-    )
-    url = f"http://127.0.0.1:{port}"
-    svc = Service(url, env, base / "data", log, int(user["id"]), int(workshop["id"]))
+    svc: Service | None = None
     try:
-        _wait_ready(url, proc, log)
-        svc.seed = _seed(svc)
-        yield svc
+        with serving(env, base / "serve.log") as server:
+            svc = Service(
+                server.url, env, base / "data", server.log, int(user["id"]), int(workshop["id"])
+            )
+            svc.seed = _seed(svc)
+            yield svc
     finally:
-        svc.stop_worker()
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        if svc is not None:
+            svc.stop_worker()
         shutil.rmtree(base, ignore_errors=True)
 
 

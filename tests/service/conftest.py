@@ -36,6 +36,7 @@ from backend.settings import Settings
 from backend.storage.database import Database
 from backend.storage.models import Role
 from backend.storage.repositories import StandKeyRepository, UserRepository, WorkshopRepository
+from tests.live_service import free_port
 
 BACKENDS = ("sqlite", "postgresql")
 PG_ADMIN_ENV = "SHOCKLAB_TEST_PG_ADMIN"
@@ -49,13 +50,6 @@ def _answers(conninfo: str) -> bool:
             return True
     except psycopg.OperationalError:
         return False
-
-
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that was free a moment ago."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @contextmanager

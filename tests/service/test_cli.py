@@ -20,6 +20,7 @@ from backend.settings import Settings
 from backend.storage.database import Database
 from backend.storage.models import Job
 from backend.storage.repositories import WorkshopRepository, stand_key_for_request
+from tests.live_service import START_TIMEOUT_S
 from tests.service.conftest import free_port, running_server, wait_for
 
 pytestmark = pytest.mark.xdist_group("cli")
@@ -225,7 +226,7 @@ def test_serve_migrates_and_serves(make_settings: Callable[..., Settings]) -> No
             except httpx.TransportError:
                 return False
 
-        wait_for(ready, timeout=60, interval=0.2)
+        wait_for(ready, timeout=START_TIMEOUT_S, interval=0.2)
         proc.send_signal(signal.SIGTERM)
         # uvicorn shuts down gracefully, then re-raises the signal it caught.
         assert proc.wait(30) == -signal.SIGTERM
