@@ -64,6 +64,7 @@ def test_theta1_and_c1_convert_both_ways() -> None:
     p = load_vehicle("opel-agila-rear").linear
     th = np.array([0.05, 0.2, 0.5])
     np.testing.assert_allclose(theta1_from_c1(p, c1_from_theta1(p, th)), th)
+    # theta1 = 1 is critical damping: c_kr1 of the Agila, 3826 N s/m (domain.md vehicle table).
     np.testing.assert_allclose(c1_from_theta1(p, 1.0), 3826.0, rtol=2e-3)
 
 

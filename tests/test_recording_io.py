@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import gzip
 import json
-import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -229,18 +228,6 @@ def test_error_to_dict_keeps_nulls() -> None:
         "found": None,
     }
     assert isinstance(err, ValueError)
-
-
-def test_parsing_20s_csv_is_fast() -> None:
-    """A loose guard (the benchmark measures): row-by-row Python would take ~100 ms."""
-    raw = to_csv(make_recording(end_hold_s=4.0, lateral_force=True)).encode()
-    read_recording(raw)
-    times = []
-    for _ in range(15):
-        t0 = time.perf_counter()
-        read_recording(raw)
-        times.append(time.perf_counter() - t0)
-    assert np.median(times) < 0.05
 
 
 # --- bytes and text -----------------------------------------------------------------

@@ -24,6 +24,7 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
+from backend.diagnostics.errors import CodedError
 from models.harmonics import cycle_edges_s
 from models.recording import (
     ALL_COLUMNS,
@@ -164,7 +165,7 @@ class RecordingIssue:
     message: str
 
 
-class RecordingError(ValueError):
+class RecordingError(CodedError, ValueError):
     """A rejected recording: which rule (code), where (line or JSON path) and what was found."""
 
     def __init__(
@@ -176,22 +177,24 @@ class RecordingError(ValueError):
         column: str | None = None,
         found: str | None = None,
     ) -> None:
-        super().__init__(message)
-        self.code = code
-        self.message = message
-        self.line = line
-        self.column = column
-        self.found = _clip(found) if found is not None else None
+        super().__init__(
+            code, message, line=line, column=column, found=None if found is None else _clip(found)
+        )
 
-    def to_dict(self) -> dict[str, Any]:
-        """The error as a JSON-ready dict for HTTP and CLI edges (None kept as null)."""
-        return {
-            "code": self.code,
-            "message": self.message,
-            "line": self.line,
-            "column": self.column,
-            "found": self.found,
-        }
+    @property
+    def line(self) -> int | None:
+        """The line (CSV) where the rule was broken."""
+        return self.details["line"]
+
+    @property
+    def column(self) -> str | None:
+        """The column (CSV) or JSON path where the rule was broken."""
+        return self.details["column"]
+
+    @property
+    def found(self) -> str | None:
+        """What was found there, clipped."""
+        return self.details["found"]
 
     def __repr__(self) -> str:
         return f"RecordingError({self.code!r}, {self.message!r}, line={self.line!r})"

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.signal import butter, sosfiltfilt
 
+from backend.diagnostics.errors import CodedError
 from backend.diagnostics.recording_io import static_reaction_n
 from models.recording import Recording
 from models.vehicle import G
@@ -18,22 +19,15 @@ from models.vehicle import G
 DERIVED_ACCELERATION_CUTOFF_HZ = 60.0
 
 
-class AnalysisError(ValueError):
-    """A recording that passed the format checks but cannot be analysed, with a code."""
+class AnalysisError(CodedError, ValueError):
+    """A recording that passed the format checks but cannot be analysed, with a code.
+
+    It has the fields of a RecordingError (no line, column or finding), so the edges show
+    both alike.
+    """
 
     def __init__(self, code: str, message: str) -> None:
-        super().__init__(message)
-        self.code = code
-        self.message = message
-
-    def to_dict(self) -> dict[str, str | None]:
-        return {
-            "code": self.code,
-            "message": self.message,
-            "line": None,
-            "column": None,
-            "found": None,
-        }
+        super().__init__(code, message, line=None, column=None, found=None)
 
 
 @dataclass(frozen=True)

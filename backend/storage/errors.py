@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from backend.diagnostics.errors import CodedError
+
 
 class StorageError(Exception):
     """Base of the expected storage errors."""
@@ -15,9 +17,5 @@ class NotFoundError(StorageError):
         self.resource = resource
 
 
-class ConflictError(StorageError):
+class ConflictError(StorageError, CodedError):
     """The change contradicts what is stored, e.g. a duplicate VIN; code names the reason."""
-
-    def __init__(self, code: str, message: str) -> None:
-        super().__init__(message)
-        self.code = code
