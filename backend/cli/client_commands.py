@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import time
 from pathlib import Path
 from typing import Annotated, Any
@@ -13,7 +12,7 @@ from backend.cli.output import fail, progress
 
 MAX_ATTEMPTS = 6
 FIRST_BACKOFF_S = 0.5
-TIMEOUT_S = 60.0
+MAX_BACKOFF_S = 30.0
 
 
 def register(app: typer.Typer) -> None:
@@ -21,47 +20,25 @@ def register(app: typer.Typer) -> None:
     app.command("upload")(upload)
 
 
-def idempotency_key(data: bytes, vin: str, wheel: str | None) -> str:
-    """The same recording of the same wheel gets the same key, so a rerun cannot store twice."""
-    h = hashlib.sha256(data)
-    h.update(f"\0{vin}\0{wheel or ''}".encode())
-    return f"stand-{h.hexdigest()[:40]}"
+def _post_with_retries(
+    client: Any, form: dict[str, str], path: Path, data: bytes, key: str
+) -> dict[str, Any]:
+    """POST one recording; retry with back-off on network errors, 5xx and 429 answers."""
+    from backend.agent.uploader import backoff_s, send
 
-
-def _post_with_retries(client: Any, form: dict[str, str], path: Path, data: bytes, key: str) -> Any:
-    """POST one recording; retry with back-off on network errors and 5xx answers."""
-    import httpx
-
-    delay = FIRST_BACKOFF_S
     for attempt in range(1, MAX_ATTEMPTS + 1):
-        try:
-            r = client.post(
-                "/api/v1/measurements",
-                files={"file": (path.name, data, "application/octet-stream")},
-                data=form,
-                headers={"Idempotency-Key": key},
-            )
-            if r.status_code < 500:
-                return r
-            why = f"server answered {r.status_code}"
-        except httpx.TransportError as exc:
-            why = f"network error: {exc}"
+        answer = send(client, path.name, data, form, key)
+        if answer.kind == "stored":
+            assert answer.body is not None
+            return {**answer.body, "replayed": answer.status == 200}
+        if answer.kind != "retry":
+            fail(f"{path}: {answer.why}")
         if attempt == MAX_ATTEMPTS:
-            fail(f"{path}: giving up after {attempt} attempts ({why})")
-        progress(f"{path.name}: {why}; retrying in {delay:.1f} s")
+            fail(f"{path}: giving up after {attempt} attempts ({answer.why})")
+        delay = backoff_s(attempt, FIRST_BACKOFF_S, MAX_BACKOFF_S, answer.retry_after_s)
+        progress(f"{path.name}: {answer.why}; retrying in {delay:.1f} s")
         time.sleep(delay)
-        delay *= 2
     raise AssertionError("unreachable")
-
-
-def _server_message(r: Any) -> str:
-    try:
-        err = r.json()["error"]
-    except (ValueError, KeyError, TypeError):
-        return f"HTTP {r.status_code}: {r.text[:200]}"
-    detail = err.get("detail") or {}
-    where = f" (line {detail['line']})" if detail.get("line") else ""
-    return f"{err.get('message', 'error')}{where} [{detail.get('code') or err.get('code')}]"
 
 
 def _verdict(res: dict[str, Any]) -> str:
@@ -86,7 +63,7 @@ def upload(
     ] = None,
 ) -> None:
     """Upload each wheel's recording into one test session and print its grade."""
-    import httpx
+    from backend.agent.uploader import idempotency_key, make_client
 
     if wheel is not None and len(files) > 1:
         fail("--wheel names the wheel of one file; with several files each file's metadata does")
@@ -97,22 +74,19 @@ def upload(
         except OSError as exc:
             fail(f"{path}: {exc.strerror or exc}")
     session_id = test_session_id
-    with httpx.Client(base_url=url, headers={"X-API-Key": key}, timeout=TIMEOUT_S) as client:
+    with make_client(url, key) as client:
         for path, data in payloads:
             form = {"vin": vin.upper()}
             if wheel:
                 form["wheel"] = wheel
             if session_id is not None:
                 form["test_session_id"] = str(session_id)
-            r = _post_with_retries(
+            body = _post_with_retries(
                 client, form, path, data, idempotency_key(data, vin.upper(), wheel)
             )
-            if r.status_code not in (200, 201):
-                fail(f"{path}: {_server_message(r)}")
-            body = r.json()
             session_id = body["test_session_id"]
             res = body["result"]
-            again = " (already uploaded)" if r.status_code == 200 else ""
+            again = " (already uploaded)" if body["replayed"] else ""
             typer.echo(
                 f"{res['wheel']}  {_verdict(res)}"
                 f"  [measurement {body['id']}, test session {session_id}]{again}"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import typer
 
 from backend.cli import (
+    agent_commands,
     analysis_commands,
     client_commands,
     discrepancy_commands,
@@ -27,3 +28,4 @@ selftest_commands.register(app)
 service_commands.register(app)
 client_commands.register(app)
 discrepancy_commands.register(app)
+agent_commands.register(app)
