@@ -41,6 +41,8 @@ class AgentConfig:
     poll_s: float = 1.0
     first_backoff_s: float = 1.0
     max_backoff_s: float = 300.0
+    # The service analyses an upload before it answers: a busy one takes a while.
+    timeout_s: float = 120.0
 
 
 def _sha256(data: bytes) -> str:
@@ -54,7 +56,7 @@ class Agent:
         self.config = config
         self.spool = Spool(config.spool)
         self.watcher = FolderWatcher(config.watch, config.rule, config.pattern)
-        self._client = make_client(config.url, config.key)
+        self._client = make_client(config.url, config.key, config.timeout_s)
         self._next_try = 0.0
 
     def close(self) -> None:

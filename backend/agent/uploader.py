@@ -47,9 +47,9 @@ class Answer:
     retry_after_s: float | None = None
 
 
-def make_client(url: str, key: str) -> httpx.Client:
+def make_client(url: str, key: str, timeout_s: float = TIMEOUT_S) -> httpx.Client:
     """An HTTP client of the service that authenticates as the stand."""
-    return httpx.Client(base_url=url, headers={"X-API-Key": key}, timeout=TIMEOUT_S)
+    return httpx.Client(base_url=url, headers={"X-API-Key": key}, timeout=timeout_s)
 
 
 def send(
