@@ -77,7 +77,11 @@ class Agent:
             self.config.url,
         )
         while not stop.is_set():
-            self.step()
+            try:
+                self.step()
+            except Exception:  # e.g. a locked spool: the next round tries again
+                log.exception("unexpected error; trying again in %.0f s", self.config.max_backoff_s)
+                stop.wait(self.config.max_backoff_s)
             stop.wait(self.config.poll_s)
         log.info("stopped; %d exports still waiting", self.spool.counts()["waiting"])
 

@@ -209,9 +209,12 @@ class Spool:
             )
 
     def mark_filed(self, export_id: int) -> None:
-        """Its file has been moved to sent/ or rejected/."""
+        """Its file is in sent/ or rejected/: the spool keeps the record, not the bytes."""
         with self._transaction() as db:
-            db.execute("UPDATE exports SET filed = 1 WHERE id = ?", (export_id,))
+            db.execute(
+                "UPDATE exports SET filed = 1, source = x'', recording = NULL WHERE id = ?",
+                (export_id,),
+            )
 
     def to_file(self) -> list[Export]:
         """Finished exports whose file is still to be moved (after a crash in between)."""

@@ -59,7 +59,7 @@ class FolderWatcher:
             e
             for e in entries
             if fnmatch.fnmatch(e.name.lower(), self.pattern.lower())
-            and not any(fnmatch.fnmatch(e.name, t) for t in _TEMPORARY)
+            and not any(fnmatch.fnmatch(e.name.lower(), t) for t in _TEMPORARY)
             and not (self.rule.mode == "marker" and e.name.endswith(self.rule.marker_suffix))
         ]
 

@@ -12,11 +12,9 @@ import json
 import os
 import signal
 import subprocess
-import threading
 from collections.abc import Callable, Iterator
 from contextlib import ExitStack
 from dataclasses import dataclass, field
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 
 import httpx
@@ -32,11 +30,12 @@ from backend.storage.database import Database
 from backend.storage.models import Measurement
 from tests.agent.exports import LAYOUTS, SEMICOLON_KN, Layout, simulated
 from tests.service.conftest import free_port, random_vin, shocklab_process, wait_for
+from tests.service.fronts import Holding
 
 pytestmark = pytest.mark.xdist_group("agent_service")
 
 # Generous: two loaded cores analyse every upload and start every process.
-TIMEOUT_S = 120.0
+TIMEOUT_S = 300.0
 AGENT_OPTIONS = ("--settle-s", "0.5", "--poll-s", "0.2", "--max-backoff-s", "1")
 
 
@@ -238,47 +237,6 @@ def test_three_layouts_stored_as_converted_and_bad_exports_set_aside_with_reason
     assert "rejected  broken rl.csv" in status and "bad_number" in status
 
 
-class _HoldingFront:
-    """A front of the server that, once armed, keeps the answer of the next POST back."""
-
-    def __init__(self, target: str) -> None:
-        self.answered = threading.Event()  # the server has answered the held request
-        self.release = threading.Event()
-        self.armed = False
-        front = self
-
-        class Handler(BaseHTTPRequestHandler):
-            def do_POST(self) -> None:
-                body = self.rfile.read(int(self.headers["Content-Length"]))
-                headers = {k: v for k, v in self.headers.items() if k.lower() != "host"}
-                try:
-                    r = httpx.post(target + self.path, content=body, headers=headers, timeout=120)
-                except httpx.TransportError:
-                    return  # the server is down: the agent sees the connection drop
-
-                if front.armed:
-                    front.armed = False
-                    front.answered.set()
-                    front.release.wait(TIMEOUT_S)
-                    return  # the agent was killed meanwhile: nobody to answer
-                self.send_response(r.status_code)
-                self.send_header("Content-Type", r.headers["content-type"])
-                self.send_header("Content-Length", str(len(r.content)))
-                self.end_headers()
-                self.wfile.write(r.content)
-
-            def log_message(self, *args: object) -> None:
-                pass
-
-        self.httpd = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
-        self.url = f"http://127.0.0.1:{self.httpd.server_address[1]}"
-        threading.Thread(target=self.httpd.serve_forever, daemon=True).start()
-
-    def close(self) -> None:
-        self.release.set()
-        self.httpd.shutdown()
-
-
 def test_outage_and_kill_9_mid_upload_store_every_export_once_in_arrival_order(
     service: Service, tmp_path: Path
 ) -> None:
@@ -293,7 +251,8 @@ def test_outage_and_kill_9_mid_upload_store_every_export_once_in_arrival_order(
         n = len(arrived)
         wait_for(lambda: sum(stand.counts()) == n, timeout=TIMEOUT_S, interval=0.2)
 
-    front = _HoldingFront(service.url)
+    front = Holding(service.url)
+    front.start()
     try:
         with ExitStack() as stack:
             agent = stand.agent(front.url, service.key, stack, service.settings)
@@ -317,7 +276,7 @@ def test_outage_and_kill_9_mid_upload_store_every_export_once_in_arrival_order(
         assert stand.counts() == (1, 3, 0)  # the spool still has it to send
         arrived.append(stand.export("FL", 5))  # and one more arrives meanwhile
     finally:
-        front.close()
+        front.stop()
     with ExitStack() as stack:
         stand.agent(service.url, service.key, stack, service.settings)
         wait_for(lambda: stand.counts() == (0, 5, 0), timeout=TIMEOUT_S, interval=0.3)

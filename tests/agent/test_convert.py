@@ -46,30 +46,26 @@ plate_acceleration = { name = "a", unit = "g" }
 
 
 @pytest.mark.parametrize(
-    ("unit", "raw", "si"),
-    [("m", "0.004", 0.004), ("mm", "4", 0.004), ("um", "4000", 0.004)],
+    ("column", "default", "unit", "raw", "si"),
+    [
+        ("z", "mm", "m", "0.004", 0.004),
+        ("z", "mm", "mm", "4", 0.004),
+        ("z", "mm", "um", "4000", 0.004),
+        ("F", "kN", "N", "2055", 2055.0),
+        ("F", "kN", "daN", "205.5", 2055.0),
+        ("F", "kN", "kN", "2.055", 2055.0),
+        ("t", "ms", "s", "1.5", 1.5),
+        ("t", "ms", "ms", "1500", 1.5),
+    ],
 )
-def test_length_units(unit: str, raw: str, si: float) -> None:
-    m = _mapping(COLUMNS.replace('unit = "mm"', f'unit = "{unit}"'))
-    rec = convert(f"t,z,F\n0,{raw},2\n".encode(), "x.csv", m).recording
-    assert rec.plate_displacement_m[0] == pytest.approx(si)
-
-
-@pytest.mark.parametrize(
-    ("unit", "raw", "si"),
-    [("N", "2055", 2055.0), ("daN", "205.5", 2055.0), ("kN", "2.055", 2055.0)],
-)
-def test_force_units(unit: str, raw: str, si: float) -> None:
-    m = _mapping(COLUMNS.replace('unit = "kN"', f'unit = "{unit}"'))
-    rec = convert(f"t,z,F\n0,1,{raw}\n".encode(), "x.csv", m).recording
-    assert rec.plate_force_n[0] == pytest.approx(si)
-
-
-@pytest.mark.parametrize(("unit", "raw", "si"), [("s", "1.5", 1.5), ("ms", "1500", 1.5)])
-def test_time_units(unit: str, raw: str, si: float) -> None:
-    m = _mapping(COLUMNS.replace('unit = "ms"', f'unit = "{unit}"'))
-    rec = convert(f"t,z,F\n{raw},1,2\n".encode(), "x.csv", m).recording
-    assert rec.time_s[0] == pytest.approx(si)
+def test_units_of_length_force_and_time(
+    column: str, default: str, unit: str, raw: str, si: float
+) -> None:
+    m = _mapping(COLUMNS.replace(f'"{column}", unit = "{default}"', f'"{column}", unit = "{unit}"'))
+    row = {"t": "0", "z": "1", "F": "2"} | {column: raw}
+    rec = convert(f"t,z,F\n{row['t']},{row['z']},{row['F']}\n".encode(), "x.csv", m).recording
+    target = {"t": "time_s", "z": "plate_displacement_m", "F": "plate_force_N"}[column]
+    assert rec.channels[target][0] == pytest.approx(si)
 
 
 @pytest.mark.parametrize(("unit", "si"), [("g", 2 * 9.80665), ("m/s^2", 2.0), ("m_s2", 2.0)])

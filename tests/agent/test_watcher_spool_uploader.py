@@ -74,6 +74,7 @@ def test_spool_keeps_arrival_order_and_survives_reopening(tmp_path: Path) -> Non
     assert [e.source_name for e in spool.to_file()] == ["a.csv", "b.csv"]
     spool.mark_filed(a.id)
     assert [e.source_name for e in spool.to_file()] == ["b.csv"]
+    assert spool.source(a.id) == b""  # filed: sent/ holds the bytes, the spool the record
     spool.close()
 
 

@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Iterator
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 
-import httpx
 import pytest
 from sqlalchemy import func, select
 from typer.testing import CliRunner
@@ -15,49 +12,18 @@ from typer.testing import CliRunner
 from backend.cli.main import app
 from backend.storage.models import Measurement
 from tests.service.conftest import LiveServer, Tenant, random_vin
+from tests.service.fronts import Flaky
 from tests.service.recordings import recording_csv
 
 pytestmark = pytest.mark.xdist_group("upload_client")
 
 
-class _Flaky:
-    """A front that answers 503 to the first `failures` requests, then forwards them."""
-
-    def __init__(self, target: str, failures: int) -> None:
-        self.target, self.failures, self.seen = target, failures, 0
-        front = self
-
-        class Handler(BaseHTTPRequestHandler):
-            def do_POST(self) -> None:
-                front.seen += 1
-                body = self.rfile.read(int(self.headers["Content-Length"]))
-                if front.seen <= front.failures:
-                    self.send_response(503)
-                    self.send_header("Content-Length", "0")
-                    self.end_headers()
-                    return
-                headers = {k: v for k, v in self.headers.items() if k.lower() != "host"}
-                r = httpx.post(front.target + self.path, content=body, headers=headers)
-                self.send_response(r.status_code)
-                self.send_header("Content-Type", r.headers["content-type"])
-                self.send_header("Content-Length", str(len(r.content)))
-                self.end_headers()
-                self.wfile.write(r.content)
-
-            def log_message(self, *args: object) -> None:
-                pass
-
-        self.httpd = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
-        self.url = f"http://127.0.0.1:{self.httpd.server_address[1]}"
-
-
 @pytest.fixture
-def flaky(server: LiveServer) -> Iterator[_Flaky]:
-    front = _Flaky(server.url, failures=2)
-    thread = threading.Thread(target=front.httpd.serve_forever, daemon=True)
-    thread.start()
+def flaky(server: LiveServer) -> Iterator[Flaky]:
+    front = Flaky(server.url, failures=2)
+    front.start()
     yield front
-    front.httpd.shutdown()
+    front.stop()
 
 
 def _key(tenant: Tenant) -> str:
@@ -65,7 +31,7 @@ def _key(tenant: Tenant) -> str:
 
 
 def test_uploads_both_wheels_into_one_session_retrying_5xx(
-    tmp_path: Path, server: LiveServer, tenant: Tenant, flaky: _Flaky
+    tmp_path: Path, server: LiveServer, tenant: Tenant, flaky: Flaky
 ) -> None:
     left, right = tmp_path / "rl.csv", tmp_path / "rr.csv"
     left.write_bytes(recording_csv(wheel="RL", seed=21))
