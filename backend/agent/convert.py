@@ -257,6 +257,12 @@ def _number_in(key: str, text: str, decimal: str) -> float:
     m = _NUMBER[decimal].search(text)
     if m is None:
         raise ConversionError("bad_metadata_number", f"meta.{key}: {text!r} holds no number")
+    if re.match(r"[.,]\d", text[m.end() :]):  # "205,5" read with decimal ".": not 205
+        raise ConversionError(
+            "bad_metadata_number",
+            f"meta.{key}: {text!r} is not a number with the decimal separator {decimal!r} "
+            "(csv.decimal)",
+        )
     return float(m.group(0).replace(decimal, "."))
 
 

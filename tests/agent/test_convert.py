@@ -8,9 +8,17 @@ from pathlib import Path, PureWindowsPath
 import numpy as np
 import pytest
 
-from backend.agent.convert import ConversionError, convert, describe_error, export_name, validate
+from backend.agent.convert import (
+    ConversionError,
+    convert,
+    convert_export,
+    describe_error,
+    export_name,
+    validate,
+)
 from backend.agent.mapping import MappingError, parse_mapping, with_vin_from
 from backend.diagnostics.recording_io import RecordingError, read_recording
+from models.recording import to_csv
 from tests.agent.exports import DAN_REVERSED, HEADER_BLOCK, LAYOUTS, SEMICOLON_KN, simulated
 
 VIN = "WVWZZZ1JZXW000001"
@@ -251,3 +259,20 @@ def test_a_unit_mistake_is_refused_by_the_servers_reader(tmp_path: Path) -> None
         validate(conv)
     assert err.value.code == "amplitude_out_of_range"
     assert describe_error(err.value).startswith("the service would refuse it: excitation amp")
+
+
+def test_constants_with_a_unit_and_files_already_in_the_format() -> None:
+    def static_force(value: str) -> float | None:
+        meta = f'wheel = "RL"\nplate_mass_kg = 14.5\nstatic_force_N = {{ {value}, unit = "daN" }}'
+        m = _mapping(COLUMNS, meta=meta)
+        return convert(b"t,z,F\n0,1,2\n", "x.csv", m).recording.meta.static_force_n
+
+    assert static_force("value = 205.5") == 2055.0
+    assert static_force('value = "205.5 daN"') == 2055.0
+    with pytest.raises(ConversionError) as err:  # a decimal comma the mapping does not expect
+        static_force('value = "205,5"')
+    assert err.value.code == "bad_metadata_number" and "'.'" in err.value.message
+    rec = simulated("RL")
+    data = to_csv(rec).encode()
+    conv = convert_export(data, r"C:\Exports\rl.csv", None, {"vin": VIN.lower()})
+    assert (conv.data, conv.filename, conv.vin) == (data, "rl.csv", VIN)  # sent as it is
