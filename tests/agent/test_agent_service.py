@@ -17,7 +17,6 @@ from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import httpx
 import pytest
 from sqlalchemy import select
 from typer.testing import CliRunner
@@ -29,7 +28,17 @@ from backend.settings import Settings
 from backend.storage.database import Database
 from backend.storage.models import Measurement
 from tests.agent.exports import LAYOUTS, SEMICOLON_KN, Layout, simulated
-from tests.service.conftest import free_port, random_vin, shocklab_process, wait_for
+from tests.live_service import (
+    SHOCKLAB,
+    STOP_TIMEOUT_S,
+    ServeProcess,
+    free_port,
+    hermetic_env,
+    log_tail,
+    shocklab_json,
+    start_serve,
+)
+from tests.service.conftest import random_vin, wait_for
 from tests.service.fronts import Holding
 
 pytestmark = pytest.mark.xdist_group("agent_service")
@@ -41,35 +50,29 @@ AGENT_OPTIONS = ("--settle-s", "0.5", "--poll-s", "0.2", "--max-backoff-s", "1")
 
 @dataclass
 class Service:
-    """A `shocklab serve` child process that a test can stop and start again on its port."""
+    """A `shocklab serve` that a test can stop and start again on its port."""
 
     settings: Settings
-    port: int
     log: Path
+    port: int = field(default_factory=free_port)
     key: str = ""
-    _running: ExitStack = field(default_factory=ExitStack)
+    _serve: ServeProcess | None = None
+
+    @property
+    def env(self) -> dict[str, str]:
+        return hermetic_env(self.settings.data_dir, self.settings.as_environment())
 
     @property
     def url(self) -> str:
         return f"http://127.0.0.1:{self.port}"
 
     def start(self) -> None:
-        log = self._running.enter_context(self.log.open("a"))
-        proc = self._running.enter_context(
-            shocklab_process(self.settings, "serve", "--port", str(self.port), stderr=log)
-        )
-
-        def ready() -> bool:
-            assert proc.poll() is None, self.log.read_text()[-3000:]
-            try:
-                return httpx.get(f"{self.url}/readyz").status_code == 200
-            except httpx.TransportError:
-                return False
-
-        wait_for(ready, timeout=TIMEOUT_S, interval=0.2)
+        self._serve = start_serve(self.env, self.log, self.port)
+        self._serve.wait_ready(TIMEOUT_S)
 
     def stop(self) -> None:
-        self._running.close()
+        if self._serve is not None:
+            self._serve.stop()
 
     def stored(self) -> list[Measurement]:
         """Every measurement stored, in the order it was stored, recording loaded."""
@@ -84,30 +87,17 @@ class Service:
             database.dispose()
 
 
-def _cli(settings: Settings, *args: str) -> dict:
-    result = CliRunner().invoke(cli, list(args), env=settings.as_environment())
-    assert result.exit_code == 0, result.output
-    return json.loads(result.stdout)
-
-
 @pytest.fixture(scope="module")
 def service(
     make_settings: Callable[..., Settings], tmp_path_factory: pytest.TempPathFactory
 ) -> Iterator[Service]:
     """A running server with a workshop and a stand key (made by `shocklab admin`)."""
-    settings = make_settings(worker_threads=0)
-    svc = Service(settings, free_port(), tmp_path_factory.mktemp("serve") / "serve.log")
+    svc = Service(make_settings(worker_threads=0), tmp_path_factory.mktemp("serve") / "serve.log")
     svc.start()
     try:
-        _cli(settings, "admin", "create-workshop", "Agent garage")
-        key = _cli(
-            settings,
-            "admin",
-            "create-stand-key",
-            "--workshop",
-            "Agent garage",
-            "--stand-id",
-            "stand-1",
+        shocklab_json(svc.env, "admin", "create-workshop", "Agent garage")
+        key = shocklab_json(
+            svc.env, "admin", "create-stand-key", "--workshop", "Agent garage", "--stand-id", "s-1"
         )
         svc.key = key["key"]
         yield svc
@@ -167,16 +157,18 @@ class Stand:
         mapping = parse_mapping(self.mapping_text)
         return convert(data, name, mapping, {"vin": self.vin}).data
 
-    def agent(self, url: str, key: str, stack: ExitStack, settings: Settings) -> subprocess.Popen:
+    def agent(self, url: str, key: str, stack: ExitStack, env: dict[str, str]) -> subprocess.Popen:
+        """Start `shocklab agent` for this stand; stopped (SIGTERM) when the stack closes."""
         args = ["agent", "--watch", str(self.watch), "--url", url, "--key", key]
         args += ["--mapping", str(self.mapping_file), "--spool", str(self.spool)]
         args += ["--set", f"vin={self.vin}", *AGENT_OPTIONS]
         started = self.log.read_text().count(" watching ") if self.log.exists() else 0
-        log = stack.enter_context(self.log.open("a"))
-        proc = stack.enter_context(shocklab_process(settings, *args, stderr=log))
+        with self.log.open("ab") as log:
+            proc = subprocess.Popen([SHOCKLAB, *args], env=env, stderr=log)
+        stack.callback(_stop, proc)
 
         def ready() -> bool:
-            assert proc.poll() is None, self.log.read_text()[-3000:]
+            assert proc.poll() is None, log_tail(self.log)
             return self.log.read_text().count(" watching ") > started
 
         wait_for(ready, timeout=TIMEOUT_S, interval=0.2)
@@ -190,6 +182,16 @@ class Stand:
     def counts(self) -> tuple[int, int, int]:
         first = self.status().splitlines()[0].replace(",", "").split()
         return int(first[0]), int(first[2]), int(first[4])
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(STOP_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
 
 
 def _assert_stored_in_order(stored: list[Measurement], expected: list[bytes]) -> None:
@@ -206,7 +208,7 @@ def test_three_layouts_stored_as_converted_and_bad_exports_set_aside_with_reason
     semicolon, dan, header = stands
     with ExitStack() as stack:
         for stand in stands:
-            stand.agent(service.url, service.key, stack, service.settings)
+            stand.agent(service.url, service.key, stack, service.env)
         good = {stand.layout.name: stand.export("FL") for stand in stands}
         # A row the stand wrote half: the mapping cannot convert it.
         name, data = header.export("RL")
@@ -255,7 +257,7 @@ def test_outage_and_kill_9_mid_upload_store_every_export_once_in_arrival_order(
     front.start()
     try:
         with ExitStack() as stack:
-            agent = stand.agent(front.url, service.key, stack, service.settings)
+            agent = stand.agent(front.url, service.key, stack, service.env)
             arrive()
             wait_for(lambda: stand.counts()[1] == 1, timeout=TIMEOUT_S, interval=0.3)
             # The server goes away while two exports arrive: they wait, in order.
@@ -278,7 +280,7 @@ def test_outage_and_kill_9_mid_upload_store_every_export_once_in_arrival_order(
     finally:
         front.stop()
     with ExitStack() as stack:
-        stand.agent(service.url, service.key, stack, service.settings)
+        stand.agent(service.url, service.key, stack, service.env)
         wait_for(lambda: stand.counts() == (0, 5, 0), timeout=TIMEOUT_S, interval=0.3)
     _assert_stored_in_order(service.stored()[before:], [stand.converted(n, d) for n, d in arrived])
     log = stand.log.read_text()

@@ -11,10 +11,8 @@ import glob
 import os
 import secrets
 import shutil
-import signal
 import socket
 import subprocess
-import sys
 import tempfile
 import threading
 import time
@@ -221,27 +219,6 @@ def running_server(settings: Settings) -> Iterator[LiveServer]:
         server.should_exit = True
         thread.join(60)
         sock.close()
-
-
-@contextmanager
-def shocklab_process(
-    settings: Settings, *args: str, stderr: Any = subprocess.PIPE
-) -> Iterator[subprocess.Popen[str]]:
-    """`shocklab ARGS` as a child process on these settings; SIGTERM (then SIGKILL) at the end."""
-    env = {k: v for k, v in os.environ.items() if not k.startswith("SHOCKLAB_")}
-    env |= settings.as_environment()
-    shocklab = os.path.join(os.path.dirname(sys.executable), "shocklab")
-    proc = subprocess.Popen([shocklab, *args], env=env, text=True, stderr=stderr)
-    try:
-        yield proc
-    finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGTERM)
-            try:
-                proc.wait(20)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
 
 
 @pytest.fixture(scope="module")

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import json
+import os
 import signal
-from collections.abc import Callable
+import subprocess
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
 import httpx
 import pytest
@@ -16,7 +20,7 @@ from backend.settings import Settings
 from backend.storage.database import Database
 from backend.storage.models import Job
 from backend.storage.repositories import WorkshopRepository, stand_key_for_request
-from tests.service.conftest import free_port, running_server, shocklab_process, wait_for
+from tests.service.conftest import free_port, running_server, wait_for
 
 pytestmark = pytest.mark.xdist_group("cli")
 
@@ -192,10 +196,27 @@ def test_bad_settings_are_one_line(cli_settings: Settings) -> None:
     _one_line_error(CliRunner().invoke(cli, ["db", "upgrade"], env=env), "database error")
 
 
+@contextmanager
+def _process(settings: Settings, *args: str) -> Iterator[subprocess.Popen[str]]:
+    env = {**os.environ, **_env(settings)}
+    shocklab = os.path.join(os.path.dirname(sys.executable), "shocklab")
+    proc = subprocess.Popen([shocklab, *args], env=env, text=True, stderr=subprocess.PIPE)
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGTERM)
+            try:
+                proc.wait(20)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
 def test_serve_migrates_and_serves(make_settings: Callable[..., Settings]) -> None:
     settings = make_settings()
     port = free_port()
-    with shocklab_process(settings, "serve", "--port", str(port)) as proc:
+    with _process(settings, "serve", "--port", str(port)) as proc:
 
         def ready() -> bool:
             assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
@@ -215,7 +236,7 @@ def test_serve_migrates_and_serves(make_settings: Callable[..., Settings]) -> No
 def test_worker_process_takes_jobs_from_the_queue(make_settings: Callable[..., Settings]) -> None:
     # The server runs no worker of its own: the job can only be taken by `shocklab worker`.
     settings = make_settings(worker_threads=0)
-    with running_server(settings) as live, shocklab_process(settings, "worker", "--threads", "1"):
+    with running_server(settings) as live, _process(settings, "worker", "--threads", "1"):
         with live.database.session() as session:
             workshop_id = WorkshopRepository(session).create("remote").id
             job = enqueue(session, workshop_id, "test.only_in_the_test_process", {})
