@@ -8,6 +8,7 @@ displacement times a stiffness; seeded Gaussian noise at the sensors' sigma is a
 
 from __future__ import annotations
 
+import gzip
 from dataclasses import replace
 from typing import Any
 
@@ -92,3 +93,11 @@ def good_meta(**overrides: Any) -> RecordingMeta:
 def make_recording(meta: RecordingMeta | None = None, **signal: Any) -> Recording:
     """A valid synthetic recording; `signal` goes to `sweep_channels`."""
     return Recording(meta=meta or good_meta(), channels=sweep_channels(**signal))
+
+
+def json_bomb_gz(inside_bytes: int = 11_000_000) -> bytes:
+    """A recording-shaped JSON document of empty objects, gzip-compressed: about 10 kB that
+    unpack to `inside_bytes` and would cost some 160 bytes of memory per byte if parsed."""
+    head = b'{"format": "stand-recording/1", "meta": {}, "channels": {"time_s": ['
+    body = b"{}," * ((inside_bytes - len(head)) // 3)
+    return gzip.compress(head + body + b"{}]}}", compresslevel=9, mtime=0)

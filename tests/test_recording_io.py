@@ -26,7 +26,7 @@ from models.recording import (
     to_json,
     write_recording,
 )
-from tests.recording_factory import good_meta, make_recording, sweep_channels
+from tests.recording_factory import good_meta, json_bomb_gz, make_recording, sweep_channels
 
 # --- helpers ------------------------------------------------------------------------
 
@@ -303,6 +303,31 @@ def test_bad_json(good: Recording) -> None:
     assert err.line == 1
     reject("{not json}", "bad_json")
     reject(b"[1, 2]", "bad_structure")
+
+
+def test_json_structure_is_limited_before_it_is_built(good: Recording) -> None:
+    # 11 MB of empty objects inside 10 kB of gzip: refused by a scan, not by json.loads.
+    bomb = json_bomb_gz()
+    assert len(bomb) < 12_000
+    err = reject(bomb, "json_too_complex")
+    assert "objects and arrays" in err.message
+    doc = json_doc(good)
+    reject(json.dumps({**doc, "meta": {"x": [[] for _ in range(100)]}}), "json_too_complex")
+    reject(json.dumps({**doc, "meta": {"x": "]" * 200}}).replace('"]', "]"), "json_too_complex")
+    nested = json.dumps({**doc, "meta": {"x": json.loads("[" * 9 + "]" * 9)}})
+    assert "nested 11 deep" in reject(nested, "json_too_complex").message
+    strings = json.dumps({**doc, "meta": {"x": ["s"] * 3000}})
+    assert "strings" in reject(strings, "json_too_complex").message
+    # Brackets, quotes and escapes inside strings are text, not structure.
+    doc["meta"]["notes"] = '[{"quoted": "[[[[\\]]]]"}] ' * 40 + "\\n\t\u005b"
+    assert accept(json.dumps(doc)).meta.extra["notes"] == doc["meta"]["notes"]
+
+
+def test_huge_json_integer_is_a_coded_error(good: Recording) -> None:
+    doc = json_doc(good)
+    text = json.dumps(doc).replace('"plate_mass_kg": 14.5', '"plate_mass_kg": ' + "9" * 100_000)
+    err = reject(text, "number_too_long")
+    assert "4300 digits" in err.message
 
 
 def test_bad_structure(good: Recording) -> None:

@@ -10,6 +10,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from backend.services.recordings import ServiceBusyError
 from backend.storage.errors import ConflictError, NotFoundError
 
 log = logging.getLogger(__name__)
@@ -98,6 +99,12 @@ async def _conflict(request: Request, exc: Exception) -> JSONResponse:
     return error_response(409, exc.code, str(exc))
 
 
+async def _busy(request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, ServiceBusyError)
+    headers = {"Retry-After": str(exc.retry_after_s)}
+    return error_response(503, "busy", str(exc), headers, retry_after_s=exc.retry_after_s)
+
+
 async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
     log.error("unhandled error on %s %s", request.method, request.url.path, exc_info=exc)
     return error_response(500, "internal_error", "internal server error")
@@ -110,4 +117,5 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(NotFoundError, _not_found)
     app.add_exception_handler(ConflictError, _conflict)
+    app.add_exception_handler(ServiceBusyError, _busy)
     app.add_exception_handler(Exception, _unexpected)

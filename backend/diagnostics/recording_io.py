@@ -88,6 +88,13 @@ PLATE_MASS_MAX_KG = 200.0
 # force_delay_s beyond 0.1 s (100 samples at 1 kHz) is a wrong unit, not a delay.
 MAX_FORCE_DELAY_S = 0.1
 MAX_FOUND_CHARS = 80
+# A recording is one object holding meta and channels (3 objects, 3 to 6 arrays): limits
+# far above that refuse a crafted document before json.loads builds it (an empty object
+# costs about 160 bytes of memory per byte of JSON).
+MAX_JSON_CONTAINERS = 64
+MAX_JSON_DEPTH = 8
+# Every metadata key and value, and the format's own keys.
+MAX_JSON_STRINGS = 2 * MAX_META_LINES + 64
 
 ERROR_CODES: dict[str, str] = {
     "empty_file": "the file (after decompression) is empty or only whitespace",
@@ -96,6 +103,8 @@ ERROR_CODES: dict[str, str] = {
     "too_large": "the data (after decompression) exceed max_bytes or the gzip-bomb limit",
     "bad_format_line": "first line is not `# format: stand-recording/1` (JSON: `format`)",
     "bad_json": "JSON syntax error",
+    "json_too_complex": "more JSON objects, arrays or strings, or deeper nesting, than a recording",
+    "number_too_long": "a JSON integer of more than 4300 digits (no float64 has that many)",
     "bad_structure": "JSON document does not have the format's shape",
     "bad_metadata": "a `#` line before the header is not `key: value`, or too many",
     "duplicate_metadata": "a metadata key appears twice",
@@ -870,10 +879,53 @@ def _object_hook(pairs: list[tuple[str, Any]]) -> _JsonObject:
     return obj
 
 
+_NOT_BRACKET = bytes(b for b in range(256) if b not in b"[]{}")
+
+
+def _check_json_size(raw: bytes) -> None:
+    """Refuse a document with more structure than a recording before it is materialised.
+
+    A few passes of bytes methods (C speed, no per-byte Python): a crafted document costs
+    about its own size in memory and milliseconds in time.
+    """
+    # Escaped backslashes first, then escaped quotes: every quote left opens or closes a
+    # string, so the even pieces between quotes are what lies outside strings.
+    text = raw.replace(b"\\\\", b"").replace(b'\\"', b"")
+    strings = text.count(b'"') // 2
+    if strings > MAX_JSON_STRINGS:
+        raise RecordingError(
+            "json_too_complex",
+            f"the document has {strings} strings; a recording has at most {MAX_JSON_STRINGS}",
+            found=f"{strings} strings",
+        )
+    outside = text.split(b'"')[0::2]
+    opened = sum(p.count(b"{") + p.count(b"[") for p in outside)
+    closed = sum(p.count(b"}") + p.count(b"]") for p in outside)
+    if max(opened, closed) > MAX_JSON_CONTAINERS:
+        raise RecordingError(
+            "json_too_complex",
+            f"the document has {max(opened, closed)} objects and arrays; a recording has "
+            f"at most {MAX_JSON_CONTAINERS}",
+            found=f"{max(opened, closed)} objects and arrays",
+        )
+    depth = deepest = 0
+    for bracket in b"".join(p.translate(None, _NOT_BRACKET) for p in outside):
+        depth += 1 if bracket in b"{[" else -1
+        deepest = max(deepest, depth)
+    if deepest > MAX_JSON_DEPTH:
+        raise RecordingError(
+            "json_too_complex",
+            f"objects and arrays are nested {deepest} deep; a recording needs at most "
+            f"{MAX_JSON_DEPTH}",
+            found=f"depth {deepest}",
+        )
+
+
 def _parse_json(
     raw: bytes, self_test: bool
 ) -> tuple[RecordingMeta, dict[str, NDArray[np.float64]], _Where]:
     """Parse a JSON recording document and convert its channels to float arrays."""
+    _check_json_size(raw)
     try:
         doc = json.loads(raw.decode("utf-8"), object_pairs_hook=_object_hook)
     except json.JSONDecodeError as exc:
@@ -883,6 +935,10 @@ def _parse_json(
             line=exc.lineno,
             found=exc.doc[max(0, exc.pos - 20) : exc.pos + 20],
         ) from None
+    except ValueError as exc:
+        # Python refuses to convert an integer literal of more than 4300 digits (the
+        # conversion is quadratic); no float64 needs a tenth of that.
+        raise RecordingError("number_too_long", f"not a recording: {exc}") from None
     except RecursionError:
         raise RecordingError("bad_json", "not valid JSON: nested too deeply") from None
     if not isinstance(doc, dict):

@@ -19,11 +19,12 @@ from backend.diagnostics.analysis import (
     pending_friction,
     prepare,
 )
-from backend.diagnostics.recording_io import RecordingError, RecordingIssue, read_recording
+from backend.diagnostics.recording_io import RecordingError, RecordingIssue
 from backend.diagnostics.result import Notice
 from backend.diagnostics.signals import AnalysisError
 from backend.jobs import enqueue
 from backend.services.analysis_jobs import COMPLETE_ANALYSIS, stand_defaults, vehicle_model_of
+from backend.services.recordings import read_upload
 from backend.storage.errors import ConflictError
 from backend.storage.models import Measurement, Stand, TestSession, Vehicle, Wheel
 from backend.storage.repositories import (
@@ -67,6 +68,8 @@ class Upload:
     idempotency_key: str | None = None
     tyre_pressure_bar: float | None = None
     simulated: bool = False
+    # The request body limit: also the file's limit after decompression.
+    max_bytes: int | None = None
 
     @cached_property
     def _content(self) -> hashlib._Hash:
@@ -212,7 +215,7 @@ def ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
 def _parse(up: Upload) -> tuple[Recording, list[RecordingIssue], str]:
     """Read and validate the file and check it against the form; the wheel it is of."""
     try:
-        rec, issues = read_recording(up.data, up.filename)
+        rec, issues = read_upload(up.data, up.filename, up.max_bytes)
     except RecordingError as exc:
         raise UploadError(422, "invalid_recording", exc.message, detail=exc.to_dict()) from None
     file_wheel = rec.meta.wheel

@@ -8,7 +8,7 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, File, Form, Header, Request, Response, UploadFile
 from fastapi.responses import JSONResponse
 
-from backend.api.deps import CurrentPrincipal, SessionDep, repository, require_user
+from backend.api.deps import CurrentPrincipal, SessionDep, SettingsDep, repository, require_user
 from backend.api.errors import ApiError
 from backend.api.schemas import ERROR_RESPONSES, JobOut
 from backend.api.tokens import issue_replay_token
@@ -35,6 +35,7 @@ Measurements = Annotated[MeasurementRepository, Depends(repository(MeasurementRe
 def upload_measurement(
     principal: CurrentPrincipal,
     session: SessionDep,
+    settings: SettingsDep,
     file: Annotated[UploadFile, File(description="stand-recording/1, CSV or JSON, maybe gzip")],
     vin: Annotated[
         str, Form(min_length=17, max_length=17, pattern=r"^[A-HJ-NPR-Za-hj-npr-z0-9]+$")
@@ -58,6 +59,7 @@ def upload_measurement(
         test_session_id=test_session_id,
         idempotency_key=idempotency_key,
         tyre_pressure_bar=tyre_pressure_bar,
+        max_bytes=settings.max_upload_bytes,
     )
     caller = Caller(principal.workshop_id, principal.user_id, principal.stand_id)
     try:

@@ -6,12 +6,13 @@ from typing import Annotated
 
 from fastapi import APIRouter, Depends, File, UploadFile
 
-from backend.api.deps import SessionDep, UserPrincipal, require_user
+from backend.api.deps import SessionDep, SettingsDep, UserPrincipal, require_user
 from backend.api.errors import ApiError
 from backend.api.schemas import ERROR_RESPONSES
-from backend.diagnostics.recording_io import RecordingError, read_recording
+from backend.diagnostics.recording_io import RecordingError
 from backend.diagnostics.signals import AnalysisError
 from backend.diagnostics.stand_selftest import calibrate_stand
+from backend.services.recordings import read_upload
 from backend.storage.models import Stand
 from backend.storage.repositories import StandRepository
 from backend.storage.types import utcnow
@@ -45,11 +46,14 @@ def stand_self_test(
     name: str,
     principal: UserPrincipal,
     session: SessionDep,
+    settings: SettingsDep,
     file: Annotated[UploadFile, File(description="an empty-plate run of the stand")],
 ) -> dict:
     """Measure a stand's plate mass and force delay from an empty-plate run, and keep them."""
     try:
-        rec, issues = read_recording(file.file.read(), file.filename, self_test=True)
+        rec, issues = read_upload(
+            file.file.read(), file.filename, settings.max_upload_bytes, self_test=True
+        )
         cal = calibrate_stand(rec)
     except (RecordingError, AnalysisError) as exc:
         raise ApiError(422, "invalid_recording", exc.message, detail=exc.to_dict()) from None
