@@ -1,12 +1,15 @@
 """Hardening benchmarks against a real `shocklab serve` (SQLite): hostile uploads.
 
 - the 10 kB gzip bomb (11 MB of empty JSON objects): time to its 422 and the server's
-  extra peak memory (VmHWM after the request minus VmRSS before, HWM reset first).
+  extra peak memory (VmHWM after the request minus VmRSS before, HWM reset first);
+- while a client holds a 16 MB vehicle export open without reading it: the latency of
+  another workshop's requests (list vehicles, create one, upload a recording).
 Usage: `python benchmarks/bench_hardening.py`.
 """
 
 from __future__ import annotations
 
+import secrets
 import sys
 import time
 from pathlib import Path
@@ -18,11 +21,23 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # run as a script, not through run_all.py
     sys.path.insert(0, str(ROOT))
 
-from benchmarks.bench_service import REQUEST_TIMEOUT_S, Server, provision, serve  # noqa: E402
+from backend.storage.database import Database  # noqa: E402
+from benchmarks.bench_service import (  # noqa: E402
+    REQUEST_TIMEOUT_S,
+    Server,
+    _cli,
+    _vin,
+    provision,
+    recordings,
+    serve,
+)
 from benchmarks.common import Result, format_line  # noqa: E402
 from tests.recording_factory import json_bomb_gz  # noqa: E402
+from tests.service.stalled import stalled_download, vehicle_with_large_export  # noqa: E402
 
 BOMB_TARGET_S = 1.0
+STALLED_TARGET_MS = 100.0
+STALLED_ROUNDS = 10
 BOMB_MEMORY_TARGET_MB = 100.0
 NO_WORKER = {"SHOCKLAB_WORKER_THREADS": "0", "SHOCKLAB_RIG_PORT": "0"}
 
@@ -74,11 +89,71 @@ def bench_gzip_bomb(server: Server) -> Result:
     return Result("hardening.gzip_bomb", "seconds", BOMB_TARGET_S if ok else -1.0, metrics)
 
 
+def _workshop_admin(server: Server, name: str) -> tuple[int, dict[str, str]]:
+    """A new workshop and its signed-in admin: the workshop id and the bearer header."""
+    workshop_id = int(_cli(server, "admin", "create-workshop", name)["id"])
+    email, password = f"admin@{name.lower()}.example", secrets.token_urlsafe(16)
+    user = ("--workshop", name, "--email", email, "--password", password, "--role", "admin")
+    _cli(server, "admin", "create-user", *user)
+    r = httpx.post(
+        f"{server.url}/api/v1/auth/token",
+        data={"username": email, "password": password},
+        timeout=REQUEST_TIMEOUT_S,
+    )
+    r.raise_for_status()
+    return workshop_id, {"Authorization": f"Bearer {r.json()['access_token']}"}
+
+
+def bench_stalled_export(server: Server) -> Result:
+    """Another workshop's requests while an export is held open: their latency."""
+    exported_id, exporter = _workshop_admin(server, "Exported")
+    _, other = _workshop_admin(server, "Other")
+    key = _cli(server, "admin", "create-stand-key", "--workshop", "Other", "--stand-id", "o1")
+    items = recordings(STALLED_ROUNDS, first_seed=5000)
+    database = Database(server.database_url)
+    try:
+        vehicle_id = vehicle_with_large_export(database, exported_id)
+    finally:
+        database.dispose()
+    samples: dict[str, list[float]] = {"list": [], "create": [], "upload": []}
+
+    def timed(name: str, r: httpx.Response, t0: float) -> None:
+        samples[name].append(time.perf_counter() - t0)
+        if not r.is_success:
+            raise RuntimeError(f"{name} answered {r.status_code}: {r.text[:200]}")
+
+    path = f"/api/v1/vehicles/{vehicle_id}/export"
+    with (
+        httpx.Client(base_url=server.url, timeout=REQUEST_TIMEOUT_S) as client,
+        stalled_download(server.url, path, exporter),
+    ):
+        for n, item in enumerate(items):
+            t0 = time.perf_counter()
+            timed("list", client.get("/api/v1/vehicles", headers=other), t0)
+            t0 = time.perf_counter()
+            body = {"vin": _vin(9000 + n)}
+            timed("create", client.post("/api/v1/vehicles", json=body, headers=other), t0)
+            t0 = time.perf_counter()
+            r = client.post(
+                "/api/v1/measurements",
+                headers={"X-API-Key": str(key["key"])},
+                data={"vin": _vin(8000 + n)},
+                files={"file": (item.filename, item.data, "text/csv")},
+            )
+            timed("upload", r, t0)
+    medians = {f"{k}_median_ms": 1e3 * sorted(v)[len(v) // 2] for k, v in samples.items()}
+    worst = max(1e3 * max(v) for k, v in samples.items() if k != "upload")
+    metrics: dict[str, Any] = {**medians, "max_read_write_ms": worst, "rounds": STALLED_ROUNDS}
+    return Result(
+        "hardening.stalled_export_others", "max_read_write_ms", STALLED_TARGET_MS, metrics
+    )
+
+
 def run() -> list[dict[str, Any]]:
     """All hardening benchmarks, as result dicts (see benchmarks.common)."""
     with serve("sqlite", NO_WORKER) as server:
         provision(server, stands=1, vehicles=1)
-        results = [bench_gzip_bomb(server)]
+        results = [bench_gzip_bomb(server), bench_stalled_export(server)]
     return [r.as_dict() for r in results]
 
 

@@ -15,7 +15,9 @@ from backend.api.principal import Principal
 from backend.api.tokens import read_token
 from backend.settings import Settings
 from backend.storage.credentials import looks_like_stand_key
+from backend.storage.database import Database
 from backend.storage.errors import NotFoundError
+from backend.storage.models import StandKey
 from backend.storage.repositories import (
     JobRepository,
     Scoped,
@@ -38,32 +40,54 @@ def get_settings(request: Request) -> Settings:
     return settings
 
 
+# Methods that only read: their session cannot write and, on SQLite, takes no lock.
+_READ_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
+
+
+def get_database(request: Request) -> Database:
+    """The database the app was created with."""
+    database: Database = request.app.state.database
+    return database
+
+
 def get_session(request: Request) -> Iterator[Session]:
-    """A session for this request, closed (and rolled back unless committed) at its end."""
-    with request.app.state.database.session() as session:
+    """A session for this request, closed (and rolled back unless committed) at its end.
+
+    It ends when the endpoint returns, not after the response is sent: a client that
+    reads slowly holds no transaction.
+    """
+    database = get_database(request)
+    is_read = request.method in _READ_METHODS
+    with database.read_session() if is_read else database.session() as session:
         yield session
 
 
 SettingsDep = Annotated[Settings, Depends(get_settings)]
-SessionDep = Annotated[Session, Depends(get_session)]
+SessionDep = Annotated[Session, Depends(get_session, scope="function")]
 
 
 def _unauthorized(code: str, message: str) -> ApiError:
     return ApiError(401, code, message, headers=_BEARER)
 
 
-def _stand_principal(session: Session, key: str) -> Principal:
-    stand_key = stand_key_for_request(session, key) if looks_like_stand_key(key) else None
-    if stand_key is None:
-        raise _unauthorized("invalid_api_key", "the X-API-Key is unknown or revoked")
-    if StandKeyRepository(session, stand_key.workshop_id).touch(stand_key):
-        session.commit()
-    else:
-        session.rollback()  # ends the read: no lock is held while the request works
-    return Principal(stand_key.workshop_id, None, stand_key.stand_id, "stand")
+def _stand_principal(database: Database, key: str) -> Principal:
+    with database.read_session() as session:
+        stand_key = stand_key_for_request(session, key) if looks_like_stand_key(key) else None
+        if stand_key is None:
+            raise _unauthorized("invalid_api_key", "the X-API-Key is unknown or revoked")
+        principal = Principal(stand_key.workshop_id, None, stand_key.stand_id, "stand")
+        due = StandKeyRepository.touch_due(stand_key)
+    if due:
+        # A write transaction of its own, as short as the one UPDATE.
+        with database.session() as session:
+            written = session.get(StandKey, stand_key.id)
+            if written is not None:
+                StandKeyRepository(session, principal.workshop_id).touch(written)
+                session.commit()
+    return principal
 
 
-def _user_principal(request: Request, session: Session, token: str) -> Principal:
+def _user_principal(request: Request, database: Database, token: str) -> Principal:
     try:
         claims = read_token(request.app.state.signing_key, token)
     except jwt.ExpiredSignatureError:
@@ -72,23 +96,26 @@ def _user_principal(request: Request, session: Session, token: str) -> Principal
         raise _unauthorized("invalid_token", "the access token is not valid") from None
     try:
         # Read on every request: a disabled user or a changed role takes effect at once.
-        user = UserRepository(session, claims.workshop_id).active(claims.user_id)
+        with database.read_session() as session:
+            user = UserRepository(session, claims.workshop_id).active(claims.user_id)
+            return Principal(user.workshop_id, user.id, None, user.role.value)
     except NotFoundError:
         raise _unauthorized("invalid_token", "the user of this token is disabled") from None
-    return Principal(user.workshop_id, user.id, None, user.role.value)
 
 
 def get_principal(
     request: Request,
-    session: SessionDep,
     token: Annotated[str | None, Security(_bearer)],
     api_key: Annotated[str | None, Security(_api_key)],
 ) -> Principal:
-    """The caller, from a bearer token or an X-API-Key; 401 without valid credentials."""
+    """The caller, from a bearer token or an X-API-Key; 401 without valid credentials.
+
+    Looked up in a read session of its own, ended before the endpoint runs.
+    """
     if api_key is not None:
-        return _stand_principal(session, api_key)
+        return _stand_principal(get_database(request), api_key)
     if token is not None:
-        return _user_principal(request, session, token)
+        return _user_principal(request, get_database(request), token)
     raise _unauthorized("not_authenticated", "a bearer token or an X-API-Key is required")
 
 

@@ -35,6 +35,21 @@ def make_engine(url: str) -> Engine:
     return engine
 
 
+def make_read_engine(url: str) -> Engine | None:
+    """For SQLite, an engine whose transactions only read and take no lock; else None.
+
+    WAL lets readers run beside the one writer on a snapshot of their own, so a slow
+    reader (an export, a report, a page) holds up nobody. query_only turns a write
+    slipped into a read into an error instead of a transaction without the write turn.
+    """
+    if sqlite_path(url) is None:
+        return None
+    engine = create_engine(url, connect_args={"timeout": SQLITE_BUSY_TIMEOUT_S})
+    event.listen(engine, "connect", _sqlite_on_connect_read_only)
+    event.listen(engine, "begin", _sqlite_begin_deferred)
+    return engine
+
+
 def _sqlite_on_connect(dbapi_connection: Any, connection_record: Any) -> None:
     # The pysqlite recipe: stop the driver from issuing its own deferred BEGIN, so that
     # _sqlite_on_begin decides how transactions start.
@@ -47,6 +62,20 @@ def _sqlite_on_connect(dbapi_connection: Any, connection_record: Any) -> None:
         cursor.execute(f"PRAGMA busy_timeout={SQLITE_BUSY_TIMEOUT_S * 1000}")
     finally:
         cursor.close()
+
+
+def _sqlite_on_connect_read_only(dbapi_connection: Any, connection_record: Any) -> None:
+    _sqlite_on_connect(dbapi_connection, connection_record)
+    cursor = dbapi_connection.cursor()
+    try:
+        cursor.execute("PRAGMA query_only=ON")
+    finally:
+        cursor.close()
+
+
+def _sqlite_begin_deferred(connection: Connection) -> None:
+    # A deferred transaction that only reads never asks for the write lock.
+    connection.exec_driver_sql("BEGIN")
 
 
 class _WriterTurn:
@@ -104,11 +133,23 @@ class Database:
         self.engine = make_engine(url)
         # Objects stay readable after commit: routes serialise what they just wrote.
         self.sessions: sessionmaker[Session] = sessionmaker(self.engine, expire_on_commit=False)
+        self._read_engine = make_read_engine(url)
+        self.read_sessions: sessionmaker[Session] = (
+            self.sessions
+            if self._read_engine is None
+            else sessionmaker(self._read_engine, expire_on_commit=False)
+        )
 
     def session(self) -> Session:
         """A new session; use it as a context manager."""
         return self.sessions()
 
+    def read_session(self) -> Session:
+        """A new session for reading only (on SQLite it cannot write and takes no lock)."""
+        return self.read_sessions()
+
     def dispose(self) -> None:
         """Close the pooled connections."""
         self.engine.dispose()
+        if self._read_engine is not None:
+            self._read_engine.dispose()

@@ -254,15 +254,21 @@ class StandKeyRepository(Scoped[StandKey]):
             raise ConflictError("ambiguous_prefix", f"{len(keys)} stand keys start with {prefix!r}")
         return keys[0]
 
-    def touch(self, key: StandKey) -> bool:
-        """Record that the key was just used (at most once a minute); True if it wrote."""
+    @staticmethod
+    def touch_due(key: StandKey) -> bool:
+        """Whether the key's last use is older than a minute (so `touch` would write)."""
         now = utcnow()
         last = key.last_used_at
         if last is not None and last.tzinfo is None:
             last = last.replace(tzinfo=now.tzinfo)
-        if last is not None and now - last < KEY_TOUCH_INTERVAL:
-            return False  # every upload would otherwise be one more write transaction
-        key.last_used_at = now
+        # Every upload would otherwise be one more write transaction.
+        return last is None or now - last >= KEY_TOUCH_INTERVAL
+
+    def touch(self, key: StandKey) -> bool:
+        """Record that the key was just used (at most once a minute); True if it wrote."""
+        if not self.touch_due(key):
+            return False
+        key.last_used_at = utcnow()
         self.session.flush()
         return True
 

@@ -10,8 +10,9 @@ import pytest
 
 from backend.services import recordings
 from tests.recording_factory import json_bomb_gz
-from tests.service.conftest import Tenant, random_vin
+from tests.service.conftest import LiveServer, Tenant, random_vin
 from tests.service.recordings import recording_csv
+from tests.service.stalled import stalled_download, vehicle_with_large_export
 
 pytestmark = pytest.mark.xdist_group("hardening")
 
@@ -81,3 +82,18 @@ def test_parsing_is_bounded_in_concurrency(
         for _ in range(held):
             recordings._slots.release()
     assert _upload(client, tenant.stand, data, name="rl.csv").status_code == 201
+
+
+def test_a_stalled_export_holds_up_no_other_workshop(
+    server: LiveServer, client: httpx.Client, tenant: Tenant, other_tenant: Tenant
+) -> None:
+    vehicle_id = vehicle_with_large_export(server.database, tenant.workshop_id)
+    with stalled_download(server.url, f"/api/v1/vehicles/{vehicle_id}/export", tenant.admin):
+        # Each would wait for SQLite's lock (30 s, then 500) if the export still held it.
+        assert client.get("/api/v1/vehicles", headers=other_tenant.technician).status_code == 200
+        body = {"vin": random_vin()}
+        assert client.post("/api/v1/vehicles", json=body, headers=other_tenant.admin).is_success
+        r = _upload(client, other_tenant.stand, recording_csv(seed=2), name="rl.csv")
+        assert r.status_code == 201, r.text
+        # The same workshop's own requests go on too.
+        assert client.get(f"/api/v1/vehicles/{vehicle_id}", headers=tenant.admin).is_success
