@@ -31,6 +31,7 @@ from backend.api.routers import (
 from backend.api.static import mount_dashboard
 from backend.jobs.process import WorkerProcess
 from backend.jobs.queue import BackgroundWorker, JobQueue
+from backend.services.sign_in import LoginThrottle
 from backend.settings import Settings
 
 if TYPE_CHECKING:
@@ -114,6 +115,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.database = database
     app.state.jobs = queue
     app.state.signing_key = settings.signing_key()
+    app.state.login_throttle = LoginThrottle()
     install_error_handlers(app)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
     for module in ROUTERS:

@@ -10,7 +10,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from backend.services.recordings import ServiceBusyError
+from backend.services.capacity import ServiceBusyError
 from backend.storage.errors import ConflictError, NotFoundError
 
 log = logging.getLogger(__name__)

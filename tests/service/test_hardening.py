@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import gzip
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import httpx
 import pytest
 
-from backend.services import recordings
+from backend.services import recordings, sign_in
+from backend.services.capacity import Slots
 from tests.recording_factory import json_bomb_gz
-from tests.service.conftest import LiveServer, Tenant, random_vin
+from tests.service.conftest import PASSWORD, LiveServer, Tenant, random_vin
 from tests.service.recordings import recording_csv
 from tests.service.stalled import stalled_download, vehicle_with_large_export
 
@@ -63,24 +66,32 @@ def test_decompressed_size_is_capped_by_the_upload_limit(
     assert r.json()["error"]["detail"]["code"] == "too_large"
 
 
+@contextmanager
+def all_slots_taken(slots: Slots, monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    """Every slot held, as by other requests (the server runs in this process)."""
+    monkeypatch.setattr(slots, "wait_s", 0.2)
+    for _ in range(slots.size):
+        assert slots.semaphore.acquire(blocking=False)
+    try:
+        yield
+    finally:
+        for _ in range(slots.size):
+            slots.semaphore.release()
+
+
+def assert_busy(r: httpx.Response) -> None:
+    """A 503 that says when to come back."""
+    assert r.status_code == 503, r.text
+    assert r.json()["error"]["code"] == "busy"
+    assert int(r.headers["Retry-After"]) > 0
+
+
 def test_parsing_is_bounded_in_concurrency(
     client: httpx.Client, tenant: Tenant, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(recordings, "PARSE_WAIT_S", 0.2)
     data = recording_csv()
-    held = 0
-    try:
-        # The server runs in this process: take every parse slot as other uploads would.
-        while recordings._slots.acquire(blocking=False):
-            held += 1
-        assert held == recordings.PARSE_SLOTS
-        r = _upload(client, tenant.stand, data, name="rl.csv")
-        assert r.status_code == 503, r.text
-        assert r.json()["error"]["code"] == "busy"
-        assert int(r.headers["Retry-After"]) > 0
-    finally:
-        for _ in range(held):
-            recordings._slots.release()
+    with all_slots_taken(recordings.PARSING, monkeypatch):
+        assert_busy(_upload(client, tenant.stand, data, name="rl.csv"))
     assert _upload(client, tenant.stand, data, name="rl.csv").status_code == 201
 
 
@@ -97,3 +108,38 @@ def test_a_stalled_export_holds_up_no_other_workshop(
         assert r.status_code == 201, r.text
         # The same workshop's own requests go on too.
         assert client.get(f"/api/v1/vehicles/{vehicle_id}", headers=tenant.admin).is_success
+
+
+def _sign_in(server: LiveServer, email: str, password: str, source: str) -> httpx.Response:
+    """A sign-in from the loopback address `source` (127.0.0.x)."""
+    transport = httpx.HTTPTransport(local_address=source)
+    with httpx.Client(base_url=server.url, transport=transport, timeout=60) as http:
+        return http.post("/api/v1/auth/token", data={"username": email, "password": password})
+
+
+def _retry_after(r: httpx.Response) -> int:
+    assert r.status_code == 429, r.text
+    assert r.json()["error"]["code"] == "too_many_attempts"
+    return int(r.headers["Retry-After"])
+
+
+def test_failed_sign_ins_are_throttled_per_account_and_address(
+    server: LiveServer, tenant: Tenant, other_tenant: Tenant
+) -> None:
+    email = tenant.technician_email
+    for _ in range(10):
+        assert _sign_in(server, email, "wrong password", "127.0.0.2").status_code == 401
+    assert 0 < _retry_after(_sign_in(server, email, "wrong password", "127.0.0.2")) <= 15 * 60
+    # The account is locked from every address, even with its right password...
+    _retry_after(_sign_in(server, email, PASSWORD, "127.0.0.3"))
+    # ...and the address for every account; others go on.
+    _retry_after(_sign_in(server, other_tenant.technician_email, PASSWORD, "127.0.0.2"))
+    assert _sign_in(server, other_tenant.technician_email, PASSWORD, "127.0.0.3").is_success
+
+
+def test_password_checks_are_bounded_in_concurrency(
+    server: LiveServer, other_tenant: Tenant, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    with all_slots_taken(sign_in.PASSWORD_CHECKS, monkeypatch):
+        assert_busy(_sign_in(server, other_tenant.technician_email, PASSWORD, "127.0.0.4"))
+    assert _sign_in(server, other_tenant.technician_email, PASSWORD, "127.0.0.4").is_success

@@ -8,28 +8,37 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, Request
 from fastapi.security import OAuth2PasswordRequestForm
 
-from backend.api.deps import SessionDep, SettingsDep
+from backend.api.deps import ReadSessionDep, SettingsDep
 from backend.api.errors import ApiError
 from backend.api.schemas import ERROR_RESPONSES, TokenResponse
 from backend.api.tokens import issue_token
-from backend.storage.credentials import verify_password
-from backend.storage.repositories import user_for_login
+from backend.services.sign_in import TooManyAttemptsError, sign_in
 
 router = APIRouter(prefix="/api/v1/auth", tags=["auth"], responses=ERROR_RESPONSES)
 
 
-@router.post("/token")
+@router.post("/token", responses={429: {"description": "Too many failed sign-ins"}})
 def issue_access_token(
     form: Annotated[OAuth2PasswordRequestForm, Depends()],
     request: Request,
-    session: SessionDep,
+    session: ReadSessionDep,
     settings: SettingsDep,
 ) -> TokenResponse:
     """Exchange a user's email (as username) and password for a bearer token."""
-    user = user_for_login(session, form.username)
-    # Verified even for an unknown email, so that the answer takes as long either way.
-    valid = verify_password(user.password_hash if user else None, form.password)
-    if user is None or not valid:
+    address = request.client.host if request.client else "unknown"
+    try:
+        user = sign_in(
+            session, request.app.state.login_throttle, form.username, form.password, address
+        )
+    except TooManyAttemptsError as exc:
+        raise ApiError(
+            429,
+            "too_many_attempts",
+            str(exc),
+            headers={"Retry-After": str(exc.retry_after_s)},
+            retry_after_s=exc.retry_after_s,
+        ) from None
+    if user is None:
         raise ApiError(
             401,
             "invalid_credentials",
