@@ -116,8 +116,12 @@ class Settings(BaseSettings):
         return env
 
     def ensure_data_dir(self) -> Path:
-        """Create the data directory (owner-only) if it is missing and return it."""
+        """The data directory, created if missing, owner-only (0700) either way."""
         self.data_dir.mkdir(mode=0o700, parents=True, exist_ok=True)
+        if self.data_dir.stat().st_uid == os.geteuid():
+            # One made earlier (or by hand, with the umask's 0755) is tightened too; a
+            # directory of another owner (a mounted volume) is theirs to set.
+            self.data_dir.chmod(0o700)
         return self.data_dir
 
     def signing_key(self) -> str:

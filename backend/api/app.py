@@ -82,6 +82,7 @@ def _worker(settings: Settings, queue: JobQueue) -> WorkerProcess | BackgroundWo
 def create_app(settings: Settings | None = None) -> FastAPI:
     """Build the app: settings read once, database and job queue wired, routers mounted."""
     settings = settings or Settings()
+    settings.ensure_data_dir()
     database = Database(settings.database_url)
     queue = JobQueue(settings, database)
 

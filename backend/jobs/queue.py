@@ -23,7 +23,7 @@ from sqlalchemy.orm import Session
 from backend.jobs.registry import import_kind_modules, kind_function
 from backend.jobs.runner import fail_abandoned, run_job
 from backend.settings import QUEUE_FILE, Settings
-from backend.storage.database import Database
+from backend.storage.database import Database, private_sqlite_file
 from backend.storage.migrations import QUEUE_TABLE_PREFIX
 from backend.storage.models import Job
 from backend.storage.repositories import JobRepository
@@ -88,7 +88,7 @@ class JobQueue:
         # Made at first use: constructing the storage opens the queue (and creates its tables).
         huey: Huey
         if self.settings.is_sqlite:
-            path = self.settings.ensure_data_dir() / QUEUE_FILE
+            path = private_sqlite_file(self.settings.ensure_data_dir() / QUEUE_FILE)
             huey = SqliteHuey(QUEUE_NAME, filename=str(path), fsync=True, results=False)
         else:
             huey = PostgresHuey(

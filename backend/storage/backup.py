@@ -7,7 +7,7 @@ import os
 import sqlite3
 from pathlib import Path
 
-from backend.storage.database import SQLITE_BUSY_TIMEOUT_S
+from backend.storage.database import SQLITE_BUSY_TIMEOUT_S, private_sqlite_file
 
 
 def _connect(path: Path) -> contextlib.closing[sqlite3.Connection]:
@@ -37,6 +37,8 @@ def backup_sqlite(database: Path, destination: Path) -> None:
     partial = destination.with_name(destination.name + ".partial")
     partial.unlink(missing_ok=True)
     try:
+        # Password hashes, key digests and every recording: readable by the owner only.
+        private_sqlite_file(partial)
         with _connect(database) as src, _connect(partial) as dst:
             # All pages in one step, so the copy is a single snapshot of the source.
             src.backup(dst, pages=-1)
@@ -52,6 +54,6 @@ def restore_sqlite(source: Path, database: Path) -> None:
         raise FileNotFoundError(f"{source}: no such backup file")
     with _connect(source) as src:
         _check(src, source)
-        database.parent.mkdir(parents=True, exist_ok=True)
+        private_sqlite_file(database)
         with _connect(database) as dst:
             src.backup(dst, pages=-1)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
 import threading
 from pathlib import Path
 from typing import Any
@@ -23,12 +25,26 @@ def sqlite_path(url: str) -> Path | None:
     return Path(parsed.database)
 
 
+def private_sqlite_file(path: Path) -> Path:
+    """Make the SQLite file (and its WAL, shared-memory and journal files) owner-only.
+
+    Created 0600 if missing: SQLite gives the files it adds beside a database the
+    database's own mode, so they stay private too. Existing ones are set to 0600.
+    """
+    path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+    os.close(os.open(path, os.O_WRONLY | os.O_CREAT, 0o600))
+    for file in (path, *(path.with_name(path.name + s) for s in ("-wal", "-shm", "-journal"))):
+        with contextlib.suppress(FileNotFoundError):
+            file.chmod(0o600)
+    return path
+
+
 def make_engine(url: str) -> Engine:
     """An engine for the URL; SQLite gets WAL, synchronous=FULL, foreign keys, BEGIN IMMEDIATE."""
     path = sqlite_path(url)
     if path is None:
         return create_engine(url, pool_pre_ping=True)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    private_sqlite_file(path)
     engine = create_engine(url, connect_args={"timeout": SQLITE_BUSY_TIMEOUT_S})
     event.listen(engine, "connect", _sqlite_on_connect)
     _WriterTurn(engine)

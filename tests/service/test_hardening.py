@@ -3,17 +3,30 @@
 from __future__ import annotations
 
 import gzip
+import os
+import stat
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 import httpx
 import pytest
+from typer.testing import CliRunner
 
+from backend.cli.main import app as cli
 from backend.services import recordings, sign_in
 from backend.services.capacity import Slots
+from backend.settings import Settings
 from tests.recording_factory import json_bomb_gz
-from tests.service.conftest import PASSWORD, LiveServer, Tenant, random_vin
+from tests.service.conftest import (
+    PASSWORD,
+    LiveServer,
+    Tenant,
+    make_tenant,
+    random_vin,
+    running_server,
+)
 from tests.service.recordings import recording_csv
 from tests.service.stalled import stalled_download, vehicle_with_large_export
 
@@ -143,3 +156,34 @@ def test_password_checks_are_bounded_in_concurrency(
     with all_slots_taken(sign_in.PASSWORD_CHECKS, monkeypatch):
         assert_busy(_sign_in(server, other_tenant.technician_email, PASSWORD, "127.0.0.4"))
     assert _sign_in(server, other_tenant.technician_email, PASSWORD, "127.0.0.4").is_success
+
+
+def _mode(path: Path) -> int:
+    return stat.S_IMODE(path.stat().st_mode)
+
+
+def test_data_files_are_owner_only_even_in_an_existing_directory(
+    backend: str, tmp_path: Path
+) -> None:
+    if backend != "sqlite":
+        pytest.skip("the files of the embedded database")
+    old_umask = os.umask(0o022)
+    try:
+        data_dir = tmp_path / "data"
+        data_dir.mkdir(mode=0o755)  # made earlier, by hand or by an older version
+        settings = Settings(data_dir=data_dir, rig_port=0, worker_threads=0)
+        with running_server(settings) as live:
+            tenant = make_tenant(live)
+            with httpx.Client(base_url=live.url, timeout=60) as http:
+                r = _upload(http, tenant.stand, recording_csv(seed=3), name="rl.csv")
+                assert r.status_code == 201, r.text  # a job queued: the queue file exists
+            files = ["shocklab.db", "shocklab.db-wal", "shocklab.db-shm", "jobs-queue.db"]
+            assert _mode(data_dir) == 0o700
+            assert {f: _mode(data_dir / f) for f in files} == dict.fromkeys(files, 0o600)
+            backup = tmp_path / "backup.db"
+            env = {"SHOCKLAB_DATA_DIR": str(data_dir)}
+            result = CliRunner().invoke(cli, ["db", "backup", str(backup)], env=env)
+            assert result.exit_code == 0, result.output
+            assert _mode(backup) == 0o600
+    finally:
+        os.umask(old_umask)
