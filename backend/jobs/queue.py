@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import os
 import threading
+from datetime import timedelta
 from functools import cached_property
 from typing import Any
 
@@ -26,7 +27,8 @@ from backend.settings import QUEUE_FILE, Settings
 from backend.storage.database import Database, private_sqlite_file
 from backend.storage.migrations import QUEUE_TABLE_PREFIX
 from backend.storage.models import Job
-from backend.storage.repositories import JobRepository
+from backend.storage.repositories import JobRepository, queued_jobs_before
+from backend.storage.types import utcnow
 
 log = logging.getLogger(__name__)
 
@@ -36,6 +38,11 @@ _QUEUE_KEY = "shocklab.job_queue"
 _PENDING_KEY = "shocklab.pending_jobs"
 # Seconds to let running jobs finish when the server stops.
 SHUTDOWN_TIMEOUT_S = 30.0
+# A process killed between a job's commit and its message leaves it queued with none: a
+# worker sends the message again for jobs queued this long that the queue does not hold
+# (a duplicate is harmless: the claim drops it), when it starts and then periodically.
+LOST_MESSAGE_AFTER = timedelta(minutes=1)
+RESEND_INTERVAL_S = 60.0
 
 # Polling of the SQLite queue when idle, seconds (PostgreSQL is woken by LISTEN/NOTIFY).
 _CONSUMER_OPTIONS: dict[str, Any] = {
@@ -119,10 +126,39 @@ class JobQueue:
     def _drop_pending(self, session: Session) -> None:
         session.info.pop(_PENDING_KEY, None)
 
+    def resend_lost(self) -> int:
+        """Send again the messages of jobs queued for a while that the queue lacks; how many."""
+        waiting = {tuple(task.args) for task in self.huey.pending()}
+        with self.database.session() as session:
+            queued = queued_jobs_before(session, utcnow() - LOST_MESSAGE_AFTER)
+        lost = [job for job in queued if job not in waiting]
+        for workshop_id, job_id in lost:
+            self._task(workshop_id, job_id)
+        if lost:
+            log.warning("%d queued job(s) without a message sent again", len(lost))
+        return len(lost)
+
+    def start_resending(self) -> threading.Event:
+        """Resend lost messages now and every RESEND_INTERVAL_S; set the event to stop."""
+        stop = threading.Event()
+
+        def sweep() -> None:
+            while True:
+                try:
+                    self.resend_lost()
+                except Exception:  # the next sweep tries again; the worker goes on
+                    log.exception("sending lost job messages again failed")
+                if stop.wait(RESEND_INTERVAL_S):
+                    return
+
+        threading.Thread(target=sweep, name="job-resend", daemon=True).start()
+        return stop
+
     def consumer(self, threads: int) -> Consumer:
         """A consumer for `shocklab worker`, which owns its process and signals."""
         import_kind_modules()
         fail_abandoned(self.database)
+        self.start_resending()  # a daemon thread: it ends with the worker's process
         # TERM stops gracefully: what service managers send before they kill.
         return self.huey.create_consumer(
             workers=threads, graceful_signal="TERM", **_CONSUMER_OPTIONS
@@ -146,17 +182,22 @@ class BackgroundWorker:
 
     def __init__(self, queue: JobQueue, threads: int) -> None:
         import_kind_modules()
+        self._queue = queue
         self._database = queue.database
+        self._resending: threading.Event | None = None
         self._consumer = _HostedConsumer(queue.huey, workers=threads, **_CONSUMER_OPTIONS)
         self._thread = threading.Thread(target=self._consumer.run, name="job-consumer", daemon=True)
 
     def start(self) -> None:
         """Start taking jobs (after failing those a stopped worker process left running)."""
         fail_abandoned(self._database)
+        self._resending = self._queue.start_resending()
         self._thread.start()
 
     def stop(self) -> None:
         """Stop taking jobs, letting running ones finish (up to SHUTDOWN_TIMEOUT_S)."""
+        if self._resending is not None:
+            self._resending.set()
         self._consumer.stop(graceful=True)
         self._thread.join(SHUTDOWN_TIMEOUT_S)
 
@@ -185,8 +226,9 @@ def enqueue(
 
 
 def retry(jobs: JobRepository, job_id: int) -> Job:
-    """Queue a failed job (one `jobs` can see) again; sent when its session commits."""
+    """Queue a failed job (one `jobs` can see) again, or resend the message of one queued
+    for a while; sent when its session commits."""
     queue = _queue_of(jobs.session)
-    job = jobs.requeue(job_id)
+    job = jobs.requeue(job_id, stale_before=utcnow() - LOST_MESSAGE_AFTER)
     queue.send_after_commit(jobs.session, job)
     return job

@@ -496,6 +496,16 @@ def fail_abandoned_jobs(session: Session, host: str, alive: Callable[[int], bool
     return len(gone)
 
 
+def queued_jobs_before(session: Session, before: datetime) -> list[tuple[int, int]]:
+    """(workshop id, job id) of every workshop's jobs queued since before `before`."""
+    rows = session.execute(
+        select(Job.workshop_id, Job.id)
+        .where(Job.status == JobStatus.queued, Job.created_at < before)
+        .order_by(Job.id)
+    )
+    return [(workshop_id, job_id) for workshop_id, job_id in rows]
+
+
 class JobRepository(Scoped[Job]):
     """Background jobs: the API reads them, the worker moves them through their states."""
 
@@ -566,12 +576,17 @@ class JobRepository(Scoped[Job]):
             finished_at=utcnow(),
         )
 
-    def requeue(self, job_id: int) -> Job:
-        """Queue a failed job again; ConflictError if it has not failed."""
+    def requeue(self, job_id: int, stale_before: datetime) -> Job:
+        """Queue a failed job again, or one queued before `stale_before` (its message may
+        be lost); ConflictError otherwise."""
         job = self.get(job_id)
+        if job.status is JobStatus.queued and job.created_at < stale_before:
+            return job  # only its message is sent again
         if job.status is not JobStatus.failed:
             raise ConflictError(
-                "job_not_failed", f"job {job_id} is {job.status}; only failed jobs retry"
+                "job_not_failed",
+                f"job {job_id} is {job.status.value}; only failed jobs and jobs queued for a "
+                "while retry",
             )
         job.status = JobStatus.queued
         job.progress = 0.0

@@ -5,19 +5,22 @@ from __future__ import annotations
 import secrets
 import threading
 from collections.abc import Callable
+from datetime import timedelta
 from typing import Any
 
 import httpx
 import pytest
 
 from backend.jobs import JobContext, enqueue, job_kind
-from backend.jobs.queue import JobQueue
+from backend.jobs import queue as queue_module
+from backend.jobs.queue import BackgroundWorker, JobQueue
 from backend.jobs.registry import UnknownJobKindError
 from backend.settings import Settings
 from backend.storage.database import Database
 from backend.storage.migrations import upgrade
-from backend.storage.repositories import WorkshopRepository
-from tests.service.conftest import LiveServer, Tenant, wait_for
+from backend.storage.repositories import JobRepository, WorkshopRepository
+from backend.storage.types import utcnow
+from tests.service.conftest import LiveServer, Tenant, make_tenant, running_server, wait_for
 
 pytestmark = pytest.mark.xdist_group("jobs")
 
@@ -42,6 +45,12 @@ def fails_first(ctx: JobContext, payload: dict[str, Any]) -> dict[str, Any]:
     if ctx.attempt == 1:
         raise RuntimeError("sensor cable unplugged")
     return {"attempt": ctx.attempt}
+
+
+@job_kind("test.echo")
+def echo(ctx: JobContext, payload: dict[str, Any]) -> dict[str, Any]:
+    """Give the payload back."""
+    return dict(payload)
 
 
 @pytest.fixture(scope="module")
@@ -129,3 +138,67 @@ def test_messages_are_sent_on_commit_only(make_settings: Callable[..., Settings]
     assert queue.huey.pending_count() == 1
     queue.close()
     database.dispose()
+
+
+def _lost_job(database: Database, workshop_id: int, age: timedelta) -> int:
+    """A job queued `age` ago whose message never reached the queue (a kill in between)."""
+    with database.session() as session:
+        job = JobRepository(session, workshop_id).add("test.echo", {"lost": True})
+        job.created_at = utcnow() - age
+        session.commit()
+        return job.id
+
+
+def _status(database: Database, workshop_id: int, job_id: int) -> str:
+    with database.session() as session:
+        return JobRepository(session, workshop_id).get(job_id).status.value
+
+
+def test_lost_messages_are_sent_again_when_a_worker_starts_and_periodically(
+    make_settings: Callable[..., Settings], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(queue_module, "RESEND_INTERVAL_S", 0.2)
+    settings = make_settings(worker_threads=0)
+    database = Database(settings.database_url)
+    upgrade(database.engine)
+    queue = JobQueue(settings, database)
+    with database.session() as session:
+        workshop_id = WorkshopRepository(session).create("resend-test").id
+        session.commit()
+    before_start = _lost_job(database, workshop_id, timedelta(minutes=5))
+    recent = _lost_job(database, workshop_id, timedelta(0))
+    # Nothing waits in the queue: only a resent message can run these jobs.
+    assert queue.huey.pending_count() == 0
+    worker = BackgroundWorker(queue, 1)
+    worker.start()
+    try:
+        wait_for(lambda: _status(database, workshop_id, before_start) == "done", timeout=120)
+        after_start = _lost_job(database, workshop_id, timedelta(minutes=5))
+        wait_for(lambda: _status(database, workshop_id, after_start) == "done", timeout=120)
+        # Its message may still be in flight: a job queued just now is left alone.
+        assert _status(database, workshop_id, recent) == "queued"
+    finally:
+        worker.stop()
+    # A message already waiting in the queue is not sent twice.
+    waiting = _lost_job(database, workshop_id, timedelta(minutes=5))
+    assert queue.resend_lost() == 1
+    assert queue.resend_lost() == 0
+    assert queue.huey.pending_count() == 1
+    assert _status(database, workshop_id, waiting) == "queued"
+    queue.close()
+    database.dispose()
+
+
+def test_a_job_queued_for_a_while_can_be_retried(make_settings: Callable[..., Settings]) -> None:
+    with running_server(make_settings(worker_threads=0)) as live:
+        tenant = make_tenant(live)
+        stale = _lost_job(live.database, tenant.workshop_id, timedelta(minutes=5))
+        recent = _lost_job(live.database, tenant.workshop_id, timedelta(0))
+        with httpx.Client(base_url=live.url, timeout=60) as http:
+            r = http.post(f"/api/v1/jobs/{stale}/retry", headers=tenant.technician)
+            assert r.status_code == 202, r.text
+            assert r.json()["status"] == "queued"
+            assert live.app.state.jobs.huey.pending_count() == 1  # its message, sent again
+            r = http.post(f"/api/v1/jobs/{recent}/retry", headers=tenant.technician)
+            assert r.status_code == 409
+            assert r.json()["error"]["code"] == "job_not_failed"

@@ -19,7 +19,7 @@ def get_job(job_id: int, jobs: Jobs) -> JobOut:
 
 @router.post("/{job_id}/retry", status_code=202, dependencies=[Depends(require_user)])
 def retry_job(job_id: int, jobs: Jobs, session: SessionDep) -> JobOut:
-    """Queue a failed job again with the same input."""
+    """Queue a failed job again with the same input (or a job queued for a while, again)."""
     job = retry(jobs, job_id)
     session.commit()
     return JobOut.model_validate(job)
