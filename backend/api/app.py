@@ -12,6 +12,7 @@ from starlette.concurrency import run_in_threadpool
 
 from backend import __version__
 from backend.api.errors import install_error_handlers
+from backend.api.headers import NoSniff
 from backend.api.limits import BodySizeLimit
 from backend.api.routers import (
     auth,
@@ -29,6 +30,7 @@ from backend.api.routers import (
     vehicles,
 )
 from backend.api.static import mount_dashboard
+from backend.api.storage_health import StorageHealth
 from backend.jobs.process import WorkerProcess
 from backend.jobs.queue import BackgroundWorker, JobQueue
 from backend.services.sign_in import LoginThrottle
@@ -36,7 +38,7 @@ from backend.settings import Settings
 
 if TYPE_CHECKING:
     from backend.rig.live import LiveRig
-from backend.storage.database import Database
+from backend.storage.database import Database, sqlite_path
 from backend.storage.migrations import upgrade
 
 ROUTERS = (
@@ -117,8 +119,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.jobs = queue
     app.state.signing_key = settings.signing_key()
     app.state.login_throttle = LoginThrottle()
+    sqlite_file = sqlite_path(settings.database_url)
+    app.state.storage_health = StorageHealth(None if sqlite_file is None else sqlite_file.parent)
     install_error_handlers(app)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
+    app.add_middleware(NoSniff)
     for module in ROUTERS:
         app.include_router(module.router)
     if settings.dashboard_dir is not None and settings.dashboard_dir.is_dir():

@@ -8,8 +8,10 @@ from typing import Any
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from sqlalchemy.exc import DataError, OperationalError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from backend.api.storage_health import RETRY_AFTER_S, storage_reason
 from backend.services.capacity import ServiceBusyError
 from backend.storage.errors import ConflictError, NotFoundError
 
@@ -105,6 +107,29 @@ async def _busy(request: Request, exc: Exception) -> JSONResponse:
     return error_response(503, "busy", str(exc), headers, retry_after_s=exc.retry_after_s)
 
 
+async def _unstorable(request: Request, exc: Exception) -> JSONResponse:
+    # Nothing was stored: the transaction is rolled back with the session.
+    return error_response(
+        422,
+        "unstorable_value",
+        "a value cannot be stored: too long, out of range or with a NUL character",
+    )
+
+
+async def _storage_unavailable(request: Request, exc: Exception) -> JSONResponse:
+    reason = storage_reason(str(getattr(exc, "orig", None) or exc))
+    request.app.state.storage_health.failed(reason)
+    log.warning("storage unavailable on %s %s: %s", request.method, request.url.path, exc)
+    return error_response(
+        503,
+        "storage_unavailable",
+        f"the database cannot take this request now ({reason}); try again shortly",
+        {"Retry-After": str(RETRY_AFTER_S)},
+        reason=reason,
+        retry_after_s=RETRY_AFTER_S,
+    )
+
+
 async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
     log.error("unhandled error on %s %s", request.method, request.url.path, exc_info=exc)
     return error_response(500, "internal_error", "internal server error")
@@ -118,4 +143,6 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(NotFoundError, _not_found)
     app.add_exception_handler(ConflictError, _conflict)
     app.add_exception_handler(ServiceBusyError, _busy)
+    app.add_exception_handler(DataError, _unstorable)
+    app.add_exception_handler(OperationalError, _storage_unavailable)
     app.add_exception_handler(Exception, _unexpected)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Annotated, Any, Generic, TypeVar
 
+from fastapi import Path
 from pydantic import (
     BaseModel,
     BeforeValidator,
@@ -18,6 +19,11 @@ from backend.storage.credentials import PASSWORD_MIN_LENGTH
 from backend.storage.models import STAND_NAME_PATTERN, JobStatus, Role
 
 T = TypeVar("T")
+
+# Ids and offsets are INTEGER columns (PostgreSQL: 32-bit): a larger number is a 422, not a
+# database overflow.
+MAX_DB_INT = 2**31 - 1
+DbId = Annotated[int, Path(ge=1, le=MAX_DB_INT, description="an id")]
 
 
 class ErrorDetail(BaseModel):

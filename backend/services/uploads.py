@@ -39,8 +39,43 @@ from backend.storage.types import utcnow
 from models.recording import Recording
 
 SESSION_JOIN_WINDOW = timedelta(minutes=30)
+# What a recording may be served back as; any other declared type (text/html, ...) is
+# stored and served as plain bytes.
+RECORDING_CONTENT_TYPES = frozenset(
+    {
+        "text/csv",
+        "text/plain",
+        "application/json",
+        "application/gzip",
+        "application/x-gzip",
+        "application/octet-stream",
+    }
+)
+FILENAME_MAX_CHARS = 255  # the column's width
+_KEPT_SUFFIX_CHARS = 16
 # Compression beside the analyses of concurrent uploads (2 cores: more would only queue).
 _COMPRESSION = ThreadPoolExecutor(max_workers=2, thread_name_prefix="compress")
+
+
+def stored_content_type(declared: str) -> str:
+    """The declared media type if it is one a recording may have, else octet-stream."""
+    media_type = declared.split(";", 1)[0].strip().lower()
+    return media_type if media_type in RECORDING_CONTENT_TYPES else "application/octet-stream"
+
+
+def stored_filename(name: str) -> str:
+    """The uploaded name without control characters, cut to the column's width.
+
+    The cut keeps a short extension (``.csv.gz``'s last part), so the name still says
+    what the file is.
+    """
+    name = "".join(c for c in name if c.isprintable()) or "recording"
+    if len(name) <= FILENAME_MAX_CHARS:
+        return name
+    stem, dot, suffix = name.rpartition(".")
+    if not dot or len(suffix) > _KEPT_SUFFIX_CHARS:
+        return name[:FILENAME_MAX_CHARS]
+    return f"{stem[: FILENAME_MAX_CHARS - len(suffix) - 1]}.{suffix}"
 
 
 class UploadError(Exception):
@@ -336,8 +371,8 @@ def _ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
         up.data,
         compressed=compressing.result(),
         sha256=up.sha256,
-        filename=up.filename,
-        content_type=up.content_type,
+        filename=stored_filename(up.filename),
+        content_type=stored_content_type(up.content_type),
         sample_rate_hz=rec.sample_rate_hz,
         duration_s=rec.duration_s,
         simulated=rec.meta.simulated or up.simulated,

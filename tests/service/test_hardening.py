@@ -5,13 +5,15 @@ from __future__ import annotations
 import gzip
 import os
 import stat
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+from urllib.parse import unquote
 
 import httpx
 import pytest
+from sqlalchemy import event
 from typer.testing import CliRunner
 
 from backend.cli.main import app as cli
@@ -187,3 +189,90 @@ def test_data_files_are_owner_only_even_in_an_existing_directory(
             assert _mode(backup) == 0o600
     finally:
         os.umask(old_umask)
+
+
+def test_download_names_follow_rfc_6266_and_types_an_allow_list(
+    client: httpx.Client, tenant: Tenant
+) -> None:
+    name = "Prüfung-€-" + "x" * 300 + ".csv"
+    r = client.post(
+        "/api/v1/measurements",
+        files={"file": (name, recording_csv(seed=4), "text/html")},
+        data={"vin": random_vin()},
+        headers=tenant.stand,
+    )
+    assert r.status_code == 201, r.text
+    raw = client.get(f"/api/v1/measurements/{r.json()['id']}/recording", headers=tenant.stand)
+    assert raw.status_code == 200, raw.text
+    assert raw.headers["content-type"] == "application/octet-stream"  # never text/html
+    assert raw.headers["x-content-type-options"] == "nosniff"
+    disposition = raw.headers["content-disposition"]
+    assert disposition.startswith('attachment; filename="Pr_fung-_-xxx')
+    served = unquote(disposition.split("filename*=UTF-8''", 1)[1])
+    assert len(served) == 255 and served.startswith("Prüfung-€-xx") and served.endswith(".csv")
+
+
+def test_nosniff_on_every_response(client: httpx.Client) -> None:
+    for path in ("/healthz", "/api/v1/vehicles", "/api/v1/no-such-route", "/openapi.json"):
+        assert client.get(path).headers["x-content-type-options"] == "nosniff", path
+
+
+@pytest.mark.parametrize("big", [2**31, 2**63, 10**30])
+def test_ids_and_offsets_beyond_the_database_are_422(
+    client: httpx.Client, tenant: Tenant, big: int
+) -> None:
+    requests = [
+        ("GET", f"/api/v1/vehicles/{big}"),
+        ("GET", f"/api/v1/vehicles?offset={big}"),
+        ("GET", f"/api/v1/measurements/{big}"),
+        ("POST", f"/api/v1/measurements/{big}/reanalyze"),
+        ("GET", f"/api/v1/jobs/{big}"),
+        ("POST", f"/api/v1/jobs/{big}/retry"),
+        ("GET", f"/api/v1/test-sessions/{big}"),
+        ("GET", f"/api/v1/discrepancy-runs/{big}"),
+    ]
+    for method, path in requests:
+        r = client.request(method, path, headers=tenant.admin)
+        assert r.status_code == 422, (path, r.text)
+        assert r.json()["error"]["code"] == "validation_error"
+
+
+def test_nul_and_huge_numbers_are_coded_4xx(client: httpx.Client, tenant: Tenant) -> None:
+    r = client.get("/api/v1/vehicles", params={"q": "WVW\x00"}, headers=tenant.admin)
+    assert r.status_code == 422 and r.json()["error"]["code"] == "validation_error"
+    body = f'{{"vin": "{random_vin()}", "year": {"9" * 100_000}}}'
+    r = client.post(
+        "/api/v1/vehicles",
+        content=body,
+        headers={**tenant.admin, "Content-Type": "application/json"},
+    )
+    assert 400 <= r.status_code < 500, r.text
+    assert r.json()["error"]["code"] in ("bad_request", "validation_error")
+
+
+def test_a_full_disk_is_503_and_not_ready(
+    backend: str, make_settings: Callable[..., Settings]
+) -> None:
+    if backend != "sqlite":
+        pytest.skip("a full SQLite file stands for a full disk")
+    with running_server(make_settings(worker_threads=0)) as live:
+        tenant = make_tenant(live)
+        engine = live.database.engine
+
+        def no_growth(dbapi_connection: Any, record: Any) -> None:
+            (pages,) = dbapi_connection.execute("PRAGMA page_count").fetchone()
+            dbapi_connection.execute(f"PRAGMA max_page_count = {pages}")
+
+        event.listen(engine, "connect", no_growth)
+        engine.dispose()  # new connections: the file cannot grow
+        with httpx.Client(base_url=live.url, timeout=60) as http:
+            assert http.get("/readyz").status_code == 200
+            r = _upload(http, tenant.stand, recording_csv(seed=5), name="rl.csv")
+            assert r.status_code == 503, r.text
+            assert r.json()["error"]["code"] == "storage_unavailable"
+            assert r.json()["error"]["reason"] == "disk full"
+            assert int(r.headers["Retry-After"]) > 0
+            ready = http.get("/readyz")
+            assert ready.status_code == 503
+            assert ready.json()["error"]["reason"] == "disk full"
+            assert str(live.database.url) not in ready.text

@@ -10,7 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from backend.api.deps import SessionDep, SettingsDep, UserPrincipal, repository
 from backend.api.errors import ApiError
-from backend.api.schemas import ERROR_RESPONSES
+from backend.api.schemas import ERROR_RESPONSES, MAX_DB_INT, DbId
 from backend.jobs import enqueue
 from backend.services.discrepancy_jobs import DISCREPANCY_RUN, request_problem
 from backend.storage.models import DiscrepancyRun
@@ -46,7 +46,9 @@ class DiscrepancyRunCreate(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    measurement_ids: list[int] = Field(min_length=1, max_length=MAX_MEASUREMENTS)
+    measurement_ids: list[Annotated[int, Field(ge=1, le=MAX_DB_INT)]] = Field(
+        min_length=1, max_length=MAX_MEASUREMENTS
+    )
     base: BaseIn = Field(default_factory=BaseIn)
 
 
@@ -158,6 +160,6 @@ def list_discrepancy_runs(
 
 
 @router.get("/{run_id}")
-def get_discrepancy_run(run_id: int, runs: Runs, principal: UserPrincipal) -> DiscrepancyRunOut:
+def get_discrepancy_run(run_id: DbId, runs: Runs, principal: UserPrincipal) -> DiscrepancyRunOut:
     """A run with its job's progress and, once done, the same result as the CLI prints."""
     return _out(runs.get(run_id), JobRepository(runs.session, principal.workshop_id))

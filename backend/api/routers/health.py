@@ -6,6 +6,7 @@ from fastapi import APIRouter, Request
 from sqlalchemy.exc import SQLAlchemyError
 
 from backend.api.errors import ApiError
+from backend.api.storage_health import RETRY_AFTER_S
 from backend.storage.database import Database
 from backend.storage.migrations import current_revision, head_revision
 
@@ -20,7 +21,7 @@ def healthz() -> dict[str, str]:
 
 @router.get("/readyz", responses={503: {"description": "Not ready, with the reason"}})
 def readyz(request: Request) -> dict[str, str]:
-    """The database is reachable and its schema is at the newest migration."""
+    """The database is reachable, its disk not full, its schema at the newest migration."""
     database: Database = request.app.state.database
     try:
         current = current_revision(database.engine)
@@ -30,6 +31,15 @@ def readyz(request: Request) -> dict[str, str]:
             "database_unreachable",
             f"database unreachable: {type(getattr(exc, 'orig', None) or exc).__name__}",
         ) from None
+    problem = request.app.state.storage_health.problem()
+    if problem is not None:
+        raise ApiError(
+            503,
+            "storage_unavailable",
+            f"storage not ready: {problem}",
+            headers={"Retry-After": str(RETRY_AFTER_S)},
+            reason=problem,
+        )
     head = head_revision()
     if current != head:
         raise ApiError(

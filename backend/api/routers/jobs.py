@@ -5,20 +5,20 @@ from __future__ import annotations
 from fastapi import APIRouter, Depends
 
 from backend.api.deps import Jobs, SessionDep, require_user
-from backend.api.schemas import ERROR_RESPONSES, JobOut
+from backend.api.schemas import ERROR_RESPONSES, DbId, JobOut
 from backend.jobs import retry
 
 router = APIRouter(prefix="/api/v1/jobs", tags=["jobs"], responses=ERROR_RESPONSES)
 
 
 @router.get("/{job_id}")
-def get_job(job_id: int, jobs: Jobs) -> JobOut:
+def get_job(job_id: DbId, jobs: Jobs) -> JobOut:
     """A job's status, progress and outcome (a stand key sees the jobs its uploads started)."""
     return JobOut.model_validate(jobs.get(job_id))
 
 
 @router.post("/{job_id}/retry", status_code=202, dependencies=[Depends(require_user)])
-def retry_job(job_id: int, jobs: Jobs, session: SessionDep) -> JobOut:
+def retry_job(job_id: DbId, jobs: Jobs, session: SessionDep) -> JobOut:
     """Queue a failed job again with the same input (or a job queued for a while, again)."""
     job = retry(jobs, job_id)
     session.commit()

@@ -10,11 +10,12 @@ from fastapi.responses import JSONResponse
 
 from backend.api.deps import CurrentPrincipal, SessionDep, SettingsDep, repository, require_user
 from backend.api.errors import ApiError
-from backend.api.schemas import ERROR_RESPONSES, JobOut
+from backend.api.headers import content_disposition
+from backend.api.schemas import ERROR_RESPONSES, MAX_DB_INT, DbId, JobOut
 from backend.api.tokens import issue_replay_token
 from backend.jobs import enqueue
 from backend.services.analysis_jobs import REANALYSIS
-from backend.services.uploads import Caller, Upload, UploadError, ingest
+from backend.services.uploads import Caller, Upload, UploadError, ingest, stored_content_type
 from backend.services.views import measurement_summary
 from backend.storage.models import Wheel
 from backend.storage.repositories import AnalysisRepository, MeasurementRepository
@@ -42,7 +43,7 @@ def upload_measurement(
     ],
     wheel: Annotated[Wheel | None, Form()] = None,
     odometer_km: Annotated[int | None, Form(ge=0, le=5_000_000)] = None,
-    test_session_id: Annotated[int | None, Form(ge=1)] = None,
+    test_session_id: Annotated[int | None, Form(ge=1, le=MAX_DB_INT)] = None,
     tyre_pressure_bar: Annotated[float | None, Form(gt=0, le=10)] = None,
     idempotency_key: Annotated[
         str | None, Header(alias="Idempotency-Key", min_length=1, max_length=200)
@@ -71,7 +72,7 @@ def upload_measurement(
 
 @router.get("/{measurement_id}")
 def get_measurement(
-    measurement_id: int, measurements: Measurements, principal: CurrentPrincipal
+    measurement_id: DbId, measurements: Measurements, principal: CurrentPrincipal
 ) -> dict:
     """A measurement with its current result and curves, and its earlier analyses."""
     m = measurements.get(measurement_id)
@@ -97,15 +98,14 @@ def get_measurement(
     response_class=Response,
     responses={200: {"description": "The raw file exactly as uploaded"}},
 )
-def get_recording(measurement_id: int, measurements: Measurements) -> Response:
+def get_recording(measurement_id: DbId, measurements: Measurements) -> Response:
     """The recording as uploaded (byte for byte)."""
     m = measurements.get(measurement_id)
-    name = m.filename.replace('"', "")
     return Response(
         measurements.recording(m),
-        media_type=m.content_type,
+        media_type=stored_content_type(m.content_type),
         headers={
-            "Content-Disposition": f'attachment; filename="{name}"',
+            "Content-Disposition": content_disposition("attachment", m.filename),
             "X-Content-SHA256": m.sha256,
         },
     )
@@ -113,7 +113,7 @@ def get_recording(measurement_id: int, measurements: Measurements) -> Response:
 
 @router.post("/{measurement_id}/replay-token")
 def replay_token(
-    measurement_id: int, principal: CurrentPrincipal, measurements: Measurements, request: Request
+    measurement_id: DbId, principal: CurrentPrincipal, measurements: Measurements, request: Request
 ) -> dict:
     """A short-lived signed URL of the measurement's 3D replay, for an iframe."""
     m = measurements.get(measurement_id)
@@ -125,7 +125,7 @@ def replay_token(
 
 @router.post("/{measurement_id}/reanalyze", status_code=202, dependencies=[Depends(require_user)])
 def reanalyze_measurement(
-    measurement_id: int,
+    measurement_id: DbId,
     principal: CurrentPrincipal,
     measurements: Measurements,
     session: SessionDep,

@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Depends
 
 from backend.api.deps import SessionDep, StandKeys, require_admin
-from backend.api.schemas import ERROR_RESPONSES, StandKeyCreate, StandKeyIssued, StandKeyOut
+from backend.api.schemas import ERROR_RESPONSES, DbId, StandKeyCreate, StandKeyIssued, StandKeyOut
 from backend.storage.models import Stand, StandKey
 
 router = APIRouter(
@@ -42,7 +42,7 @@ def create_stand_key(body: StandKeyCreate, keys: StandKeys, session: SessionDep)
 
 
 @router.post("/{key_id}/revoke")
-def revoke_stand_key(key_id: int, keys: StandKeys, session: SessionDep) -> StandKeyOut:
+def revoke_stand_key(key_id: DbId, keys: StandKeys, session: SessionDep) -> StandKeyOut:
     """Revoke a key: the stand is refused with it from now on."""
     key, stand = keys.revoke(key_id)
     session.commit()

@@ -5,7 +5,8 @@ from __future__ import annotations
 from fastapi import APIRouter, Depends, Response
 
 from backend.api.deps import SessionDep, UserPrincipal, require_user
-from backend.api.schemas import ERROR_RESPONSES
+from backend.api.headers import content_disposition
+from backend.api.schemas import ERROR_RESPONSES, DbId
 from backend.services.reports import session_report_pdf
 from backend.services.views import session_view
 
@@ -18,7 +19,7 @@ router = APIRouter(
 
 
 @router.get("/{test_session_id}")
-def get_test_session(test_session_id: int, principal: UserPrincipal, session: SessionDep) -> dict:
+def get_test_session(test_session_id: DbId, principal: UserPrincipal, session: SessionDep) -> dict:
     """A visit: the vehicle, every wheel's current result and the per-axle criteria."""
     return session_view(session, principal.workshop_id, test_session_id)
 
@@ -28,11 +29,15 @@ def get_test_session(test_session_id: int, principal: UserPrincipal, session: Se
     response_class=Response,
     responses={200: {"content": {"application/pdf": {}}, "description": "The report"}},
 )
-def get_report(test_session_id: int, principal: UserPrincipal, session: SessionDep) -> Response:
+def get_report(test_session_id: DbId, principal: UserPrincipal, session: SessionDep) -> Response:
     """The inspection report of the visit as a PDF."""
     pdf = session_report_pdf(session, principal.workshop_id, test_session_id)
     return Response(
         pdf,
         media_type="application/pdf",
-        headers={"Content-Disposition": f'inline; filename="inspection-{test_session_id}.pdf"'},
+        headers={
+            "Content-Disposition": content_disposition(
+                "inline", f"inspection-{test_session_id}.pdf"
+            )
+        },
     )

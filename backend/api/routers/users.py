@@ -6,7 +6,7 @@ from fastapi import APIRouter, Depends
 
 from backend.api.deps import AdminPrincipal, SessionDep, Users, require_admin
 from backend.api.errors import ApiError
-from backend.api.schemas import ERROR_RESPONSES, UserCreate, UserOut
+from backend.api.schemas import ERROR_RESPONSES, DbId, UserCreate, UserOut
 
 router = APIRouter(
     prefix="/api/v1/users",
@@ -32,7 +32,7 @@ def create_user(body: UserCreate, users: Users, session: SessionDep) -> UserOut:
 
 @router.post("/{user_id}/revoke")
 def revoke_user(
-    user_id: int, users: Users, session: SessionDep, principal: AdminPrincipal
+    user_id: DbId, users: Users, session: SessionDep, principal: AdminPrincipal
 ) -> UserOut:
     """Disable a user: their tokens stop working at once. The row is kept."""
     if user_id == principal.user_id:

@@ -11,8 +11,11 @@ from fastapi.responses import StreamingResponse
 
 from backend.api.deps import SessionDep, UserPrincipal, Vehicles, require_admin, require_user
 from backend.api.errors import ApiError
+from backend.api.headers import content_disposition
 from backend.api.schemas import (
     ERROR_RESPONSES,
+    MAX_DB_INT,
+    DbId,
     Page,
     VehicleCreate,
     VehicleDetail,
@@ -50,10 +53,15 @@ def _check_vehicle_model(name: str | None) -> None:
 def list_vehicles(
     vehicles: Vehicles,
     q: Annotated[
-        str | None, Query(max_length=64, description="part of the VIN or registration")
+        str | None,
+        Query(
+            max_length=64,
+            pattern=r"^[^\x00]*$",  # PostgreSQL text cannot hold NUL
+            description="part of the VIN or registration",
+        ),
     ] = None,
     limit: Annotated[int, Query(ge=1, le=200)] = 50,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Annotated[int, Query(ge=0, le=MAX_DB_INT)] = 0,
 ) -> Page[VehicleListItem]:
     """Vehicles whose VIN or registration contains q, a page at a time."""
     items, total = vehicles.search(q.strip() if q else None, limit, offset)
@@ -80,7 +88,7 @@ def create_vehicle(body: VehicleCreate, vehicles: Vehicles, session: SessionDep)
 
 @router.get("/{vehicle_id}")
 def get_vehicle(
-    vehicle_id: int, vehicles: Vehicles, principal: UserPrincipal, session: SessionDep
+    vehicle_id: DbId, vehicles: Vehicles, principal: UserPrincipal, session: SessionDep
 ) -> VehicleDetail:
     """One vehicle with its test sessions and the history of Phi_min per wheel."""
     vehicle = vehicles.get(vehicle_id)
@@ -97,7 +105,7 @@ def get_vehicle(
 
 @router.patch("/{vehicle_id}")
 def update_vehicle(
-    vehicle_id: int, body: VehicleUpdate, vehicles: Vehicles, session: SessionDep
+    vehicle_id: DbId, body: VehicleUpdate, vehicles: Vehicles, session: SessionDep
 ) -> VehicleOut:
     """Edit a vehicle's details or assign its vehicle model."""
     changes = body.model_dump(exclude_unset=True)
@@ -113,7 +121,7 @@ def update_vehicle(
     response_class=Response,
     dependencies=[Depends(require_admin)],
 )
-def delete_vehicle(vehicle_id: int, vehicles: Vehicles, session: SessionDep) -> None:
+def delete_vehicle(vehicle_id: DbId, vehicles: Vehicles, session: SessionDep) -> None:
     """Delete a vehicle with all its sessions, measurements and analyses (admin only)."""
     vehicles.delete(vehicle_id)
     session.commit()
@@ -133,7 +141,7 @@ def _chunks(archive: IO[bytes]) -> Iterator[bytes]:
     responses={200: {"content": {"application/zip": {}}, "description": "A zip archive"}},
 )
 def export_vehicle(
-    vehicle_id: int, principal: UserPrincipal, session: SessionDep
+    vehicle_id: DbId, principal: UserPrincipal, session: SessionDep
 ) -> StreamingResponse:
     """Everything about a vehicle as a zip: vehicle.json and the raw recordings."""
     # Built before the response starts, so that an unknown vehicle is still a 404; the
@@ -148,5 +156,7 @@ def export_vehicle(
     return StreamingResponse(
         _chunks(archive),
         media_type="application/zip",
-        headers={"Content-Disposition": f'attachment; filename="vehicle-{vehicle_id}.zip"'},
+        headers={
+            "Content-Disposition": content_disposition("attachment", f"vehicle-{vehicle_id}.zip")
+        },
     )
