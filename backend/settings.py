@@ -50,6 +50,11 @@ class Settings(BaseSettings):
         "interpreter lock shared with the requests); false runs it as threads in the server",
     )
     migrate_on_start: bool = Field(True, description="upgrade the schema when the app starts")
+    warm_up: bool = Field(
+        True,
+        description="compile the analysis (numba) when the app starts; /readyz answers 503 "
+        "warming_up until it is done",
+    )
     rig_port: int = Field(
         8090, ge=0, le=65535, description="port of the live 3D rig (viser); 0 turns it off"
     )

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+import threading
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import TYPE_CHECKING
@@ -34,12 +36,15 @@ from backend.api.storage_health import StorageHealth
 from backend.jobs.process import WorkerProcess
 from backend.jobs.queue import BackgroundWorker, JobQueue
 from backend.services.sign_in import LoginThrottle
+from backend.services.warm_up import warm_up
 from backend.settings import Settings
 
 if TYPE_CHECKING:
     from backend.rig.live import LiveRig
 from backend.storage.database import Database, sqlite_path
 from backend.storage.migrations import upgrade
+
+log = logging.getLogger(__name__)
 
 ROUTERS = (
     health,
@@ -72,6 +77,16 @@ def _start_rig(settings: Settings) -> LiveRig | None:
     return start_live_rig(host=settings.rig_host, port=settings.rig_port)
 
 
+def _warm_up(app: FastAPI) -> None:
+    """Compile the upload path and the friction job's, then let /readyz say ready."""
+    try:
+        warm_up(friction=True)
+    except Exception:  # an upload would meet the same error: report it, do not hide it
+        log.exception("the warm-up failed; requests compile on first use")
+    finally:
+        app.state.warm.set()
+
+
 def _worker(settings: Settings, queue: JobQueue) -> WorkerProcess | BackgroundWorker | None:
     """The job worker the server hosts: a child process, threads, or none."""
     if not settings.worker_threads:
@@ -95,6 +110,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         worker = app.state.worker = _worker(settings, queue)
         if worker is not None:
             worker.start()
+        if settings.warm_up:
+            threading.Thread(target=_warm_up, args=(app,), name="warm-up", daemon=True).start()
+        else:
+            app.state.warm.set()
         rig = await run_in_threadpool(_start_rig, settings)
         try:
             yield
@@ -119,6 +138,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.jobs = queue
     app.state.signing_key = settings.signing_key()
     app.state.login_throttle = LoginThrottle()
+    app.state.warm = threading.Event()
     sqlite_file = sqlite_path(settings.database_url)
     app.state.storage_health = StorageHealth(None if sqlite_file is None else sqlite_file.parent)
     install_error_handlers(app)

@@ -27,6 +27,7 @@ def register(app: typer.Typer) -> None:
     """Add the service commands to the CLI."""
     app.command("serve")(serve)
     app.command("worker")(worker)
+    app.command("warm-up")(warm_up)
     app.command("seed-demo")(seed_demo)
     app.add_typer(db_app, name="db")
     app.add_typer(admin_app, name="admin")
@@ -107,6 +108,14 @@ def serve(
     progress(f"database at revision {revision}; serving on http://{host}:{port} (docs at /docs)")
     _logging()
     uvicorn.run(app, host=host, port=port, log_config=None)
+
+
+def warm_up() -> None:
+    """Compile the analysis kernels into numba's cache (NUMBA_CACHE_DIR), e.g. in an image."""
+    from backend.services.warm_up import warm_up as run_warm_up
+
+    seconds = run_warm_up(friction=True)
+    progress(f"analysis compiled and cached in {seconds:.1f} s")
 
 
 def worker(

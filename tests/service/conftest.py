@@ -168,7 +168,9 @@ def make_settings(
             data_dir = tmp_path_factory.mktemp(f"data-{backend}")
             url = stack.enter_context(fresh_database(backend, data_dir, request))
             # The live rig stays off unless a test asks for it: servers run side by side.
-            return Settings(data_dir=data_dir, database_url=url, **{"rig_port": 0, **overrides})
+            # No warm-up either: the tests' process has compiled the analysis already.
+            defaults = {"rig_port": 0, "warm_up": False}
+            return Settings(data_dir=data_dir, database_url=url, **{**defaults, **overrides})
 
         yield make
 

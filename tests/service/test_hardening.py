@@ -5,6 +5,7 @@ from __future__ import annotations
 import gzip
 import os
 import stat
+import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -16,6 +17,7 @@ import pytest
 from sqlalchemy import event
 from typer.testing import CliRunner
 
+from backend.api import app as app_module
 from backend.cli.main import app as cli
 from backend.services import recordings, sign_in
 from backend.services.capacity import Slots
@@ -28,6 +30,7 @@ from tests.service.conftest import (
     make_tenant,
     random_vin,
     running_server,
+    wait_for,
 )
 from tests.service.recordings import recording_csv
 from tests.service.stalled import stalled_download, vehicle_with_large_export
@@ -173,7 +176,7 @@ def test_data_files_are_owner_only_even_in_an_existing_directory(
     try:
         data_dir = tmp_path / "data"
         data_dir.mkdir(mode=0o755)  # made earlier, by hand or by an older version
-        settings = Settings(data_dir=data_dir, rig_port=0, worker_threads=0)
+        settings = Settings(data_dir=data_dir, rig_port=0, worker_threads=0, warm_up=False)
         with running_server(settings) as live:
             tenant = make_tenant(live)
             with httpx.Client(base_url=live.url, timeout=60) as http:
@@ -276,3 +279,25 @@ def test_a_full_disk_is_503_and_not_ready(
             assert ready.status_code == 503
             assert ready.json()["error"]["reason"] == "disk full"
             assert str(live.database.url) not in ready.text
+
+
+def test_ready_only_once_warmed_up(
+    make_settings: Callable[..., Settings], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    compiled = threading.Event()
+    monkeypatch.setattr(app_module, "warm_up", lambda friction: compiled.wait(120))
+    with (
+        running_server(make_settings(warm_up=True)) as live,
+        httpx.Client(base_url=live.url, timeout=60) as http,
+    ):
+        r = http.get("/readyz")
+        assert r.status_code == 503 and r.json()["error"]["code"] == "warming_up"
+        assert http.get("/healthz").status_code == 200  # alive all the while
+        compiled.set()
+        wait_for(lambda: http.get("/readyz").status_code == 200, timeout=60)
+
+
+def test_warm_up_command_compiles_the_upload_path() -> None:
+    result = CliRunner().invoke(cli, ["warm-up"])
+    assert result.exit_code == 0, result.output
+    assert "analysis compiled and cached" in result.output

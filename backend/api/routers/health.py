@@ -21,7 +21,7 @@ def healthz() -> dict[str, str]:
 
 @router.get("/readyz", responses={503: {"description": "Not ready, with the reason"}})
 def readyz(request: Request) -> dict[str, str]:
-    """The database is reachable, its disk not full, its schema at the newest migration."""
+    """Warmed up; the database reachable, its disk not full, its schema the newest."""
     database: Database = request.app.state.database
     try:
         current = current_revision(database.engine)
@@ -48,5 +48,12 @@ def readyz(request: Request) -> dict[str, str]:
             f"database schema at {current or 'no revision'}, code expects {head}",
             current=current,
             head=head,
+        )
+    if not request.app.state.warm.is_set():
+        raise ApiError(
+            503,
+            "warming_up",
+            "compiling the analysis before the first upload; ready shortly",
+            headers={"Retry-After": "5"},
         )
     return {"status": "ready", "revision": head}
