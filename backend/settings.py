@@ -12,6 +12,8 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 from sqlalchemy.engine import make_url
 
 SECRET_KEY_FILE = "secret_key"
+# HS256 keys shorter than its 256-bit output can be brute-forced offline from one token.
+SECRET_KEY_MIN_BYTES = 32
 DATABASE_FILE = "shocklab.db"
 QUEUE_FILE = "jobs-queue.db"
 
@@ -87,6 +89,16 @@ class Settings(BaseSettings):
             raise ValueError(f"unsupported database {url.drivername!r}: use sqlite or postgresql")
         if url.drivername.startswith("sqlite") and url.database in (None, "", ":memory:"):
             raise ValueError("the SQLite database must be a file")
+        return value
+
+    @field_validator("secret_key")
+    @classmethod
+    def _long_secret_key(cls, value: SecretStr | None) -> SecretStr | None:
+        if value is not None and len(value.get_secret_value().encode()) < SECRET_KEY_MIN_BYTES:
+            raise ValueError(
+                f"the secret key needs at least {SECRET_KEY_MIN_BYTES} bytes, e.g. "
+                "`python -c 'import secrets; print(secrets.token_urlsafe(48))'`"
+            )
         return value
 
     @field_validator("models_dir")

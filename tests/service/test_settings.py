@@ -27,7 +27,7 @@ def test_environment_variables(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) 
     models.mkdir()
     monkeypatch.setenv("SHOCKLAB_DATA_DIR", str(tmp_path / "d"))
     monkeypatch.setenv("SHOCKLAB_DATABASE_URL", "postgresql://shop:pw@db.example:5432/shocklab")
-    monkeypatch.setenv("SHOCKLAB_SECRET_KEY", "s3cret")
+    monkeypatch.setenv("SHOCKLAB_SECRET_KEY", "s3cret-" + "k" * 25)
     monkeypatch.setenv("SHOCKLAB_MAX_UPLOAD_MB", "5")
     monkeypatch.setenv("SHOCKLAB_MODELS_DIR", str(models))
     s = Settings()
@@ -35,7 +35,7 @@ def test_environment_variables(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) 
     # A bare postgresql:// URL gets the psycopg 3 driver.
     assert s.database_url == "postgresql+psycopg://shop:pw@db.example:5432/shocklab"
     assert not s.is_sqlite
-    assert s.signing_key() == "s3cret"
+    assert s.signing_key() == "s3cret-" + "k" * 25
     assert s.max_upload_bytes == 5 * 1024 * 1024
     assert s.models_dir == models
 
@@ -47,6 +47,8 @@ def test_environment_variables(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) 
         ("SHOCKLAB_DATABASE_URL", "mysql://root@localhost/x"),
         ("SHOCKLAB_DATABASE_URL", "sqlite://"),
         ("SHOCKLAB_MODELS_DIR", "/no/such/directory"),
+        ("SHOCKLAB_SECRET_KEY", "x"),
+        ("SHOCKLAB_SECRET_KEY", "k" * 31),
     ],
 )
 def test_invalid_values_are_refused(name: str, value: str, monkeypatch: pytest.MonkeyPatch) -> None:
