@@ -78,7 +78,7 @@ def test_decompressed_size_is_capped_by_the_upload_limit(
     r = client.post(
         "/api/v1/stands/stand-1/self-test",
         files={"file": ("empty.csv.gz", unpacked_over_limit, "application/gzip")},
-        headers=tenant.technician,
+        headers=tenant.admin,
     )
     assert r.status_code == 422, r.text
     assert r.json()["error"]["detail"]["code"] == "too_large"

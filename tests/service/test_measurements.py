@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gzip
 import io
+import logging
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
@@ -268,14 +269,21 @@ def test_calibration_endpoint(client: httpx.Client, tenant: Tenant) -> None:
 
 
 def test_stand_self_test_is_stored_and_used_for_uploads_without_plate_mass(
-    client: httpx.Client, tenant: Tenant
+    client: httpx.Client, tenant: Tenant, caplog: pytest.LogCaptureFixture
 ) -> None:
-    r = client.post(
-        "/api/v1/stands/stand-9/self-test",
-        files={"file": ("empty.csv", empty_plate_csv(), "text/csv")},
-        headers=tenant.technician,
-    )
+    def self_test(headers: dict[str, str]) -> httpx.Response:
+        return client.post(
+            "/api/v1/stands/stand-9/self-test",
+            files={"file": ("empty.csv", empty_plate_csv(), "text/csv")},
+            headers=headers,
+        )
+
+    # It changes every later result of the stand: admins only, with a trail.
+    assert self_test(tenant.technician).status_code == 403
+    with caplog.at_level(logging.INFO, logger="shocklab.audit"):
+        r = self_test(tenant.admin)
     assert r.status_code == 200, r.text
+    assert f"calibrated by user {tenant.admin_id}" in caplog.text
     stand = r.json()["stand"]
     assert stand["plate_mass_kg"] == pytest.approx(16.0, abs=0.3)
     assert stand["force_delay_s"] == pytest.approx(0.001, abs=1e-4)

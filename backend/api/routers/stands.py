@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import logging
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, File, UploadFile
 
-from backend.api.deps import SessionDep, SettingsDep, UserPrincipal, require_user
+from backend.api.deps import AdminPrincipal, SessionDep, SettingsDep, UserPrincipal, require_user
 from backend.api.errors import ApiError
 from backend.api.schemas import ERROR_RESPONSES
 from backend.diagnostics.recording_io import RecordingError
@@ -16,6 +17,9 @@ from backend.services.recordings import read_upload
 from backend.storage.models import Stand
 from backend.storage.repositories import StandRepository
 from backend.storage.types import utcnow
+
+# The trail of changes that alter later results (who changed a stand's calibration).
+audit = logging.getLogger("shocklab.audit")
 
 router = APIRouter(
     prefix="/api/v1/stands",
@@ -44,12 +48,13 @@ def list_stands(principal: UserPrincipal, session: SessionDep) -> list[dict]:
 @router.post("/{name}/self-test")
 def stand_self_test(
     name: str,
-    principal: UserPrincipal,
+    principal: AdminPrincipal,
     session: SessionDep,
     settings: SettingsDep,
     file: Annotated[UploadFile, File(description="an empty-plate run of the stand")],
 ) -> dict:
-    """Measure a stand's plate mass and force delay from an empty-plate run, and keep them."""
+    """Measure a stand's plate mass and force delay from an empty-plate run, and keep them
+    (admin only: every later upload of the stand is analysed with them)."""
     try:
         rec, issues = read_upload(
             file.file.read(), file.filename, settings.max_upload_bytes, self_test=True
@@ -61,10 +66,22 @@ def stand_self_test(
         stand = StandRepository(session, principal.workshop_id).get_or_create(name)
     except ValueError as exc:
         raise ApiError(422, "bad_stand_id", str(exc)) from None
+    before = (stand.plate_mass_kg, stand.force_delay_s)
     stand.plate_mass_kg = cal.plate_mass_kg
     stand.force_delay_s = cal.force_delay_s
     stand.calibrated_at = utcnow()
     session.commit()
+    audit.info(
+        "workshop %d: stand %r calibrated by user %d: plate mass %s -> %.3f kg, "
+        "force delay %s -> %.6f s",
+        principal.workshop_id,
+        stand.name,
+        principal.user_id,
+        before[0],
+        cal.plate_mass_kg,
+        before[1],
+        cal.force_delay_s,
+    )
     calibration = cal.to_dict()
     calibration["warnings"] = [i.message for i in issues] + list(calibration["warnings"])
     return {"stand": _out(stand), "calibration": calibration}
