@@ -41,6 +41,9 @@ class Settings(BaseSettings):
         None, description="JWT signing key; generated into the data directory when not set"
     )
     max_upload_mb: int = Field(32, ge=1, le=4096, description="largest request body, MB")
+    body_timeout_s: float = Field(
+        30.0, gt=0, le=600, description="longest pause while a request body arrives (else 408)"
+    )
     models_dir: Path | None = Field(None, description="extra vehicle model TOML files")
     token_ttl_minutes: int = Field(480, ge=1, le=60 * 24 * 31, description="user token lifetime")
     worker_threads: int = Field(

@@ -180,7 +180,9 @@ def _stop(proc: subprocess.Popen[bytes]) -> None:
 
 
 @contextmanager
-def serve(backend: str, settings: dict[str, str] | None = None) -> Iterator[Server]:
+def serve(
+    backend: str, settings: dict[str, str] | None = None, start_timeout_s: float = START_TIMEOUT_S
+) -> Iterator[Server]:
     """A `shocklab serve` on a free port with its own data dir and database, until exit.
 
     `settings` adds SHOCKLAB_* variables, e.g. {"SHOCKLAB_WORKER_THREADS": "0"}.
@@ -203,7 +205,7 @@ def serve(backend: str, settings: dict[str, str] | None = None) -> Iterator[Serv
                 )
             server = Server(backend, f"http://127.0.0.1:{port}", database_url, env, proc, log)
             try:
-                _wait_healthy(server)
+                _wait_healthy(server, start_timeout_s)
                 yield server
             except BaseException:
                 _show_log(server, "the benchmark failed")
@@ -217,9 +219,9 @@ def _show_log(server: Server, why: str) -> None:
     sys.stderr.write(f"[{server.backend}] {why}; server log tail:\n{_log_tail(server.log, 60)}\n")
 
 
-def _wait_healthy(server: Server) -> None:
+def _wait_healthy(server: Server, timeout_s: float = START_TIMEOUT_S) -> None:
     """Wait until /healthz answers; an error with the log if the server dies or hangs."""
-    deadline = time.monotonic() + START_TIMEOUT_S
+    deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if server.proc.poll() is not None:
             raise RuntimeError(f"shocklab serve exited early:\n{_log_tail(server.log)}")
@@ -229,7 +231,7 @@ def _wait_healthy(server: Server) -> None:
         except httpx.TransportError:
             pass
         time.sleep(0.1)
-    raise RuntimeError(f"shocklab serve not healthy after {START_TIMEOUT_S:g} s")
+    raise RuntimeError(f"shocklab serve not healthy after {timeout_s:g} s")
 
 
 def _cli(server: Server, *args: str) -> dict[str, Any]:

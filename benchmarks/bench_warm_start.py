@@ -38,7 +38,10 @@ def bench_first_upload() -> Result:
     item = recordings(1, first_seed=7000)[0]
     with tempfile.TemporaryDirectory(prefix="shocklab-numba-") as cache:
         started = time.perf_counter()
-        with serve("sqlite", {"NUMBA_CACHE_DIR": cache, "SHOCKLAB_RIG_PORT": "0"}) as server:
+        env = {"NUMBA_CACHE_DIR": cache, "SHOCKLAB_RIG_PORT": "0"}
+        # Importing the engine compiles its kernels: with an empty cache even /healthz
+        # takes a while.
+        with serve("sqlite", env, start_timeout_s=READY_TIMEOUT_S) as server:
             deadline = started + READY_TIMEOUT_S
             while httpx.get(f"{server.url}/readyz", timeout=10).status_code != 200:
                 if time.perf_counter() > deadline:

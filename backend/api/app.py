@@ -142,7 +142,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     sqlite_file = sqlite_path(settings.database_url)
     app.state.storage_health = StorageHealth(None if sqlite_file is None else sqlite_file.parent)
     install_error_handlers(app)
-    app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
+    app.add_middleware(
+        BodySizeLimit,
+        max_bytes=settings.max_upload_bytes,
+        idle_timeout_s=settings.body_timeout_s,
+    )
     app.add_middleware(NoSniff)
     for module in ROUTERS:
         app.include_router(module.router)

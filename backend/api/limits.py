@@ -1,6 +1,8 @@
-"""Request body size limit, enforced before and while the body is read."""
+"""Request body limits: size, enforced before and while the body is read, and idle time."""
 
 from __future__ import annotations
+
+import asyncio
 
 from starlette.exceptions import HTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
@@ -20,16 +22,28 @@ class PayloadTooLargeError(HTTPException):
         )
 
 
+class BodyTimeoutError(HTTPException):
+    """The client sent no more of its body for too long."""
+
+    def __init__(self, idle_s: float) -> None:
+        super().__init__(
+            408, f"no part of the request body arrived for {idle_s:g} s", {"Connection": "close"}
+        )
+
+
 class BodySizeLimit:
-    """ASGI middleware: 413 for a body over max_bytes, without reading the rest of it.
+    """ASGI middleware: 413 for a body over max_bytes, without reading the rest of it; 408
+    for a body that stalls for idle_timeout_s.
 
     A declared Content-Length over the limit is refused before any byte is read; a chunked
-    or lying body is counted as it streams and cut off at the limit.
+    or lying body is counted as it streams and cut off at the limit. A stalled body would
+    otherwise hold a worker thread and its memory for as long as the client likes.
     """
 
-    def __init__(self, app: ASGIApp, max_bytes: int) -> None:
+    def __init__(self, app: ASGIApp, max_bytes: int, idle_timeout_s: float = 30.0) -> None:
         self.app = app
         self.max_bytes = max_bytes
+        self.idle_timeout_s = idle_timeout_s
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         """Handle one ASGI connection scope."""
@@ -41,13 +55,20 @@ class BodySizeLimit:
             await self._reject(too_large, scope, receive, send)
             return
         received = 0
+        body_done = False
         response_started = False
 
         async def counting_receive() -> Message:
-            nonlocal received
-            message = await receive()
+            nonlocal received, body_done
+            if body_done:  # later calls wait for a disconnect: no time limit
+                return await receive()
+            try:
+                message = await asyncio.wait_for(receive(), self.idle_timeout_s)
+            except TimeoutError:
+                raise BodyTimeoutError(self.idle_timeout_s) from None
             if message["type"] == "http.request":
                 received += len(message.get("body", b""))
+                body_done = not message.get("more_body", False)
                 if received > self.max_bytes:
                     # An HTTPException: FastAPI passes it through body parsing unchanged.
                     raise too_large
@@ -60,7 +81,7 @@ class BodySizeLimit:
 
         try:
             await self.app(scope, counting_receive, watching_send)
-        except PayloadTooLargeError as exc:
+        except (PayloadTooLargeError, BodyTimeoutError) as exc:
             if response_started:
                 raise
             await self._reject(exc, scope, receive, send)
@@ -76,11 +97,8 @@ class BodySizeLimit:
         return 0
 
     @staticmethod
-    async def _reject(
-        exc: PayloadTooLargeError, scope: Scope, receive: Receive, send: Send
-    ) -> None:
+    async def _reject(exc: HTTPException, scope: Scope, receive: Receive, send: Send) -> None:
         # Connection: close, as the rest of the body is never read.
-        response = error_response(
-            413, "payload_too_large", str(exc.detail), {"Connection": "close"}
-        )
+        code = "payload_too_large" if exc.status_code == 413 else "request_timeout"
+        response = error_response(exc.status_code, code, str(exc.detail), {"Connection": "close"})
         await response(scope, receive, send)

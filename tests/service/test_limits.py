@@ -19,8 +19,8 @@ LIMIT = 1024 * 1024
 
 @pytest.fixture(scope="module")
 def settings_overrides() -> dict[str, Any]:
-    """A 1 MB limit for this module's server."""
-    return {"max_upload_mb": 1, "worker_threads": 0}
+    """A 1 MB limit and a 2 s body pause limit for this module's server."""
+    return {"max_upload_mb": 1, "body_timeout_s": 2.0, "worker_threads": 0}
 
 
 def _exchange(server: LiveServer, head: str, chunks: list[bytes]) -> tuple[int, bytes]:
@@ -71,3 +71,10 @@ def test_streamed_body_cut_off_at_the_limit(server: LiveServer, tenant: Tenant) 
 def test_bodies_under_the_limit_pass(client: httpx.Client, tenant: Tenant) -> None:
     body = {"vin": random_vin(), "make": "x" * 64}
     assert client.post("/api/v1/vehicles", json=body, headers=tenant.admin).status_code == 201
+
+
+def test_a_stalled_body_is_408(server: LiveServer, tenant: Tenant) -> None:
+    # Half the declared body, then silence: the server answers instead of waiting forever.
+    status, body = _exchange(server, _head(tenant, "Content-Length: 100\r\n"), [b'{"vin": '])
+    assert status == 408
+    assert json.loads(body)["error"]["code"] == "request_timeout"
