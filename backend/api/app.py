@@ -13,6 +13,7 @@ from fastapi.routing import APIRoute
 from starlette.concurrency import run_in_threadpool
 
 from backend import __version__
+from backend.api.access_log import redact_access_log
 from backend.api.errors import install_error_handlers
 from backend.api.headers import NoSniff
 from backend.api.limits import BodySizeLimit
@@ -142,6 +143,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     sqlite_file = sqlite_path(settings.database_url)
     app.state.storage_health = StorageHealth(None if sqlite_file is None else sqlite_file.parent)
     install_error_handlers(app)
+    redact_access_log()
     app.add_middleware(
         BodySizeLimit,
         max_bytes=settings.max_upload_bytes,

@@ -82,7 +82,9 @@ def _stand_principal(database: Database, key: str) -> Principal:
         stand_key = stand_key_for_request(session, key) if looks_like_stand_key(key) else None
         if stand_key is None:
             raise _unauthorized("invalid_api_key", "the X-API-Key is unknown or revoked")
-        principal = Principal(stand_key.workshop_id, None, stand_key.stand_id, "stand")
+        principal = Principal(
+            stand_key.workshop_id, None, stand_key.stand_id, "stand", stand_key_id=stand_key.id
+        )
         due = StandKeyRepository.touch_due(stand_key)
     if due:
         # A write transaction of its own, as short as the one UPDATE.

@@ -16,6 +16,8 @@ class Principal:
     user_id: int | None
     stand_id: int | None
     role: PrincipalRole
+    # The stand key a stand calls with: what a replay link it asks for is bound to.
+    stand_key_id: int | None = None
 
     @property
     def is_user(self) -> bool:

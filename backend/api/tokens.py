@@ -39,25 +39,52 @@ def read_token(key: str, token: str) -> TokenClaims:
 REPLAY_PURPOSE = "replay"
 
 
-def issue_replay_token(key: str, workshop_id: int, measurement_id: int, ttl: timedelta) -> str:
-    """A short-lived token that opens one measurement's 3D replay (an iframe sends no header)."""
+@dataclass(frozen=True)
+class ReplayClaims:
+    """What a valid replay link says: the measurement, and who asked for the link."""
+
+    workshop_id: int
+    measurement_id: int
+    user_id: int | None
+    stand_key_id: int | None
+
+
+def issue_replay_token(
+    key: str,
+    workshop_id: int,
+    measurement_id: int,
+    ttl: timedelta,
+    *,
+    user_id: int | None = None,
+    stand_key_id: int | None = None,
+) -> str:
+    """A short-lived token that opens one measurement's 3D replay (an iframe sends no header),
+    bound to the user or stand key that asked for it: it stops working with their access."""
     now = utcnow()
     claims = {
         "purpose": REPLAY_PURPOSE,
         "mid": measurement_id,
         "wid": workshop_id,
+        "uid": user_id,
+        "kid": stand_key_id,
         "iat": now,
         "exp": now + ttl,
     }
     return jwt.encode(claims, key, algorithm=ALGORITHM)
 
 
-def read_replay_token(key: str, token: str) -> tuple[int, int]:
-    """(workshop id, measurement id) of a valid replay token; raises jwt.InvalidTokenError."""
+def read_replay_token(key: str, token: str) -> ReplayClaims:
+    """The claims of a valid replay token; raises jwt.InvalidTokenError otherwise."""
     claims = jwt.decode(token, key, algorithms=[ALGORITHM], options={"require": ["exp", "mid"]})
     if claims.get("purpose") != REPLAY_PURPOSE:
         raise jwt.InvalidTokenError("not a replay token")
     try:
-        return int(claims["wid"]), int(claims["mid"])
+        uid, kid = claims.get("uid"), claims.get("kid")
+        return ReplayClaims(
+            workshop_id=int(claims["wid"]),
+            measurement_id=int(claims["mid"]),
+            user_id=None if uid is None else int(uid),
+            stand_key_id=None if kid is None else int(kid),
+        )
     except (KeyError, TypeError, ValueError) as exc:
         raise jwt.InvalidTokenError("malformed claims") from exc

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gzip
+import logging
 import os
 import stat
 import threading
@@ -301,3 +302,44 @@ def test_warm_up_command_compiles_the_upload_path() -> None:
     result = CliRunner().invoke(cli, ["warm-up"])
     assert result.exit_code == 0, result.output
     assert "analysis compiled and cached" in result.output
+
+
+def test_replay_links_end_with_the_access_of_who_asked(
+    server: LiveServer, client: httpx.Client
+) -> None:
+    shop = make_tenant(server)
+    r = _upload(client, shop.stand, recording_csv(seed=8), name="rl.csv")
+    assert r.status_code == 201, r.text
+    mid = r.json()["id"]
+
+    def link(headers: dict[str, str]) -> str:
+        answer = client.post(f"/api/v1/measurements/{mid}/replay-token", headers=headers)
+        assert answer.status_code == 200, answer.text
+        return str(answer.json()["url"])
+
+    by_user, by_stand = link(shop.technician), link(shop.stand)
+    assert client.get(by_user).status_code == 200
+    assert client.get(by_stand).status_code == 200
+    revoked = client.post(f"/api/v1/users/{shop.technician_id}/revoke", headers=shop.admin)
+    assert revoked.is_success, revoked.text
+    (key,) = client.get("/api/v1/stand-keys", headers=shop.admin).json()
+    assert client.post(f"/api/v1/stand-keys/{key['id']}/revoke", headers=shop.admin).is_success
+    for url in (by_user, by_stand):
+        r = client.get(url)
+        assert r.status_code == 401 and r.json()["error"]["code"] == "replay_link_revoked"
+
+
+def test_replay_tokens_are_not_in_the_access_log(server: LiveServer) -> None:
+    token = "eyJhbGciOiJIUzI1NiJ9.eyJwdXJwb3NlIjoicmVwbGF5In0.c2lnbmF0dXJl"
+    record = logging.LogRecord(
+        "uvicorn.access",
+        logging.INFO,
+        __file__,
+        1,
+        '%s - "%s %s HTTP/%s" %d',
+        ("127.0.0.1:5000", "GET", f"/replay/{token}", "1.1", 200),
+        None,
+    )
+    assert logging.getLogger("uvicorn.access").filter(record)  # the app installed its filter
+    line = record.getMessage()
+    assert token not in line and "/replay/<token>" in line

@@ -118,7 +118,12 @@ def replay_token(
     """A short-lived signed URL of the measurement's 3D replay, for an iframe."""
     m = measurements.get(measurement_id)
     token = issue_replay_token(
-        request.app.state.signing_key, principal.workshop_id, m.id, REPLAY_TOKEN_TTL
+        request.app.state.signing_key,
+        principal.workshop_id,
+        m.id,
+        REPLAY_TOKEN_TTL,
+        user_id=principal.user_id,
+        stand_key_id=principal.stand_key_id,
     )
     return {"url": f"/replay/{token}", "expires_in": int(REPLAY_TOKEN_TTL.total_seconds())}
 

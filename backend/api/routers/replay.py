@@ -5,12 +5,16 @@ from __future__ import annotations
 import jwt
 from fastapi import APIRouter, Request
 from fastapi.responses import HTMLResponse
+from sqlalchemy.orm import Session
 
 from backend.api.deps import SessionDep
 from backend.api.errors import ApiError
 from backend.api.schemas import ERROR_RESPONSES
-from backend.api.tokens import read_replay_token
+from backend.api.tokens import ReplayClaims, read_replay_token
 from backend.services.replays import measurement_replay_html
+from backend.storage.errors import NotFoundError
+from backend.storage.models import StandKey
+from backend.storage.repositories import UserRepository
 
 router = APIRouter(tags=["3D replay"], responses=ERROR_RESPONSES)
 
@@ -23,16 +27,34 @@ _CSP = (
 )
 
 
+def _issuer_active(session: Session, claims: ReplayClaims) -> bool:
+    """Whether the user or stand key the link was issued to still has access."""
+    if claims.user_id is not None:
+        try:
+            UserRepository(session, claims.workshop_id).active(claims.user_id)
+        except NotFoundError:
+            return False
+        return True
+    if claims.stand_key_id is not None:
+        key = session.get(StandKey, claims.stand_key_id)
+        return key is not None and key.workshop_id == claims.workshop_id and key.revoked_at is None
+    return False
+
+
 @router.get("/replay/{token}", response_class=HTMLResponse)
 def replay_page(token: str, request: Request, session: SessionDep) -> HTMLResponse:
     """The replay of the measurement the token names, while the token is valid."""
     try:
-        workshop_id, measurement_id = read_replay_token(request.app.state.signing_key, token)
+        claims = read_replay_token(request.app.state.signing_key, token)
     except jwt.ExpiredSignatureError:
         raise ApiError(401, "replay_link_expired", "this replay link has expired") from None
     except jwt.InvalidTokenError:
         raise ApiError(401, "invalid_replay_link", "this replay link is not valid") from None
-    html = measurement_replay_html(session, workshop_id, measurement_id)
+    if not _issuer_active(session, claims):
+        raise ApiError(
+            401, "replay_link_revoked", "the user or stand key of this replay link lost access"
+        )
+    html = measurement_replay_html(session, claims.workshop_id, claims.measurement_id)
     return HTMLResponse(
         html,
         headers={
