@@ -12,6 +12,8 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 from sqlalchemy.engine import make_url
 
 SECRET_KEY_FILE = "secret_key"
+# HS256 keys shorter than its 256-bit output can be brute-forced offline from one token.
+SECRET_KEY_MIN_BYTES = 32
 DATABASE_FILE = "shocklab.db"
 QUEUE_FILE = "jobs-queue.db"
 
@@ -39,6 +41,9 @@ class Settings(BaseSettings):
         None, description="JWT signing key; generated into the data directory when not set"
     )
     max_upload_mb: int = Field(32, ge=1, le=4096, description="largest request body, MB")
+    body_timeout_s: float = Field(
+        30.0, gt=0, le=600, description="longest pause while a request body arrives (else 408)"
+    )
     models_dir: Path | None = Field(None, description="extra vehicle model TOML files")
     token_ttl_minutes: int = Field(480, ge=1, le=60 * 24 * 31, description="user token lifetime")
     worker_threads: int = Field(
@@ -50,6 +55,11 @@ class Settings(BaseSettings):
         "interpreter lock shared with the requests); false runs it as threads in the server",
     )
     migrate_on_start: bool = Field(True, description="upgrade the schema when the app starts")
+    warm_up: bool = Field(
+        True,
+        description="compile the analysis (numba) when the app starts; /readyz answers 503 "
+        "warming_up until it is done",
+    )
     rig_port: int = Field(
         8090, ge=0, le=65535, description="port of the live 3D rig (viser); 0 turns it off"
     )
@@ -84,6 +94,16 @@ class Settings(BaseSettings):
             raise ValueError("the SQLite database must be a file")
         return value
 
+    @field_validator("secret_key")
+    @classmethod
+    def _long_secret_key(cls, value: SecretStr | None) -> SecretStr | None:
+        if value is not None and len(value.get_secret_value().encode()) < SECRET_KEY_MIN_BYTES:
+            raise ValueError(
+                f"the secret key needs at least {SECRET_KEY_MIN_BYTES} bytes, e.g. "
+                "`python -c 'import secrets; print(secrets.token_urlsafe(48))'`"
+            )
+        return value
+
     @field_validator("models_dir")
     @classmethod
     def _models_dir_exists(cls, value: Path | None) -> Path | None:
@@ -116,8 +136,12 @@ class Settings(BaseSettings):
         return env
 
     def ensure_data_dir(self) -> Path:
-        """Create the data directory (owner-only) if it is missing and return it."""
+        """The data directory, created if missing, owner-only (0700) either way."""
         self.data_dir.mkdir(mode=0o700, parents=True, exist_ok=True)
+        if self.data_dir.stat().st_uid == os.geteuid():
+            # One made earlier (or by hand, with the umask's 0755) is tightened too; a
+            # directory of another owner (a mounted volume) is theirs to set.
+            self.data_dir.chmod(0o700)
         return self.data_dir
 
     def signing_key(self) -> str:

@@ -152,7 +152,9 @@ def _database(backend: str, data_dir: Path) -> Iterator[str]:
 
 
 @contextmanager
-def serve(backend: str, settings: dict[str, str] | None = None) -> Iterator[Server]:
+def serve(
+    backend: str, settings: dict[str, str] | None = None, start_timeout_s: float = START_TIMEOUT_S
+) -> Iterator[Server]:
     """A `shocklab serve` on a free port with its own data dir and database, until exit.
 
     `settings` adds SHOCKLAB_* variables, e.g. {"SHOCKLAB_WORKER_THREADS": "0"}.
@@ -163,7 +165,7 @@ def serve(backend: str, settings: dict[str, str] | None = None) -> Iterator[Serv
             env = hermetic_env(
                 data_dir, {"SHOCKLAB_DATABASE_URL": database_url, **(settings or {})}
             )
-            with serving(env, Path(tmp) / "serve.log") as proc:
+            with serving(env, Path(tmp) / "serve.log", ready_timeout_s=start_timeout_s) as proc:
                 yield Server(backend, proc.url, database_url, env, proc)
 
 

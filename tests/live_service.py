@@ -19,8 +19,8 @@ import httpx
 
 SHOCKLAB = str(Path(sys.executable).parent / "shocklab")
 ROOT = Path(__file__).resolve().parents[1]
-# Sized for a loaded 2-core machine: a cold start compiles the numba kernels.
-START_TIMEOUT_S = 180.0
+# Sized for a loaded 2-core machine: readiness waits for the numba kernels to compile.
+START_TIMEOUT_S = 300.0
 STOP_TIMEOUT_S = 45.0  # above the server's own 30 s grace for running jobs
 
 
@@ -106,11 +106,16 @@ def start_serve(
 
 
 @contextlib.contextmanager
-def serving(env: Mapping[str, str], log: Path, port: int | None = None) -> Iterator[ServeProcess]:
+def serving(
+    env: Mapping[str, str],
+    log: Path,
+    port: int | None = None,
+    ready_timeout_s: float = START_TIMEOUT_S,
+) -> Iterator[ServeProcess]:
     """A ready `shocklab serve` until the block ends; the log's tail on stderr if it fails."""
     server = start_serve(env, log, port)
     try:
-        server.wait_ready()
+        server.wait_ready(ready_timeout_s)
         yield server
     except BaseException:
         sys.stderr.write(f"shocklab serve log tail:\n{log_tail(log, 60)}\n")

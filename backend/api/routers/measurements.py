@@ -8,13 +8,14 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, File, Form, Header, Request, Response, UploadFile
 from fastapi.responses import JSONResponse
 
-from backend.api.deps import CurrentPrincipal, SessionDep, repository, require_user
+from backend.api.deps import CurrentPrincipal, SessionDep, SettingsDep, repository, require_user
 from backend.api.errors import ApiError
-from backend.api.schemas import ERROR_RESPONSES, JobOut
+from backend.api.headers import content_disposition
+from backend.api.schemas import ERROR_RESPONSES, MAX_DB_INT, DbId, JobOut
 from backend.api.tokens import issue_replay_token
 from backend.jobs import enqueue
 from backend.services.analysis_jobs import REANALYSIS
-from backend.services.uploads import Caller, Upload, UploadError, ingest
+from backend.services.uploads import Caller, Upload, UploadError, ingest, stored_content_type
 from backend.services.views import measurement_summary
 from backend.storage.models import Wheel
 from backend.storage.repositories import AnalysisRepository, MeasurementRepository
@@ -35,13 +36,14 @@ Measurements = Annotated[MeasurementRepository, Depends(repository(MeasurementRe
 def upload_measurement(
     principal: CurrentPrincipal,
     session: SessionDep,
+    settings: SettingsDep,
     file: Annotated[UploadFile, File(description="stand-recording/1, CSV or JSON, maybe gzip")],
     vin: Annotated[
         str, Form(min_length=17, max_length=17, pattern=r"^[A-HJ-NPR-Za-hj-npr-z0-9]+$")
     ],
     wheel: Annotated[Wheel | None, Form()] = None,
     odometer_km: Annotated[int | None, Form(ge=0, le=5_000_000)] = None,
-    test_session_id: Annotated[int | None, Form(ge=1)] = None,
+    test_session_id: Annotated[int | None, Form(ge=1, le=MAX_DB_INT)] = None,
     tyre_pressure_bar: Annotated[float | None, Form(gt=0, le=10)] = None,
     idempotency_key: Annotated[
         str | None, Header(alias="Idempotency-Key", min_length=1, max_length=200)
@@ -58,6 +60,7 @@ def upload_measurement(
         test_session_id=test_session_id,
         idempotency_key=idempotency_key,
         tyre_pressure_bar=tyre_pressure_bar,
+        max_bytes=settings.max_upload_bytes,
     )
     caller = Caller(principal.workshop_id, principal.user_id, principal.stand_id)
     try:
@@ -69,7 +72,7 @@ def upload_measurement(
 
 @router.get("/{measurement_id}")
 def get_measurement(
-    measurement_id: int, measurements: Measurements, principal: CurrentPrincipal
+    measurement_id: DbId, measurements: Measurements, principal: CurrentPrincipal
 ) -> dict:
     """A measurement with its current result and curves, and its earlier analyses."""
     m = measurements.get(measurement_id)
@@ -95,15 +98,14 @@ def get_measurement(
     response_class=Response,
     responses={200: {"description": "The raw file exactly as uploaded"}},
 )
-def get_recording(measurement_id: int, measurements: Measurements) -> Response:
+def get_recording(measurement_id: DbId, measurements: Measurements) -> Response:
     """The recording as uploaded (byte for byte)."""
     m = measurements.get(measurement_id)
-    name = m.filename.replace('"', "")
     return Response(
         measurements.recording(m),
-        media_type=m.content_type,
+        media_type=stored_content_type(m.content_type),
         headers={
-            "Content-Disposition": f'attachment; filename="{name}"',
+            "Content-Disposition": content_disposition("attachment", m.filename),
             "X-Content-SHA256": m.sha256,
         },
     )
@@ -111,19 +113,24 @@ def get_recording(measurement_id: int, measurements: Measurements) -> Response:
 
 @router.post("/{measurement_id}/replay-token")
 def replay_token(
-    measurement_id: int, principal: CurrentPrincipal, measurements: Measurements, request: Request
+    measurement_id: DbId, principal: CurrentPrincipal, measurements: Measurements, request: Request
 ) -> dict:
     """A short-lived signed URL of the measurement's 3D replay, for an iframe."""
     m = measurements.get(measurement_id)
     token = issue_replay_token(
-        request.app.state.signing_key, principal.workshop_id, m.id, REPLAY_TOKEN_TTL
+        request.app.state.signing_key,
+        principal.workshop_id,
+        m.id,
+        REPLAY_TOKEN_TTL,
+        user_id=principal.user_id,
+        stand_key_id=principal.stand_key_id,
     )
     return {"url": f"/replay/{token}", "expires_in": int(REPLAY_TOKEN_TTL.total_seconds())}
 
 
 @router.post("/{measurement_id}/reanalyze", status_code=202, dependencies=[Depends(require_user)])
 def reanalyze_measurement(
-    measurement_id: int,
+    measurement_id: DbId,
     principal: CurrentPrincipal,
     measurements: Measurements,
     session: SessionDep,
