@@ -30,6 +30,7 @@ if str(ROOT) not in sys.path:  # run as a script, not through run_all.py
 
 from benchmarks.common import Metric, Result, format_line  # noqa: E402
 from tests.live_service import (  # noqa: E402
+    START_TIMEOUT_S,
     ServeProcess,
     hermetic_env,
     log_tail,
