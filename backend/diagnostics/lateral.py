@@ -43,7 +43,7 @@ Method
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from functools import lru_cache
 
@@ -54,6 +54,19 @@ from scipy.stats import chi2 as chi2_dist
 from scipy.stats import norm
 
 from backend.diagnostics.calibration_cache import matched_test
+from backend.diagnostics.lateral_references import (
+    DAMPER,
+    HALF_RANGE,
+    LOAD,
+    N_U,
+    NUISANCES,
+    Point,
+    ReferenceSet,
+    Surfaces,
+    coordinates_of_load,
+    multipliers,
+    simulate_designs,
+)
 from backend.diagnostics.result import LateralCurve, LateralReference, LateralResult, Notice
 from backend.diagnostics.signals import AnalysisError, lowpass_sos
 from backend.diagnostics.stats import integrated_autocorrelation, robust_scatter
@@ -64,7 +77,6 @@ from models.platform import MAX_STEP_S, PlatformTest, platform_excitation, run_m
 from models.recording import Recording
 from models.simulate import SensorOptions
 from models.vehicle import (
-    CONDITION_NAMES,
     LateralDirection,
     MacPhersonVehicle,
     PlatformMode,
@@ -72,11 +84,21 @@ from models.vehicle import (
 )
 
 LATERAL_BAND_HZ = (4.0, 24.0)
-REFERENCE_DAMPER_SCALES = (0.7, 1.0, 1.3)
-_SCALE_GRID = np.linspace(REFERENCE_DAMPER_SCALES[0], REFERENCE_DAMPER_SCALES[-1], 61)
-MODEL_SIGMA_REL = 1e-3  # references reproduce a noise-free curve to 0.055 % (tests)
+MODEL_SIGMA_REL = 1e-3  # simulated references reproduce a noise-free curve to 0.055 %
+# The response surface's accuracy, relative, per band: it reproduces sound corners
+# across the nuisance range to 0.05-0.26 % RMS at the true parameters (0.15 % typical;
+# tests/test_lateral_diagnostics.py), less once they are fitted; its error is smooth in f.
+SURFACE_SIGMA_REL = 2.5e-3
 WARN_SIGMA = 3.0
 PRIOR_GOOD = 0.5
+PRIOR_SD = 1.0 / math.sqrt(3.0)  # a uniform prior's spread on the nuisance range [-1, 1]
+# A condition is named at this probability or more, else the result is inconclusive.
+DECISION_PROBABILITY = 0.9
+# Joint play is suspected when the defects together reach this probability.
+PLAY_PROBABILITY = 0.9
+# Which platform mode tells two conditions apart best, in order of preference
+# (the sensitivity study in the README, section "Joint play").
+SEPARATING_MODES: dict[frozenset[str], tuple[PlatformMode, ...]] = {}
 DEPARTURE_BIN_HZ = 2.0
 AMPLITUDE_DIGITS = 5  # references at the measured amplitudes rounded to 0.01 mm
 MIN_CYCLES = 10
@@ -186,14 +208,6 @@ def _slope_hz_per_s(curve: WyCurve, band_hz: tuple[float, float]) -> float:
     return float(-np.polyfit(curve.t_s[m], curve.f_hz[m], 1)[0])
 
 
-@dataclass(frozen=True)
-class ReferenceCurves:
-    """Simulated W_y curves per condition, one per damper multiplier."""
-
-    model: str
-    curves: dict[str, tuple[WyCurve, ...]]
-
-
 def platform_test_of(
     measured: WyCurve, band_hz: tuple[float, float] = LATERAL_BAND_HZ
 ) -> tuple[PlatformTest, StandardTest]:
@@ -254,106 +268,233 @@ def measured_sigma(measured: WyCurve, m: NDArray[np.bool_]) -> NDArray[np.float6
     return np.maximum(robust_scatter(measured.w_y)[m], MODEL_SIGMA_REL * measured.w_y[m])
 
 
-def reference_curves(
+def reference_set(
     vehicle: MacPhersonVehicle, measured: WyCurve, band_hz: tuple[float, float] = LATERAL_BAND_HZ
-) -> ReferenceCurves:
-    """The vehicle's conditions simulated on the measured curve's platform test (cached)."""
+) -> ReferenceSet:
+    """The vehicle's designs simulated on the measured curve's platform test (cached)."""
     platform, test = platform_test_of(measured, band_hz)
-    return _references(vehicle.model_dump_json(), platform, test)
+    return _reference_set(vehicle.model_dump_json(), platform, test)
 
 
 @lru_cache(maxsize=16)
-def _references(vehicle_json: str, platform: PlatformTest, test: StandardTest) -> ReferenceCurves:
+def _reference_set(vehicle_json: str, platform: PlatformTest, test: StandardTest) -> ReferenceSet:
     # Keyed on the file's content: a vehicle model holds dicts, so it is not hashable itself.
-    vehicle = MacPhersonVehicle.model_validate_json(vehicle_json)
-    corners = [
-        MacPhersonCorner.from_vehicle(vehicle, c, s)
-        for c in CONDITION_NAMES
-        for s in REFERENCE_DAMPER_SCALES
-    ]
-    curves = simulated_curves(corners, platform, test)
-    n = len(REFERENCE_DAMPER_SCALES)
-    return ReferenceCurves(
-        model=vehicle.name,
-        curves={c: tuple(curves[i * n : (i + 1) * n]) for i, c in enumerate(CONDITION_NAMES)},
-    )
+    def simulate(corners: Sequence[MacPhersonCorner], step_s: float) -> list[Point]:
+        curves = simulated_curves(corners, platform, test, step_s)
+        return [(c.f_hz, c.w_y, c.drive_amplitude_m) for c in curves]
+
+    return simulate_designs(MacPhersonVehicle.model_validate_json(vehicle_json), simulate)
+
+
+@dataclass(frozen=True)
+class Bands:
+    """The likelihood's unit: means of the measured cycles in DEPARTURE_BIN_HZ bands.
+
+    The surface's error is smooth in f: it does not average out over a band's cycles as
+    the sensor noise does, so each band's variance is the noise's over its cycles (with
+    their autocorrelation time tau) plus the surface's, SURFACE_SIGMA_REL of W_y.
+    """
+
+    average: NDArray[np.float64]  # (bands, cycles): each row a band's mean
+    w_y: NDArray[np.float64]
+    sigma: NDArray[np.float64]
+
+    @classmethod
+    def of(
+        cls,
+        f_hz: NDArray[np.float64],
+        w_y: NDArray[np.float64],
+        noise: NDArray[np.float64],
+        tau: float,
+        band_hz: tuple[float, float],
+    ) -> Bands:
+        edges = np.arange(band_hz[0], band_hz[1] + DEPARTURE_BIN_HZ, DEPARTURE_BIN_HZ)
+        k = np.digitize(f_hz, edges[1:-1])
+        average = (k[None, :] == np.unique(k)[:, None]).astype(float)
+        average /= average.sum(axis=1, keepdims=True)
+        w_b = average @ w_y
+        var = tau * (average**2 @ noise**2) + (SURFACE_SIGMA_REL * w_b) ** 2
+        return cls(average, w_b, np.sqrt(var))
+
+    def chi2(self, model: NDArray[np.float64]) -> float:
+        """chi^2 of a model's per-cycle W_y against the band means."""
+        return float((((self.average @ model - self.w_y) / self.sigma) ** 2).sum())
 
 
 @dataclass(frozen=True)
 class Fit:
-    """One condition's best fit to the measured curve."""
+    """One condition's best fit to the measured curve, nuisance parameters fitted."""
 
     condition: str
-    damper_scale: float
-    chi2: float
+    u: NDArray[np.float64]  # nuisance coordinates (lateral_references.NUISANCES)
+    chi2: float  # over the bands
+    log_evidence: float  # Laplace approximation
     w_y: NDArray[np.float64]  # the fitted reference on the measured cycles in the band
 
 
 def _fit(
-    condition: str, curves: tuple[WyCurve, ...], measured: WyCurve, m: NDArray, sigma: NDArray
+    surfaces: Surfaces, condition: str, u_load: float, bands: Bands, start: NDArray | None = None
 ) -> Fit:
-    f, w = measured.f_hz[m], measured.w_y[m]
-    lo, mid, hi = (on_measured(c, measured, f) for c in curves)
-    # Quadratic through the three damper multipliers, on a fine grid of multipliers.
-    d = REFERENCE_DAMPER_SCALES[1] - REFERENCE_DAMPER_SCALES[0]
-    x = (_SCALE_GRID - REFERENCE_DAMPER_SCALES[1])[:, None] / d
-    model = mid + 0.5 * (hi - lo) * x + 0.5 * (hi - 2 * mid + lo) * x**2
-    chi2 = (((w - model) / sigma) ** 2).sum(axis=1)
-    k = int(np.argmin(chi2))
-    return Fit(condition, float(_SCALE_GRID[k]), float(chi2[k]), model[k])
+    """Nuisances (all but the measured load) fitted on the bands, within their range.
+
+    Objective chi^2 + |u|^2 / PRIOR_SD^2 (the prior: a Gaussian with the spread of a
+    uniform one on the range); the evidence is its Laplace approximation.
+    """
+    a = bands.average / bands.sigma[:, None]
+    target = bands.w_y / bands.sigma
+    n_free = N_U - 1
+    prior_rows = np.eye(n_free) / PRIOR_SD
+    u = np.empty(N_U)
+    u[LOAD] = u_load
+
+    def model(v: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        u[1:] = v
+        y, dy = surfaces.log_w_y(condition, u)
+        w = np.exp(y)
+        r = np.concatenate([a @ w - target, v / PRIOR_SD])
+        return r, np.vstack([a @ (w[:, None] * dy[:, 1:]), prior_rows]), w
+
+    x, cost, j, w = _bounded_gauss_newton(model, np.zeros(n_free) if start is None else start)
+    _, log_det = np.linalg.slogdet(np.eye(n_free) + PRIOR_SD**2 * (j[:-n_free].T @ j[:-n_free]))
+    u[1:] = x
+    return Fit(condition, u.copy(), bands.chi2(w), float(-0.5 * cost - 0.5 * log_det), w)
+
+
+def _bounded_gauss_newton(
+    model: Callable[[NDArray], tuple[NDArray, NDArray, NDArray]],
+    x0: NDArray[np.float64],
+    max_iterations: int = 30,
+) -> tuple[NDArray[np.float64], float, NDArray[np.float64], NDArray[np.float64]]:
+    """Levenberg-Marquardt on [-1, 1]^n, steps projected onto the box.
+
+    `model(x)` returns the residuals, their Jacobian and the model curve. Returns the
+    minimum, its cost (sum of squared residuals), the Jacobian and the curve there. Four
+    unknowns and a surrogate that costs microseconds: scipy's bounded solver spends most
+    of its time on its own bookkeeping.
+    """
+    x = x0
+    r, j, w = model(x)
+    cost = float(r @ r)
+    lam = 1e-3
+    for _ in range(max_iterations):
+        a, g = j.T @ j, j.T @ r
+        new = np.clip(x - np.linalg.solve(a + lam * np.diag(np.diag(a)), g), -1.0, 1.0)
+        r_new, j_new, w_new = model(new)
+        c_new = float(r_new @ r_new)
+        if c_new < cost:
+            done = cost - c_new <= 1e-6 * cost + 1e-9
+            x, r, j, w, cost, lam = new, r_new, j_new, w_new, c_new, lam * 0.3
+            if done:
+                break
+        else:
+            lam *= 10.0
+            if lam > 1e6:
+                break
+    return x, cost, j, w
+
+
+def _fits(
+    surfaces: Surfaces,
+    u_load: float,
+    f_hz: NDArray,
+    w: NDArray,
+    noise: NDArray,
+    band_hz: tuple[float, float],
+) -> tuple[list[Fit], Bands]:
+    """Every condition's fit, and the bands they were fitted on.
+
+    The noise's autocorrelation time tau comes from the per-cycle residuals of the best
+    fit at tau = 1; the fits are then repeated with it.
+    """
+    bands = Bands.of(f_hz, w, noise, 1.0, band_hz)
+    first = [_fit(surfaces, c, u_load, bands) for c in surfaces.conditions]
+    best = min(first, key=lambda f: f.chi2)
+    tau = integrated_autocorrelation((w - best.w_y) / noise)
+    bands = Bands.of(f_hz, w, noise, tau, band_hz)
+    return [_fit(surfaces, f.condition, u_load, bands, f.u[1:]) for f in first], bands
+
+
+@dataclass(frozen=True)
+class Classification:
+    """Each condition's fit and probability, and what follows from them."""
+
+    references: list[LateralReference]
+    departure_sigma: float
+    play_probability: float
+    condition: str  # a condition name or "inconclusive"
+    confidence: float  # the named condition's probability, or the most likely one's
+    recommended_mode: PlatformMode | None
 
 
 def classify(
-    measured: WyCurve, refs: ReferenceCurves, band_hz: tuple[float, float] = LATERAL_BAND_HZ
-) -> tuple[list[LateralReference], float]:
-    """Each condition's fit and probability, and the departure from the sound corner, sigma."""
+    measured: WyCurve, refs: ReferenceSet, u_load: float, band_hz: tuple[float, float]
+) -> Classification:
+    """The conditions' fits and probabilities, and the departure from the sound corner.
+
+    Parameters
+    ----------
+    measured : WyCurve
+        The measured curve.
+    refs : ReferenceSet
+        The vehicle's designs on the measured platform test.
+    u_load : float
+        The measured static load in nuisance coordinates (lateral_references).
+    band_hz : (float, float)
+        The band compared, Hz.
+    """
     m = measured.in_band(band_hz)
-    w = measured.w_y[m]
-    sigma = measured_sigma(measured, m)
-    fits = [_fit(c, curves, measured, m, sigma) for c, curves in refs.curves.items()]
-    best = min(fits, key=lambda fit: fit.chi2)
-    tau = integrated_autocorrelation((w - best.w_y) / sigma)
+    f, w = measured.f_hz[m], measured.w_y[m]
+    # The scatter alone (the surface's error is in the bands): a noise-free curve has none.
+    noise = np.maximum(robust_scatter(measured.w_y)[m], 1e-6 * w)
+    surfaces = Surfaces.on(refs, f, measured.drive_amplitude_m)
+    fits, bands = _fits(surfaces, u_load, f, w, noise, band_hz)
     n_defects = len(fits) - 1
     prior = np.array(
         [PRIOR_GOOD if f.condition == "good" else (1 - PRIOR_GOOD) / n_defects for f in fits]
     )
-    ll = np.array([-0.5 * fit.chi2 / tau for fit in fits]) + np.log(prior)
+    ll = np.array([fit.log_evidence for fit in fits]) + np.log(prior)
     prob = np.exp(ll - ll.max())
     prob /= prob.sum()
-    n = int(m.sum())
-    good = next(fit for fit in fits if fit.condition == "good")
-    best_defect = min((f for f in fits if f.condition != "good"), key=lambda f: f.chi2)
+    good = fits[0]
+    best_defect = min(fits[1:], key=lambda f: f.chi2)
     towards_defect = math.copysign(
-        math.sqrt(abs(good.chi2 - best_defect.chi2) / tau), good.chi2 - best_defect.chi2
+        math.sqrt(abs(good.chi2 - best_defect.chi2)), good.chi2 - best_defect.chi2
     )
-    departure = max(
-        _departure_sigma(measured.f_hz[m], (w - good.w_y) / sigma, tau, band_hz), towards_defect
-    )
-    out = [
+    dof = max(bands.w_y.size - (N_U - 1), 1)  # less the fitted nuisances
+    departure = max(float(norm.isf(max(chi2_dist.sf(good.chi2, dof), 1e-300))), towards_defect)
+    references = [
         LateralReference(
             condition=fit.condition,
             probability=float(p),
-            damper_scale=fit.damper_scale,
-            rms_departure_sigma=math.sqrt(fit.chi2 / n),
+            damper_scale=float(multipliers(fit.u)[DAMPER]),
+            nuisance={k: float(v) for k, v in zip(NUISANCES, multipliers(fit.u), strict=True)},
+            rms_departure_sigma=math.sqrt(fit.chi2 / bands.w_y.size),
             mean_difference_pct=float(np.mean(w / fit.w_y - 1.0) * 100.0),
-            f_hz=measured.f_hz[m].tolist(),
+            f_hz=f.tolist(),
             w_y=fit.w_y.tolist(),
         )
         for fit, p in zip(fits, prob, strict=True)
     ]
-    return out, departure
+    k = int(np.argmax(prob))
+    named = prob[k] >= DECISION_PROBABILITY
+    condition = fits[k].condition if named else "inconclusive"
+    ranked = [fits[i].condition for i in np.argsort(-prob)]
+    return Classification(
+        references=references,
+        departure_sigma=departure,
+        play_probability=float(1.0 - prob[0]),
+        condition=condition,
+        confidence=float(prob[k]),
+        recommended_mode=None if named else recommended_mode(measured.mode, ranked[:2]),
+    )
 
 
-def _departure_sigma(f_hz: NDArray, r: NDArray, tau: float, band_hz: tuple[float, float]) -> float:
-    """Significance (Gaussian sigmas) of band-averaged normalised residuals `r`."""
-    edges = np.arange(band_hz[0], band_hz[1] + DEPARTURE_BIN_HZ, DEPARTURE_BIN_HZ)
-    k = np.digitize(f_hz, edges[1:-1])
-    counts = np.bincount(k)
-    sums = np.bincount(k, weights=r)
-    used = counts > 0
-    stat = float(np.sum(sums[used] ** 2 / (counts[used] * tau)))
-    dof = max(int(used.sum()) - 1, 1)
-    return float(norm.isf(max(chi2_dist.sf(stat, dof), 1e-300)))
+def recommended_mode(mode: PlatformMode, candidates: Sequence[str]) -> PlatformMode | None:
+    """The platform mode that best separates the two most likely conditions, if not this one."""
+    for other in SEPARATING_MODES.get(frozenset(candidates), ()):
+        if other != mode:
+            return other
+    return None
 
 
 def lateral_result(
@@ -369,19 +510,21 @@ def lateral_result(
         return None, []
     m = band_cycles(curve, band_hz)
     notices: list[Notice] = []
-    references = None
-    condition = confidence = z = warning = None
+    c: Classification | None = None
     if isinstance(vehicle, MacPhersonVehicle):
-        references, z = classify(curve, reference_curves(vehicle, curve, band_hz), band_hz)
-        top = max(references, key=lambda r: r.probability)
-        condition, confidence = top.condition, top.probability
-        if z > WARN_SIGMA:
-            warning = (
-                f"joint play suspected: W_y departs from the sound corner beyond this "
-                f"measurement's scatter ({z:.1f} sigma); most likely {condition} "
-                f"({confidence:.0%})"
+        u_load = coordinates_of_load(vehicle, f_z0_n)
+        if abs(u_load) <= 1.0:
+            c = classify(curve, reference_set(vehicle, curve, band_hz), u_load, band_hz)
+        else:
+            lo, hi = (vehicle.static_load_n * (1 + s * HALF_RANGE[LOAD]) for s in (-1, 1))
+            notices.append(
+                Notice(
+                    code="lateral_load_out_of_range",
+                    message=f"the measured static load {f_z0_n:.0f} N is outside the "
+                    f"{lo:.0f}-{hi:.0f} N the corner model {vehicle.name!r} covers: joint "
+                    "play is not assessed (is it the right vehicle model?)",
+                )
             )
-            notices.append(Notice(code="joint_play_suspected", message=warning))
     elif vehicle is not None:
         notices.append(
             Notice(
@@ -390,6 +533,21 @@ def lateral_result(
                 "W_y with the joint conditions needs a MacPherson model; curve and level only",
             )
         )
+    warning = None
+    if c is not None and c.play_probability >= PLAY_PROBABILITY and c.departure_sigma > WARN_SIGMA:
+        where = (
+            condition_words(c.condition)
+            if c.condition != "inconclusive"
+            else " or ".join(condition_words(r.condition) for r in _likely_defects(c))
+        )
+        warning = (
+            f"joint play suspected ({c.play_probability:.0%}): W_y departs from the sound "
+            f"corner beyond this measurement's scatter and the car's ordinary variation "
+            f"({c.departure_sigma:.1f} sigma); most likely {where}"
+        )
+        notices.append(Notice(code="joint_play_suspected", message=warning))
+    if c is not None and c.condition == "inconclusive":
+        notices.append(Notice(code="joint_play_inconclusive", message=inconclusive_words(c)))
     w_band = curve.w_y[m]
     k = int(np.argmax(w_band))
     result = LateralResult(
@@ -403,10 +561,41 @@ def lateral_result(
         w_y_max=float(w_band[k]),
         f_at_w_y_max_hz=float(curve.f_hz[m][k]),
         model=vehicle.name if isinstance(vehicle, MacPhersonVehicle) else None,
-        condition=condition,
-        confidence=confidence,
-        departure_from_good_sigma=z,
+        condition=None if c is None else c.condition,  # type: ignore[arg-type]
+        confidence=None if c is None else c.confidence,
+        play_probability=None if c is None else c.play_probability,
+        recommended_mode=None if c is None else c.recommended_mode,
+        departure_from_good_sigma=None if c is None else c.departure_sigma,
         warning=warning,
-        references=references,
+        references=None if c is None else c.references,
     )
     return result, notices
+
+
+def _likely_defects(c: Classification) -> list[LateralReference]:
+    """The defects that together make up most of the play probability, most likely first."""
+    ranked = sorted(
+        (r for r in c.references if r.condition != "good"), key=lambda r: -r.probability
+    )
+    out, total = [], 0.0
+    for r in ranked:
+        out.append(r)
+        total += r.probability
+        if total >= DECISION_PROBABILITY * c.play_probability:
+            break
+    return out
+
+
+def inconclusive_words(c: Classification) -> str:
+    """Why an inconclusive case is one, and what would settle it, in plain words."""
+    top = sorted(c.references, key=lambda r: -r.probability)[:2]
+    which = " and ".join(f"{condition_words(r.condition)} ({r.probability:.0%})" for r in top)
+    settle = (
+        f"a test in the {c.recommended_mode} platform mode would tell them apart"
+        if c.recommended_mode
+        else "no platform mode tells them apart: inspect the joints"
+    )
+    return (
+        f"joint play inconclusive: within this car's ordinary variation (load, tyre, unsprung "
+        f"mass, damper) the curve fits {which} about as well; {settle}"
+    )

@@ -97,9 +97,15 @@ class LateralReference(_Model):
 
     condition: str
     probability: float = Field(description="posterior probability among the conditions, 0..1")
-    damper_scale: float = Field(description="best-fitting strut damper multiplier (0.7-1.3)")
+    damper_scale: float = Field(description="best-fitting strut damper multiplier (0.5-1.5)")
+    nuisance: dict[str, float] = Field(
+        default_factory=dict,
+        description="best-fitting multipliers of what a real car varies in: load (measured), "
+        "tyre_radial, tyre_lateral, unsprung (0.85-1.15), damper (0.5-1.5)",
+    )
     rms_departure_sigma: float = Field(
-        description="RMS of (measured - reference) in units of the per-cycle scatter"
+        description="RMS of (measured - reference), averaged in 2 Hz bands, in units of the "
+        "band's standard deviation (scatter and the references' own accuracy)"
     )
     mean_difference_pct: float = Field(description="mean of measured / reference - 1, %")
     f_hz: list[float] = Field(description="the measured cycles in the band, Hz")
@@ -119,8 +125,26 @@ class LateralResult(_Model):
     w_y_max: float
     f_at_w_y_max_hz: float
     model: str | None = Field(description="the MacPherson model of the references, or null")
-    condition: str | None = Field(description="most likely condition, or null without a model")
-    confidence: float | None = Field(description="its probability, 0..1")
+    condition: (
+        Literal[
+            "good", "ball_joint_backlash", "bush_damage", "strut_mount_backlash", "inconclusive"
+        ]
+        | None
+    ) = Field(
+        description="the condition named at 90 % probability or more; inconclusive when none "
+        "reaches it; null without a corner model"
+    )
+    confidence: float | None = Field(
+        description="the named condition's probability (inconclusive: the most likely one's), 0..1"
+    )
+    play_probability: float | None = Field(
+        None, description="probability of play at any joint (1 - P(good)), 0..1"
+    )
+    recommended_mode: Literal["vertical", "lateral", "mixed"] | None = Field(
+        None,
+        description="for an inconclusive case, the platform mode that would tell the likely "
+        "conditions apart; null when none would or the case is settled",
+    )
     departure_from_good_sigma: float | None = Field(
         description="how far the curve is from the sound corner, in standard deviations of "
         "a curve that scatters only as this measurement does"
