@@ -15,6 +15,7 @@ if __package__ in (None, ""):  # run as a script: make the repository root impor
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from backend.diagnostics import lateral
+from backend.diagnostics.lateral_references import DEFECT_DESIGN, GOOD_DESIGN
 from benchmarks.common import Result, format_line, timeit_ms
 from models import platform
 from models.macpherson import MacPhersonCorner
@@ -26,9 +27,10 @@ RUNS, WARMUP = 30, 3
 REFERENCE_RUNS = 3
 # Issue 7: one simulated mixed-mode test in at most 50 ms after warm-up.
 TEST_TARGET_MS = 50.0
-# The four conditions at three damper multipliers: what a first lateral analysis costs.
-REFERENCES_TARGET_MS = 1000.0
-ANALYSIS_TARGET_MS = 100.0  # W_y curve and classification once the references are cached
+# Issue 13: the reference set over the nuisance parameters (66 corners) within 2 s, the
+# W_y curve and classification once the references are cached within 50 ms.
+REFERENCES_TARGET_MS = 2000.0
+ANALYSIS_TARGET_MS = 50.0
 
 
 def _corner() -> MacPhersonCorner:
@@ -57,23 +59,23 @@ def bench_simulate(corner: MacPhersonCorner) -> Result:
 
 
 def bench_references(corner: MacPhersonCorner) -> Result:
-    """The reference set of a new platform test (a cache miss): 12 simulations in parallel."""
+    """The reference set of a new platform test (a cache miss): 66 simulations in parallel."""
     rec, _ = platform.simulate_platform_test(corner, SensorOptions(seed=2, wheel="FL"))
     curve = lateral.w_y_curve(rec, corner.static_load_n)
     assert curve is not None
-    lateral.reference_curves(corner.vehicle, curve)  # compiles or loads the kernels
+    lateral.reference_set(corner.vehicle, curve)  # compiles or loads the kernels
     samples = []
     for k in range(1, REFERENCE_RUNS + 1):
         # Another lateral amplitude (0.01 mm steps) is another platform test: not cached.
         new = replace(curve, lateral_amplitude_m=curve.lateral_amplitude_m + k * 1e-5)
         t0 = time.perf_counter()
-        lateral.reference_curves(corner.vehicle, new)
+        lateral.reference_set(corner.vehicle, new)
         samples.append((time.perf_counter() - t0) * 1e3)
     metrics = {
         "median_ms": sorted(samples)[len(samples) // 2],
         "min_ms": min(samples),
         "runs": REFERENCE_RUNS,
-        "simulations": len(lateral.REFERENCE_DAMPER_SCALES) * len(CONDITION_NAMES),
+        "simulations": len(GOOD_DESIGN) + (len(CONDITION_NAMES) - 1) * len(DEFECT_DESIGN),
     }
     return Result("lateral.reference_curves", "median_ms", REFERENCES_TARGET_MS, metrics)
 

@@ -10,6 +10,7 @@ that force directly: no lateral plate mass is published, so none is corrected fo
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from functools import lru_cache
@@ -52,6 +53,47 @@ class PlatformTest:
             lateral_amplitude_m=params.lateral_amplitude_m,
             lateral_direction=params.lateral_direction,
         )
+
+
+def pivot_test(
+    pivot_y_m: float, pivot_z_m: float, travel_m: float
+) -> tuple[PlatformTest, StandardTest]:
+    """The test of a plate rocking about a pivot: the motion of the tyre's contact point.
+
+    Front view, y outward, z up, origin at the contact point (as the corner's geometry).
+    For the small rotations of the test the contact point moves along the tangent of its
+    circle about the pivot, (-(z_c - z_p), y_c - y_p) / r per unit of travel, both
+    components in phase: a pivot level with the wheel and to its side gives the vertical
+    mode (the study's pivot I), one straight below it the lateral mode (pivot V), those
+    between the mixed modes (II-IV). The plate's tilt (travel / r, a few milliradians)
+    is not modelled: the contact is a point.
+
+    Parameters
+    ----------
+    pivot_y_m, pivot_z_m : float
+        The pivot's position relative to the contact point, m.
+    travel_m : float
+        Amplitude of the contact point's motion along the tangent, m (half peak-to-peak).
+
+    Returns
+    -------
+    (PlatformTest, StandardTest)
+        The mode, lateral amplitude and direction; the sweep with the vertical amplitude.
+    """
+    dy, dz = -pivot_y_m, -pivot_z_m
+    r = math.hypot(dy, dz)
+    if r <= 0 or travel_m <= 0:
+        raise ValueError("the pivot must be away from the contact point and the travel positive")
+    a_z, a_y = travel_m * abs(dy) / r, travel_m * abs(dz) / r
+    # Rising means rotating by sign(dy); the lateral motion is then -sign(dy) dz.
+    outward = -math.copysign(1.0, dy) * dz > 0 if dy else dz < 0
+    mode: PlatformMode = (
+        "vertical" if a_y < 1e-3 * travel_m else "lateral" if a_z < 1e-3 * travel_m else "mixed"
+    )
+    platform = PlatformTest(
+        mode, a_y if mode != "vertical" else travel_m, "outward" if outward else "inward"
+    )
+    return platform, StandardTest(amplitude_m=a_z if mode != "lateral" else travel_m)
 
 
 @dataclass(frozen=True)

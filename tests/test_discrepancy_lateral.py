@@ -34,6 +34,7 @@ from backend.cli.main import app as cli
 from backend.diagnostics.discrepancy.lateral import (
     CANDIDATE,
     NO_LATERAL_CHANNEL,
+    NUISANCE_PARAMETERS,
     RESTITUTION_PRIOR_SD,
     LateralInput,
     lateral_input,
@@ -89,7 +90,7 @@ def test_a_sound_corner_has_nothing_missing() -> None:
     assert res.base.condition == "good"
     assert res.verdict == "nothing_missing" and res.stop_reason == "noise_level"
     assert res.named_effects == [] and res.named_joints == [] and res.steps == []
-    assert res.parameters == {} and res.where == []
+    assert set(res.parameters) == set(NUISANCE_PARAMETERS) and res.where == []
     assert res.gap_before < 0.3 and res.variance_before < 1.5
     # Every joint was tried and none passes the margin.
     assert {t.joint for t in res.last_trials} == {"ball_joint", "bush", "top_mount"}
@@ -97,6 +98,53 @@ def test_a_sound_corner_has_nothing_missing() -> None:
     # The nuisance damper multiplier is found (simulated at 0.85).
     assert res.damper_scales["base"][0] == pytest.approx(0.85, abs=0.08)  # seen: 0.894 +/- 0.02
     assert res.saved_model is None and res.saved_model_reason
+
+
+def _sound_but_different(**changes: float) -> Recording:
+    """A sound corner of a car that differs from the vehicle file (tyre, body)."""
+    v = load_macpherson(AX)
+    tyre = {k: x for k, x in changes.items() if k in type(v.tyre).model_fields}
+    masses = {k: x for k, x in changes.items() if k in type(v.masses).model_fields}
+    changed = v.model_copy(
+        update={
+            "tyre": v.tyre.model_copy(update=tyre),
+            "masses": v.masses.model_copy(update=masses),
+        }
+    )
+    rec, _ = simulate_platform_test(
+        MacPhersonCorner.from_vehicle(changed, "good"),
+        SensorOptions(seed=21, wheel="FL"),
+        PlatformTest("mixed", 0.003, "inward"),
+    )
+    return rec
+
+
+_T, _M = load_macpherson(AX).tyre, load_macpherson(AX).masses
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("case", "changes"),
+    [
+        (
+            "tyre -10 %",
+            {
+                "radial_stiffness_n_per_m": 0.9 * _T.radial_stiffness_n_per_m,
+                "lateral_stiffness_n_per_m": 0.9 * _T.lateral_stiffness_n_per_m,
+            },
+        ),
+        ("body +30 kg", {"body_kg": _M.body_kg + 30.0}),
+    ],
+)
+def test_a_softer_tyre_or_a_heavier_body_is_not_named_play(
+    case: str, changes: dict[str, float]
+) -> None:
+    # The issue's cases: before, "play at the arm bushes, 3.7-4.0 mm" on both.
+    rec = _sound_but_different(**changes)
+    res = run_lateral_discrepancy([(case, lateral_input(rec))], load_macpherson(AX))
+    assert res.named_joints == [] and res.verdict == "nothing_missing", res.message
+    if "tyre" in case:
+        assert res.parameters["tyre_lateral_scale"].value == pytest.approx(0.9, abs=0.03)
 
 
 def test_ball_joint_play_is_named_with_its_gap(tmp_path: Path) -> None:

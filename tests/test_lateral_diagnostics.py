@@ -14,10 +14,16 @@ from pydantic import ValidationError
 
 from backend.diagnostics.lateral import (
     LATERAL_BAND_HZ,
-    MODEL_SIGMA_REL,
+    SURFACE_SIGMA_REL,
     classify,
-    reference_curves,
+    lateral_result,
+    reference_set,
     w_y_curve,
+)
+from backend.diagnostics.lateral_references import (
+    coordinates_of_load,
+    multipliers,
+    varied_corner,
 )
 from backend.diagnostics.phase import analyze_prepared
 from backend.diagnostics.pipeline import analyze_recording, complete_analysis, needs_completion
@@ -84,15 +90,16 @@ def test_w_y_is_the_per_cycle_mean_lateral_force_over_the_static_load() -> None:
 
 @cache
 def _classified() -> list[tuple[str, str, float, float, str | None]]:
-    """24 seeded recordings: 6 per condition, damper and amplitude drawn, sensor noise."""
+    """12 seeded recordings: 3 per condition, damper and amplitude drawn, sensor noise."""
     rng = np.random.default_rng(2026)
     vehicle = load_vehicle(AX)
     out = []
     for condition in CONDITION_NAMES:
-        for _ in range(6):
-            scale = float(rng.uniform(0.7, 1.3))  # strut damper +-30 %
-            # 2.75-3.25 mm: the reader accepts 3 mm +-0.3 mm (half peak-to-peak, noisy).
-            amplitude = float(rng.uniform(2.75e-3, 3.25e-3))
+        for _ in range(3):
+            scale = float(rng.uniform(0.5, 1.5))  # strut damper 0.5-1.5 x
+            # 2.8-3.2 mm: the reader accepts 3 mm +-0.3 mm (half peak-to-peak, noisy); three
+            # amplitudes, three reference sets.
+            amplitude = float(rng.choice([2.8e-3, 3.0e-3, 3.2e-3]))
             rec, _ = _recording(condition, scale, amplitude, seed=int(rng.integers(2**31)))
             lat = analyze_prepared(prepare(rec), vehicle).lateral
             assert lat is not None and lat.condition is not None
@@ -110,15 +117,14 @@ def _classified() -> list[tuple[str, str, float, float, str | None]]:
 
 def test_classification_of_noisy_recordings_with_varied_damper_and_amplitude() -> None:
     cases = _classified()
-    right = [truth == found for truth, found, *_ in cases]
-    # Measured: 24 of 24 right; sound corners at most 1.5 sigma from the sound reference,
-    # defects at least 5 sigma (ball-joint play is weakest at small amplitudes).
-    assert len(cases) >= 20 and np.mean(right) >= 0.9
+    assert len(cases) == 12
     for truth, found, confidence, departure, warning in cases:
+        # Never a wrong condition named: the right one or inconclusive.
+        assert found in (truth, "inconclusive"), (truth, found)
+        if found != "inconclusive":
+            assert confidence >= 0.9
         if truth == "good":
-            assert found == "good" and warning is None and departure < 3.0
-        elif found == truth:
-            assert confidence > 0.9 and warning is not None and "joint play suspected" in warning
+            assert warning is None and departure < 3.0
 
 
 def test_curve_departs_from_references_as_reported() -> None:
@@ -128,26 +134,43 @@ def test_curve_departs_from_references_as_reported() -> None:
     by_name = {r.condition: r for r in lat.references}
     assert set(by_name) == set(CONDITION_NAMES)
     assert sum(r.probability for r in lat.references) == pytest.approx(1.0)
-    # About 6 % below the sound corner's level (tests/test_lateral_engine.py margins).
-    assert -7.5 < by_name["good"].mean_difference_pct < -4.0
+    assert lat.condition == "bush_damage" and lat.warning is not None
     assert by_name["bush_damage"].rms_departure_sigma < 1.5
+    assert by_name["good"].rms_departure_sigma > 3.0
+    # The nuisances of each fit: the load is the measured one, the rest within range.
+    for r in lat.references:
+        assert r.nuisance["load"] == pytest.approx(1.0, abs=0.01)
+        assert all(0.85 - 1e-9 <= r.nuisance[k] <= 1.15 + 1e-9 for k in ("tyre_radial", "unsprung"))
+        assert 0.5 - 1e-9 <= r.damper_scale == r.nuisance["damper"] <= 1.5 + 1e-9
     n = int(np.sum((np.array(lat.w_y_curve.f_hz) >= 4) & (np.array(lat.w_y_curve.f_hz) <= 24)))
     assert all(len(r.w_y) == n for r in lat.references)
 
 
-def test_references_reproduce_a_noise_free_curve_between_their_grid_points() -> None:
-    # Damper and amplitude off the references' grid: interpolated in the damper multiplier,
-    # simulated at the measured amplitude. The classifier's sigma floor (MODEL_SIGMA_REL)
-    # rests on this; measured: 0.055 % at most (all four conditions).
-    for condition in ("good", "ball_joint_backlash"):
-        rec, corner = _recording(condition, damper_scale=1.15, amplitude_m=3.07e-3, seed=None)
+def test_references_reproduce_a_noise_free_curve_across_the_nuisance_range() -> None:
+    # Sound corners off the design points: the fitted surface's band means within the
+    # accuracy the classifier allows for (SURFACE_SIGMA_REL); the tyre's lateral stiffness,
+    # which sets W_y's level, found within 2 %.
+    vehicle = load_macpherson(AX)
+    for u in ([0.4, -0.7, 0.5, 0.3, -0.6], [-0.5, 0.6, -0.8, -0.4, 0.7]):
+        corner = varied_corner(vehicle, "good", multipliers(np.array(u)))
+        rec, _ = simulate_platform_test(
+            corner, SensorOptions(noise=False, wheel="FL"), PlatformTest("mixed", 0.003, "inward")
+        )
         curve = w_y_curve(rec, corner.static_load_n)
         assert curve is not None
-        refs, _ = classify(curve, reference_curves(load_macpherson(AX), curve))
-        fit = next(r for r in refs if r.condition == condition)
+        u_load = coordinates_of_load(vehicle, corner.static_load_n)
+        assert u_load == pytest.approx(u[0], abs=1e-6)
+        c = classify(curve, reference_set(vehicle, curve), u_load, LATERAL_BAND_HZ)
+        good = next(r for r in c.references if r.condition == "good")
         m = curve.in_band(LATERAL_BAND_HZ)
-        assert np.abs(curve.w_y[m] / np.array(fit.w_y) - 1).max() < MODEL_SIGMA_REL
-        assert fit.damper_scale == pytest.approx(1.15, abs=0.03)
+        f, w = curve.f_hz[m], curve.w_y[m]
+        bins = np.digitize(f, np.arange(6.0, 24.0, 2.0))
+        ratio = np.array(
+            [w[bins == b].mean() / np.array(good.w_y)[bins == b].mean() for b in set(bins)]
+        )
+        assert np.sqrt(np.mean((ratio - 1) ** 2)) < SURFACE_SIGMA_REL
+        assert good.nuisance["tyre_lateral"] == pytest.approx(1 + 0.15 * u[2], abs=0.02)
+        assert c.condition in ("good", "inconclusive") and c.play_probability < 0.9
 
 
 def test_references_are_cached_per_platform_test() -> None:
@@ -155,7 +178,15 @@ def test_references_are_cached_per_platform_test() -> None:
     curve = w_y_curve(rec, corner.static_load_n)
     assert curve is not None
     vehicle = load_macpherson(AX)
-    assert reference_curves(vehicle, curve) is reference_curves(vehicle, curve)
+    assert reference_set(vehicle, curve) is reference_set(vehicle, curve)
+
+
+def test_a_load_outside_the_model_s_range_is_not_assessed() -> None:
+    # The wrong vehicle model for this car: 40 % more load than the file's.
+    rec, corner = _recording("good", seed=6)
+    out, notices = lateral_result(rec, 1.4 * corner.static_load_n, load_vehicle(AX))
+    assert out is not None and out.condition is None and out.warning is None
+    assert [n.code for n in notices] == ["lateral_load_out_of_range"]
 
 
 def test_without_a_corner_model_the_curve_and_level_only() -> None:

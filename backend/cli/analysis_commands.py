@@ -86,11 +86,12 @@ def _summary(res) -> str:  # type: ignore[no-untyped-def]
 
 
 def _w_y_line(lat) -> str:  # type: ignore[no-untyped-def]
-    verdict = (
-        f"; most likely {lat.condition} ({lat.confidence:.0%}, model {lat.model})"
-        if lat.condition
-        else ""
-    )
+    if lat.condition == "inconclusive":
+        verdict = f"; inconclusive (model {lat.model}; recommended mode: {lat.recommended_mode})"
+    elif lat.condition:
+        verdict = f"; most likely {lat.condition} ({lat.confidence:.0%}, model {lat.model})"
+    else:
+        verdict = ""
     return (
         f"    W_y ({lat.mode} platform) mean {lat.w_y_mean:.3f}, max {lat.w_y_max:.3f} at "
         f"{lat.f_at_w_y_max_hz:.1f} Hz{verdict}"
@@ -99,14 +100,15 @@ def _w_y_line(lat) -> str:  # type: ignore[no-untyped-def]
 
 def _joint_play_summary(res) -> str:  # type: ignore[no-untyped-def]
     """A lateral-mode test: the joint condition in words instead of a phase-angle grade."""
-    from backend.diagnostics.lateral import condition_words
+    from backend.diagnostics.lateral import condition_words, retest_words
 
     lat = res.lateral
-    found = (
-        "no vehicle model: no condition named"
-        if lat.condition is None
-        else f"{condition_words(lat.condition).upper()} ({lat.confidence:.0%} confidence)"
-    )
+    if lat.condition is None:
+        found = "no vehicle model: no condition named"
+    elif lat.condition == "inconclusive":
+        found = f"INCONCLUSIVE: {retest_words(lat.recommended_mode)}"
+    else:
+        found = f"{condition_words(lat.condition).upper()} ({lat.confidence:.0%} confidence)"
     lines = [
         f"{res.wheel or '?'}  joint-play test (lateral mode): no phase-angle grade  ->  {found}",
         _w_y_line(lat),

@@ -96,9 +96,19 @@ PRIOR_SD = 1.0 / math.sqrt(3.0)  # a uniform prior's spread on the nuisance rang
 DECISION_PROBABILITY = 0.9
 # Joint play is suspected when the defects together reach this probability.
 PLAY_PROBABILITY = 0.9
-# Which platform mode tells two conditions apart best, in order of preference
-# (the sensitivity study in the README, section "Joint play").
-SEPARATING_MODES: dict[frozenset[str], tuple[PlatformMode, ...]] = {}
+# Which platform mode tells two conditions apart best, in order of preference, from the
+# defects' signatures beyond a level change (which the tyre's lateral stiffness absorbs)
+# per mode (benchmarks/restitution_study.py, README "Joint play"): in the vertical mode
+# bush and top-mount play change W_y's shape by 7 % and ball-joint play not at all; in
+# the lateral mode ball-joint play by 0.6 %, top-mount play by 0.15 %.
+SEPARATING_MODES: dict[frozenset[str], tuple[PlatformMode, ...]] = {
+    frozenset({"good", "ball_joint_backlash"}): ("lateral", "mixed"),
+    frozenset({"good", "bush_damage"}): ("vertical", "lateral"),
+    frozenset({"good", "strut_mount_backlash"}): ("vertical",),
+    frozenset({"ball_joint_backlash", "bush_damage"}): ("vertical",),
+    frozenset({"ball_joint_backlash", "strut_mount_backlash"}): ("vertical",),
+    frozenset({"bush_damage", "strut_mount_backlash"}): ("vertical", "lateral"),
+}
 DEPARTURE_BIN_HZ = 2.0
 AMPLITUDE_DIGITS = 5  # references at the measured amplitudes rounded to 0.01 mm
 MIN_CYCLES = 10
@@ -109,12 +119,26 @@ CONDITION_WORDS = {
     "ball_joint_backlash": "play at the ball joint",
     "bush_damage": "damaged arm bushes",
     "strut_mount_backlash": "play at the strut top mount",
+    "inconclusive": "inconclusive: joint play neither confirmed nor ruled out",
+}
+# What each platform mode does to the wheel, for a retest recommendation.
+MODE_WORDS = {
+    "vertical": "the vertical platform mode (the wheel moved up and down only)",
+    "lateral": "the lateral platform mode (the wheel moved sideways only)",
+    "mixed": "the mixed platform mode (up and down and sideways at once)",
 }
 
 
 def condition_words(condition: str) -> str:
     """A condition name in words ("bush_damage" -> "damaged arm bushes")."""
     return CONDITION_WORDS.get(condition, condition.replace("_", " "))
+
+
+def retest_words(mode: str | None) -> str:
+    """What settles an inconclusive case, in words (the result's recommended_mode)."""
+    if mode is None:
+        return "no platform mode tells the likely conditions apart: inspect the joints by hand"
+    return f"test the wheel again in {MODE_WORDS.get(mode, mode)}"
 
 
 @dataclass(frozen=True)
@@ -590,12 +614,7 @@ def inconclusive_words(c: Classification) -> str:
     """Why an inconclusive case is one, and what would settle it, in plain words."""
     top = sorted(c.references, key=lambda r: -r.probability)[:2]
     which = " and ".join(f"{condition_words(r.condition)} ({r.probability:.0%})" for r in top)
-    settle = (
-        f"a test in the {c.recommended_mode} platform mode would tell them apart"
-        if c.recommended_mode
-        else "no platform mode tells them apart: inspect the joints"
-    )
     return (
         f"joint play inconclusive: within this car's ordinary variation (load, tyre, unsprung "
-        f"mass, damper) the curve fits {which} about as well; {settle}"
+        f"mass, damper) the curve fits {which} about as well; {retest_words(c.recommended_mode)}"
     )

@@ -105,14 +105,14 @@ def coordinates_of_load(vehicle: MacPhersonVehicle, static_load_n: float) -> flo
 
 
 def varied_corner(
-    vehicle: MacPhersonVehicle, condition: str, u: NDArray[np.float64]
+    vehicle: MacPhersonVehicle, condition: str, k: Sequence[float]
 ) -> MacPhersonCorner:
-    """The corner in a condition with the nuisance multipliers at u.
+    """The corner in a condition with the nuisance multipliers k (`NUISANCES` order).
 
     The load multiplier sets the body's share (the static load is the corner's weight);
     the unsprung multiplier scales the hub's mass and inertia together.
     """
-    k_load, k_radial, k_lateral, k_unsprung, k_damper = multipliers(u)
+    k_load, k_radial, k_lateral, k_unsprung, k_damper = k
     m, t = vehicle.masses, vehicle.tyre
     unsprung = m.unsprung_kg * k_unsprung
     body = vehicle.static_load_n * k_load / G - unsprung - m.arm_kg - m.rod_kg
@@ -161,7 +161,7 @@ def simulate_designs(vehicle: MacPhersonVehicle, simulate: SimulateFn) -> Refere
     jobs = [("good", u) for u in GOOD_DESIGN] + [
         (c, u) for c in CONDITION_NAMES if c != "good" for u in DEFECT_DESIGN
     ]
-    corners = [varied_corner(vehicle, c, u) for c, u in jobs]
+    corners = [varied_corner(vehicle, c, multipliers(u)) for c, u in jobs]
     step = min(c.max_step_s for c in corners)
     points: list[Point] = []
     for k in range(0, len(corners), BATCH):

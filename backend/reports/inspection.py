@@ -21,7 +21,7 @@ from reportlab.platypus import (
 )
 
 from backend.diagnostics.axle import axle_criteria, skipped_note
-from backend.diagnostics.lateral import condition_words
+from backend.diagnostics.lateral import condition_words, retest_words
 from backend.diagnostics.result import AnalysisResult, FrictionResult
 from backend.reports.figures import lateral_plot_png, phase_plot_png
 
@@ -180,6 +180,8 @@ def joint_play_verdict(res: AnalysisResult) -> str:
     assert lat is not None
     if lat.condition is None:
         return "no vehicle model: no condition named"
+    if lat.condition == "inconclusive":
+        return f"Inconclusive: {retest_words(lat.recommended_mode)}"
     words = condition_words(lat.condition)
     return f"{words[0].upper()}{words[1:]} ({lat.confidence:.0%} confidence)"
 
@@ -191,7 +193,13 @@ def lateral_sentence(res: AnalysisResult) -> str:
     level = f"W_y level {lat.w_y_mean:.3f} (max {lat.w_y_max:.3f} at {lat.f_at_w_y_max_hz:.1f} Hz)"
     if lat.condition is None:
         return f"{level}; no vehicle model to compare with, so no condition is named."
-    named = lat.condition.replace("_", " ")
+    if lat.condition == "inconclusive":
+        verdict = lat.warning or "no joint play confirmed"
+        return (
+            f"{level}; joint condition inconclusive (most likely at {lat.confidence:.0%}): "
+            f"{retest_words(lat.recommended_mode)}. {verdict}."
+        )
+    named = condition_words(lat.condition)
     verdict = lat.warning or "no joint play detected"
     return f"{level}; most likely condition: {named} (confidence {lat.confidence:.2f}). {verdict}."
 

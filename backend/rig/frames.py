@@ -239,6 +239,8 @@ def result_line(result: AnalysisResult) -> str:
         found = (
             "no vehicle model to name a condition"
             if lat.condition is None
+            else condition_words(lat.condition)
+            if lat.condition == "inconclusive"
             else f"most likely {condition_words(lat.condition)} ({lat.confidence:.0%})"
         )
         return (

@@ -138,7 +138,21 @@ const CONDITION_WORDS: Record<string, string> = {
   ball_joint_backlash: "Play at the ball joint",
   bush_damage: "Damaged arm bushes",
   strut_mount_backlash: "Play at the strut top mount",
+  inconclusive: "Inconclusive: joint play neither confirmed nor ruled out",
 };
+
+/** What each platform mode does to the wheel (backend/diagnostics/lateral.py MODE_WORDS). */
+const MODE_WORDS: Record<string, string> = {
+  vertical: "the vertical platform mode (the wheel moved up and down only)",
+  lateral: "the lateral platform mode (the wheel moved sideways only)",
+  mixed: "the mixed platform mode (up and down and sideways at once)",
+};
+
+/** What settles an inconclusive joint-play case, in words (the result's recommended_mode). */
+export function retestWords(mode: string | null | undefined): string {
+  if (!mode) return "No platform mode tells the likely conditions apart: inspect the joints by hand.";
+  return `Test the wheel again in ${MODE_WORDS[mode] ?? mode}.`;
+}
 
 /** How a joint-play verdict looks: the condition (null: no vehicle model to compare with). */
 export function jointPlayLook(condition: string | null): JointPlayLook {
@@ -146,6 +160,7 @@ export function jointPlayLook(condition: string | null): JointPlayLook {
     return { words: "No condition named (no vehicle model)", symbol: "i", cssClass: "joint-unknown" };
   }
   const words = CONDITION_WORDS[condition] ?? condition.replace(/_/g, " ");
+  if (condition === "inconclusive") return { words, symbol: "?", cssClass: "joint-unknown" };
   return condition === "good"
     ? { words, symbol: "\u2714", cssClass: "joint-ok" }
     : { words, symbol: "\u26a0", cssClass: "joint-play" };

@@ -11,7 +11,7 @@ import { h, replace } from "./dom";
 import { downloadButton } from "./download";
 import { deg, hz, num, pct, wheelName } from "./format";
 import { frictionText } from "./friction";
-import { GRADE_LOOK, jointPlayLook } from "./grades";
+import { GRADE_LOOK, jointPlayLook, retestWords } from "./grades";
 import { pollJob } from "./jobs";
 
 export interface WheelCardOptions {
@@ -133,7 +133,9 @@ function jointPlayBody(r: JointPlayResult): HTMLElement[] {
   const sub =
     lat.condition === null
       ? `W_y level ${num(lat.w_y_mean, 3)}: assign the vehicle's MacPherson model to compare with the joint conditions.`
-      : `Confidence ${pct((lat.confidence ?? 0) * 100, 0)} · W_y level ${num(lat.w_y_mean, 3)}`;
+      : lat.condition === "inconclusive"
+        ? `${retestWords(lat.recommended_mode)} W_y level ${num(lat.w_y_mean, 3)}`
+        : `Confidence ${pct((lat.confidence ?? 0) * 100, 0)} · W_y level ${num(lat.w_y_mean, 3)}`;
   const out: HTMLElement[] = [
     h(
       "div",

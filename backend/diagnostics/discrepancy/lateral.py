@@ -95,6 +95,7 @@ from backend.diagnostics.lateral import (
     simulated_curves,
     w_y_curve,
 )
+from backend.diagnostics.lateral_references import varied_corner
 from backend.diagnostics.signals import AnalysisError, stand_signals
 from backend.diagnostics.stats import (
     inflated_sigma,
@@ -113,6 +114,12 @@ JOINTS = ("ball_joint", "bush", "top_mount")
 JOINT_NAMES = {"ball_joint": "ball joint", "bush": "arm bushes", "top_mount": "strut top mount"}
 NO_LATERAL_CHANNEL = "no_lateral_channel"
 DAMPER_BOUNDS = (0.2, 3.0)  # strut damper multiplier
+# What a real car varies in besides the damper, fitted as multipliers of the vehicle
+# file's values (one car: shared by its recordings) within the classification's range
+# (lateral_references.HALF_RANGE); the static load is each recording's measured one.
+NUISANCE_PARAMETERS = ("tyre_radial_scale", "tyre_lateral_scale", "unsprung_scale")
+NUISANCE_BOUNDS = (0.85, 1.15)
+NUISANCE_STEP = 0.01
 START_DAMPER_SCALES = (0.7, 1.0, 1.4)  # the base fit's first batch, per recording
 GAP_BOUNDS_MM = (0.0, 4.0)
 RESTITUTION_BOUNDS = (RESTITUTION_MIN, 1.0)
@@ -168,7 +175,8 @@ UNDETERMINED_NOTE = (
     "pair) within the prior's spread"
 )
 PARAMETER_UNITS = {
-    key: unit for j in JOINTS for key, unit in zip(_params_of(j), ("mm", "1"), strict=True)
+    **{name: "1" for name in NUISANCE_PARAMETERS},
+    **{key: unit for j in JOINTS for key, unit in zip(_params_of(j), ("mm", "1"), strict=True)},
 }
 
 
@@ -248,8 +256,9 @@ class Target:
         return (self.model(curve) - self.w_y) / self.sigma
 
 
-# A corner's key: damper multiplier and ((joint, gap m, restitution), ...).
-CornerKey = tuple[float, tuple[tuple[str, float, float], ...]]
+# A corner's key: damper multiplier, load multiplier, (tyre radial, tyre lateral,
+# unsprung) multipliers and ((joint, gap m, restitution), ...).
+CornerKey = tuple[float, float, tuple[float, ...], tuple[tuple[str, float, float], ...]]
 
 
 class Simulator:
@@ -258,13 +267,15 @@ class Simulator:
     def __init__(self, vehicle: MacPhersonVehicle, targets: Sequence[Target]):
         self.vehicle = vehicle
         self.targets = list(targets)
+        # The measured static load of each recording sets its corner's body share.
+        self.load_scales = [t.curve.f_z0_n / vehicle.static_load_n for t in self.targets]
         self._cache: dict[tuple[int, float, CornerKey], WyCurve] = {}
         self.n_evaluations = 0
 
     def corner(self, key: CornerKey) -> MacPhersonCorner:
-        """The base condition with the key's damper multiplier and joint play."""
-        scale, joints = key
-        c = MacPhersonCorner.from_vehicle(self.vehicle, BASE_CONDITION, scale)
+        """The base condition with the key's nuisance multipliers and joint play."""
+        scale, load, (radial, lateral, unsprung), joints = key
+        c = varied_corner(self.vehicle, BASE_CONDITION, (load, radial, lateral, unsprung, scale))
         for joint, gap_m, e in joints:
             c = c.with_joint(joint, gap_m=gap_m, restitution=e)
         return c
@@ -284,9 +295,10 @@ class Simulator:
 class LateralFit:
     """The base condition with play at `joints`, fitted to all recordings of a run.
 
-    Parameter vector: one damper multiplier per recording, then gap (mm) and restitution
-    per joint. Fitted attributes (after `fit`): `x_`, `sigma_`, `residuals_` (per
-    recording), `curves_` (model W_y per recording), `chi2_`, `n_`, `tau_`.
+    Parameter vector: one damper multiplier per recording, the tyre's radial and lateral
+    stiffness and the unsprung mass multipliers (one car: shared by the recordings), then
+    gap (mm) and restitution per joint. Fitted attributes (after `fit`): `x_`, `sigma_`,
+    `residuals_` (per recording), `curves_` (model W_y per recording), `chi2_`, `n_`, `tau_`.
     """
 
     def __init__(self, sim: Simulator, joints: tuple[str, ...] = ()):
@@ -294,35 +306,48 @@ class LateralFit:
         self.joints = joints
         n = len(sim.targets)
         self.n_scales = n
+        self.n_fixed = n + len(NUISANCE_PARAMETERS)  # before the joints' parameters
+        lo, hi = NUISANCE_BOUNDS
         self.lower = np.r_[
-            np.full(n, DAMPER_BOUNDS[0]), [GAP_BOUNDS_MM[0], RESTITUTION_BOUNDS[0]] * len(joints)
+            np.full(n, DAMPER_BOUNDS[0]),
+            np.full(len(NUISANCE_PARAMETERS), lo),
+            [GAP_BOUNDS_MM[0], RESTITUTION_BOUNDS[0]] * len(joints),
         ]
         self.upper = np.r_[
-            np.full(n, DAMPER_BOUNDS[1]), [GAP_BOUNDS_MM[1], RESTITUTION_BOUNDS[1]] * len(joints)
+            np.full(n, DAMPER_BOUNDS[1]),
+            np.full(len(NUISANCE_PARAMETERS), hi),
+            [GAP_BOUNDS_MM[1], RESTITUTION_BOUNDS[1]] * len(joints),
         ]
         self.step_s = self._step_s()
-        good = self.sim.corner((1.0, ()))
+        good = self.sim.corner((1.0, 1.0, (1.0, 1.0, 1.0), ()))
         # Prior of each joint's restitution: its material pair's value (or the base
         # condition's override).
         self.prior_mean = np.array([good.joint(j).restitution for j in joints])
-        self.prior_index = np.array([n + 2 * k + 1 for k in range(len(joints))], dtype=int)
+        self.prior_index = np.array(
+            [self.n_fixed + 2 * k + 1 for k in range(len(joints))], dtype=int
+        )
 
     def _step_s(self) -> float:
         """The integration step every corner of the parameter box can take, s."""
         steps = [MAX_STEP_S]
+        # The stiffest tyre and the lightest hub of the box: the fastest modes.
+        lo, hi = NUISANCE_BOUNDS
+        nuisance = (hi, hi, lo)
+        load = min(self.sim.load_scales)
         for scale in DAMPER_BOUNDS:
             for e in np.linspace(*RESTITUTION_BOUNDS, 5) if self.joints else (None,):
                 joints = tuple((j, 0.0, float(e)) for j in self.joints) if e is not None else ()
-                steps.append(self.sim.corner((scale, joints)).max_step_s)
+                steps.append(self.sim.corner((scale, load, nuisance, joints)).max_step_s)
         return min(steps)
 
     def key(self, x: NDArray[np.float64], i: int) -> CornerKey:
         """Recording i's corner of the parameter vector x (gap in m)."""
-        p = x[self.n_scales :]
+        p = x[self.n_fixed :]
         joints = tuple(
             (j, float(p[2 * k]) * 1e-3, float(p[2 * k + 1])) for k, j in enumerate(self.joints)
         )
-        return float(x[i]), joints
+        nuisance = tuple(float(v) for v in x[self.n_scales : self.n_fixed])
+        return float(x[i]), self.sim.load_scales[i], nuisance, joints
 
     def evaluate(self, xs: Sequence[NDArray[np.float64]]) -> list[NDArray[np.float64]]:
         """Concatenated normalised residuals of all recordings at each parameter vector."""
@@ -342,7 +367,11 @@ class LateralFit:
 
     def _steps(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         joint_steps = [GAP_STEP_MM, RESTITUTION_STEP] * len(self.joints)
-        return np.r_[np.maximum(DAMPER_REL_STEP * x[: self.n_scales], 1e-3), joint_steps]
+        return np.r_[
+            np.maximum(DAMPER_REL_STEP * x[: self.n_scales], 1e-3),
+            np.full(len(NUISANCE_PARAMETERS), NUISANCE_STEP),
+            joint_steps,
+        ]
 
     def jacobian(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """Forward differences (backward at an upper bound), one batch per recording.
@@ -389,7 +418,11 @@ class LateralFit:
             jac=jac,
             bounds=(self.lower, self.upper),
             method="trf",
-            x_scale=np.r_[np.full(self.n_scales, 0.1), [0.2, 0.1] * len(self.joints)],
+            x_scale=np.r_[
+                np.full(self.n_scales, 0.1),
+                np.full(len(NUISANCE_PARAMETERS), 0.05),
+                [0.2, 0.1] * len(self.joints),
+            ],
             xtol=TOLERANCE,
             ftol=TOLERANCE,
             gtol=1e-8,
@@ -426,7 +459,7 @@ class LateralFit:
 
     @property
     def params_(self) -> dict[str, float]:
-        """Gap (mm) and restitution of each joint with play."""
+        """The nuisance multipliers, then gap (mm) and restitution of each joint with play."""
         return self._by_name(self.x_)
 
     @property
@@ -436,8 +469,8 @@ class LateralFit:
 
     @property
     def param_names(self) -> list[str]:
-        """Gap and restitution names of each joint with play, in vector order."""
-        return [name for j in self.joints for name in _params_of(j)]
+        """The nuisances', then each joint's gap and restitution names, in vector order."""
+        return [*NUISANCE_PARAMETERS, *(name for j in self.joints for name in _params_of(j))]
 
     def _by_name(self, v: NDArray[np.float64]) -> dict[str, float]:
         return {k: float(x) for k, x in zip(self.param_names, v[self.n_scales :], strict=True)}
@@ -445,15 +478,16 @@ class LateralFit:
     def starts_with(self, joint: str) -> list[NDArray[np.float64]]:
         """Start vectors of this fit with play at one more joint: the current values, the
         new joint at each of `GAP_STARTS_MM` with its restitution prior."""
-        e = self.sim.corner((1.0, ())).joint(joint).restitution
+        e = self.sim.corner((1.0, 1.0, (1.0, 1.0, 1.0), ())).joint(joint).restitution
         return [np.r_[self.x_, g, e] for g in GAP_STARTS_MM]
 
     def undetermined(self) -> set[str]:
         """Parameters the recordings barely determine: posterior sigma near the prior's."""
-        sd = self.sigma_[self.n_scales :]
+        sd = self.sigma_[self.n_fixed :]
+        names = self.param_names[len(NUISANCE_PARAMETERS) :]
         return {
             name
-            for k, name in enumerate(self.param_names)
+            for k, name in enumerate(names)
             if k % 2 == 1 and sd[k] >= UNDETERMINED_SHARE * RESTITUTION_PRIOR_SD
         }
 
@@ -511,7 +545,7 @@ def _select(
     """Forward selection of joints with play (selection.forward_selection's rules)."""
     n = len(sim.targets)
     say(0.05, "fitting the base model (good condition, damper multipliers)")
-    starts = [np.full(n, s) for s in START_DAMPER_SCALES]
+    starts = [np.r_[np.full(n, s), np.ones(len(NUISANCE_PARAMETERS))] for s in START_DAMPER_SCALES]
     base = LateralFit(sim).fit(starts, lambda m: say(0.08, m), "base model")
     rounds = _Rounds(base)
     current = base
@@ -552,7 +586,7 @@ def _contributions(rounds: _Rounds, final: LateralFit, say: FractionFn) -> list[
             say(0.92, f"refitting without the {JOINT_NAMES[joint]}")
             keep = [k for k, j in enumerate(final.joints) if j != joint]
             x = np.r_[
-                final.x_[: final.n_scales], *[final.x_[final.n_scales + 2 * k :][:2] for k in keep]
+                final.x_[: final.n_fixed], *[final.x_[final.n_fixed + 2 * k :][:2] for k in keep]
             ]
             fit = LateralFit(final.sim, rest).fit([x], lambda m: say(0.92, m), f"without {joint}")
         out.append(

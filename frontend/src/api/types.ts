@@ -189,8 +189,13 @@ export interface LateralResult {
   w_y_max: number;
   f_at_w_y_max_hz: number;
   model: string | null;
+  /** A condition name, "inconclusive" (none at 90 %), or null without a corner model. */
   condition: string | null;
   confidence: number | null;
+  /** Probability of play at any joint. */
+  play_probability?: number | null;
+  /** Inconclusive cases: the platform mode that would settle it (null: none would). */
+  recommended_mode?: "vertical" | "lateral" | "mixed" | null;
   warning: string | null;
   references: LateralReference[] | null;
 }

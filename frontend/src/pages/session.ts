@@ -7,7 +7,7 @@ import { errorBox, facts, loading, pageHeader, passBadge, simulatedBadge } from 
 import { h, replace } from "../dom";
 import { downloadButton } from "../download";
 import { DASH, axleName, dateTime, num, pct, vehicleTitle, wheelName } from "../format";
-import { jointPlayLook } from "../grades";
+import { jointPlayLook, retestWords } from "../grades";
 import { wheelCard } from "../result";
 
 const AXLE_WHEELS: Record<AxleName, [WheelId, WheelId]> = { front: ["FL", "FR"], rear: ["RL", "RR"] };
@@ -161,7 +161,10 @@ export async function renderSession(ctx: PageContext): Promise<void> {
         const verdict =
           lat.condition === null
             ? "No vehicle model to compare with: the curve and its level only."
-            : `Most likely: ${jointPlayLook(lat.condition).words} (confidence ${num(lat.confidence ?? 0, 2)}). ` +
+            : lat.condition === "inconclusive"
+              ? `${jointPlayLook(lat.condition).words}. ${retestWords(lat.recommended_mode)} ` +
+                (lat.warning ? "Joint play suspected." : "")
+              : `Most likely: ${jointPlayLook(lat.condition).words} (confidence ${num(lat.confidence ?? 0, 2)}). ` +
               (lat.warning ? "Joint play suspected." : "No joint play detected.");
         const chart = figure(
           `W_y(f) of ${c.wheel}: measured (solid) and the simulated reference of each condition (dashed).`,
