@@ -21,12 +21,12 @@ if __package__ in (None, ""):  # run as a script: make the repository root impor
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from backend.diagnostics.lateral import lateral_result
-from backend.diagnostics.lateral_references import HALF_RANGE, LOAD
+from backend.diagnostics.lateral_references import HALF_RANGE, LOAD, varied_corner
 from models.excitation import StandardTest
 from models.macpherson import MacPhersonCorner
 from models.platform import PlatformTest, platform_excitation, run_many, to_recording
 from models.simulate import SensorOptions
-from models.vehicle import G, MacPhersonVehicle, PlatformMode, load_macpherson
+from models.vehicle import MacPhersonVehicle, PlatformMode, load_macpherson
 
 VEHICLE = "citroen-ax-front"
 JOINT_OF = {
@@ -51,28 +51,8 @@ def drawn_corner(
     vehicle: MacPhersonVehicle, condition: str, rng: np.random.Generator, play_mm: float | None
 ) -> MacPhersonCorner:
     """A corner with load, tyre and unsprung mass +-15 % and damper 0.5-1.5 x, drawn."""
-    k_load, k_radial, k_lateral, k_unsprung = rng.uniform(0.85, 1.15, 4)
-    m, t = vehicle.masses, vehicle.tyre
-    unsprung = m.unsprung_kg * k_unsprung
-    body = vehicle.static_load_n * k_load / G - unsprung - m.arm_kg - m.rod_kg
-    changed = vehicle.model_copy(
-        update={
-            "masses": m.model_copy(
-                update={
-                    "body_kg": body,
-                    "unsprung_kg": unsprung,
-                    "unsprung_inertia_kg_m2": m.unsprung_inertia_kg_m2 * k_unsprung,
-                }
-            ),
-            "tyre": t.model_copy(
-                update={
-                    "radial_stiffness_n_per_m": t.radial_stiffness_n_per_m * k_radial,
-                    "lateral_stiffness_n_per_m": t.lateral_stiffness_n_per_m * k_lateral,
-                }
-            ),
-        }
-    )
-    corner = MacPhersonCorner.from_vehicle(changed, condition, float(rng.uniform(0.5, 1.5)))
+    k = (*rng.uniform(0.85, 1.15, 4), rng.uniform(0.5, 1.5))
+    corner = varied_corner(vehicle, condition, [float(x) for x in k])
     if play_mm is not None and condition in JOINT_OF:
         corner = corner.with_joint(JOINT_OF[condition], gap_m=play_mm * 1e-3)
     return corner

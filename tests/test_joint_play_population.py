@@ -19,7 +19,8 @@ from benchmarks.joint_play_study import Case, analysed, drawn_corner
 from models.macpherson import MacPhersonCorner
 from models.platform import PlatformTest, simulate_platform_test
 from models.simulate import SensorOptions
-from models.vehicle import MacPhersonVehicle, load_macpherson
+from models.vehicle import load_macpherson
+from tests.corner_factory import changed_vehicle
 
 AX = "citroen-ax-front"
 pytestmark = pytest.mark.xdist_group("joint_play_population")
@@ -65,17 +66,6 @@ def test_confidence_holds_on_the_population() -> None:
     assert right >= 0.9 * 0.95 and right >= claimed - 0.05, (right, claimed)
 
 
-def _changed(**changes: float) -> MacPhersonVehicle:
-    """The vehicle file with masses, tyre or strut values changed (a different real car)."""
-    v = load_macpherson(AX)
-    update = {}
-    for part in ("masses", "tyre", "strut"):
-        mine = {k: val for k, val in changes.items() if k in type(getattr(v, part)).model_fields}
-        if mine:
-            update[part] = getattr(v, part).model_copy(update=mine)
-    return v.model_copy(update=update)
-
-
 _AX = load_macpherson(AX)
 _T, _M = _AX.tyre, _AX.masses
 # The issue's table: sound corners that differ from the file, all named a defect before.
@@ -98,7 +88,7 @@ ISSUE_CASES = {
 
 @pytest.mark.parametrize("case", list(ISSUE_CASES))
 def test_a_sound_corner_that_differs_from_its_model_is_not_named_a_defect(case: str) -> None:
-    corner = MacPhersonCorner.from_vehicle(_changed(**ISSUE_CASES[case]), "good")
+    corner = MacPhersonCorner.from_vehicle(changed_vehicle(AX, **ISSUE_CASES[case]), "good")
     rec, _ = simulate_platform_test(
         corner, SensorOptions(seed=3, wheel="FL"), PlatformTest("mixed", 0.003, "inward")
     )

@@ -128,7 +128,7 @@ def test_classification_of_noisy_recordings_with_varied_damper_and_amplitude() -
 
 
 def test_curve_departs_from_references_as_reported() -> None:
-    rec, _ = _recording("bush_damage", seed=3)
+    rec, _ = _recording("bush_damage", seed=3, mode="lateral")
     lat = analyze_prepared(prepare(rec), load_vehicle(AX)).lateral
     assert lat is not None and lat.references is not None
     by_name = {r.condition: r for r in lat.references}
@@ -228,16 +228,21 @@ def _joint_play(condition: str, seed: int) -> AnalysisResult:
 
 
 @pytest.mark.parametrize(
-    ("condition", "seed"),
-    [("good", 11), ("ball_joint_backlash", 12), ("bush_damage", 9), ("strut_mount_backlash", 5)],
+    ("condition", "seed", "found"),
+    [
+        ("good", 11, "inconclusive"),
+        ("ball_joint_backlash", 12, "inconclusive"),
+        ("bush_damage", 9, "bush_damage"),
+        ("strut_mount_backlash", 5, "inconclusive"),
+    ],
 )
-def test_a_lateral_mode_recording_is_a_joint_play_test(condition: str, seed: int) -> None:
-    # Measured on seeds 1-20 per condition (nominal damper and amplitudes): good named 20/20
-    # (confidence >= 0.988, -1.0 to 2.1 sigma from its reference, never warned); ball-joint
-    # play 20/20 (28-50 sigma, always warned); bush damage 20/20 (143-239 sigma, always
-    # warned). Top-mount play is vertical: the lateral mode sees it only through the
-    # strut's tilt, 19/20 named but 1.4-6.2 sigma, warned 15/20 (the vertical or mixed mode
-    # is the test for it); seed 5 is a typical one (5.5 sigma), asserted as such.
+def test_a_lateral_mode_recording_is_a_joint_play_test(
+    condition: str, seed: int, found: str
+) -> None:
+    # Within the car's ordinary variation (tyre lateral stiffness +-15 % moves W_y by
+    # +-14 %) the lateral mode names bush play (13 % level and 0.6 % shape); ball-joint play
+    # (-8.7 % level, 0.6 % shape) looks like a softer tyre, top-mount play (0.15 % shape)
+    # like nothing: those stay inconclusive, as does the sound corner against them.
     res = _joint_play(condition, seed)
     assert res.test_kind == "joint_play"
     for name in PHASE_FIELDS:
@@ -245,10 +250,12 @@ def test_a_lateral_mode_recording_is_a_joint_play_test(condition: str, seed: int
     lat = res.lateral
     assert lat is not None and lat.mode == "lateral"
     assert lat.vertical_amplitude_m < 1e-4 and lat.lateral_amplitude_m == pytest.approx(3e-3, 1e-2)
-    assert lat.condition == condition and lat.confidence is not None and lat.confidence > 0.95
+    assert lat.condition == found and lat.confidence is not None
+    if found != "inconclusive":
+        assert lat.confidence >= 0.9 and lat.recommended_mode is None
     assert {r.condition for r in lat.references or []} == set(CONDITION_NAMES)
     codes = [w.code for w in res.warnings]
-    if condition == "good":
+    if found in ("good", "inconclusive"):
         assert lat.warning is None and "joint_play_suspected" not in codes
         assert lat.departure_from_good_sigma is not None and lat.departure_from_good_sigma < 3.0
     else:

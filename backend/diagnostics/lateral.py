@@ -102,7 +102,7 @@ PLAY_PROBABILITY = 0.9
 # bush and top-mount play change W_y's shape by 7 % and ball-joint play not at all; in
 # the lateral mode ball-joint play by 0.6 %, top-mount play by 0.15 %.
 SEPARATING_MODES: dict[frozenset[str], tuple[PlatformMode, ...]] = {
-    frozenset({"good", "ball_joint_backlash"}): ("lateral", "mixed"),
+    frozenset({"good", "ball_joint_backlash"}): ("lateral",),
     frozenset({"good", "bush_damage"}): ("vertical", "lateral"),
     frozenset({"good", "strut_mount_backlash"}): ("vertical",),
     frozenset({"ball_joint_backlash", "bush_damage"}): ("vertical",),
@@ -500,7 +500,8 @@ def classify(
         for fit, p in zip(fits, prob, strict=True)
     ]
     k = int(np.argmax(prob))
-    named = prob[k] >= DECISION_PROBABILITY
+    # A defect is named only where the sound corner fails on its own as well.
+    named = prob[k] >= DECISION_PROBABILITY and (k == 0 or departure > WARN_SIGMA)
     condition = fits[k].condition if named else "inconclusive"
     ranked = [fits[i].condition for i in np.argsort(-prob)]
     return Classification(

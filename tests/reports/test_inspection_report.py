@@ -104,15 +104,19 @@ def test_report_shows_the_joint_play_finding_of_a_platform_test() -> None:
     )
     rec, _ = read_recording(to_csv(rec).encode())
     res = analyze_prepared(prepare(rec), v)
-    assert res.lateral is not None and res.lateral.condition == "bush_damage"
+    # 1 mm bush play in the mixed mode: within the car's ordinary variation it is likely
+    # (95 %) but the sound corner is not ruled out: inconclusive, the vertical mode settles it.
+    lat = res.lateral
+    assert lat is not None and lat.condition == "inconclusive"
+    assert lat.recommended_mode == "vertical"
     data = _ax_visit("VF7ZAKFZ0J0000001", [WheelEntry("FL", res)])
     text = "\n".join(
         p.extract_text() for p in PdfReader(io.BytesIO(render_inspection_report(data))).pages
     )
     text = " ".join(text.split())  # lines wrap anywhere in the PDF
-    assert "Joint play (FL)" in text
-    assert "bush damage" in text and f"{res.lateral.w_y_mean:.3f}" in text
-    assert "joint play suspected" in text.lower()
+    assert "Joint play (FL)" in text and f"{lat.w_y_mean:.3f}" in text
+    assert "joint condition inconclusive" in text
+    assert "test the wheel again in the vertical platform mode" in text
 
 
 def test_report_of_a_joint_play_test_names_the_condition_and_gives_no_grade() -> None:
@@ -130,14 +134,14 @@ def test_report_of_a_joint_play_test_names_the_condition_and_gives_no_grade() ->
         )
         return analyze_prepared(prepare(rec), v)
 
-    joint_play = corner_result("ball_joint_backlash", "lateral", "FL", 12)
+    joint_play = corner_result("bush_damage", "lateral", "FL", 3)
     phase = corner_result("good", "mixed", "FR", 2)
     assert joint_play.test_kind == "joint_play" and phase.test_kind == "phase"
     data = _ax_visit("VF7ZAKFZ0J0000002", [WheelEntry("FL", joint_play), WheelEntry("FR", phase)])
     pages = PdfReader(io.BytesIO(render_inspection_report(data))).pages
     text = " ".join(" ".join(p.extract_text() for p in pages).split())
     assert "Joint-play test (lateral mode): no phase-angle grade" in text
-    assert "Play at the ball joint (100% confidence)" in text
+    assert "Damaged arm bushes (100% confidence)" in text
     assert "joint play suspected" in text and "Joint play (FL)" in text
     assert "Left/right criteria not applied: FL was tested in the lateral mode" in text
     # The phase test of the other wheel keeps its whole table.

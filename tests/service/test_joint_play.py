@@ -106,7 +106,7 @@ def test_the_simulation_api_runs_a_lateral_mode_platform_test(
         "/api/v1/simulations",
         json={
             "vehicle_model": AX,
-            "condition": "ball_joint_backlash",
+            "condition": "bush_damage",
             "mode": "lateral",
             "seed": 2,
         },
@@ -116,13 +116,13 @@ def test_the_simulation_api_runs_a_lateral_mode_platform_test(
     body = r.json()
     assert body["simulation"] == {
         "vehicle_model": AX,
-        "condition": "ball_joint_backlash",
+        "condition": "bush_damage",
         "mode": "lateral",
         "damper_scale": 1.0,
     }
     res = body["result"]
     assert res["test_kind"] == "joint_play" and res["grade"] is None and res["friction"] is None
-    assert res["wheel"] == "FL" and res["lateral"]["condition"] == "ball_joint_backlash"
+    assert res["wheel"] == "FL" and res["lateral"]["condition"] == "bush_damage"
     bad = client.post(
         "/api/v1/simulations",
         json={"vehicle_model": AX, "setting": 3},
