@@ -58,6 +58,20 @@ class PhaseMinimum:
     uncertainty_deg: float | None = None  # standard error of a refined minimum
 
 
+def _dip_halfwidth_hz(f: NDArray, p: NDArray, k: int, depth_deg: float) -> float:
+    """Half-width, Hz, of the contiguous run of points within `depth_deg` of point k."""
+    order = np.argsort(f)
+    pos = int(np.nonzero(order == k)[0][0])
+    ps = p[order]
+    lo = hi = pos
+    while lo > 0 and ps[lo - 1] <= p[k] + depth_deg:
+        lo -= 1
+    while hi < ps.size - 1 and ps[hi + 1] <= p[k] + depth_deg:
+        hi += 1
+    fs = f[order]
+    return float(max(fs[pos] - fs[lo], fs[hi] - fs[pos]))
+
+
 def find_phi_min(
     f_hz: ArrayLike,
     phi_deg: ArrayLike,
@@ -98,10 +112,9 @@ def find_phi_min(
     if refine_halfwidth_hz > 0 and not band_edge:
         # A broad minimum gets a wider window: all points within REFINE_DEPTH_DEG of the
         # lowest one, so a flat bottom is averaged over more cycles.
-        halfwidth = refine_halfwidth_hz
-        low = np.nonzero(pi <= p_min + REFINE_DEPTH_DEG)[0]
-        if low.size:
-            halfwidth = max(halfwidth, float(np.max(np.abs(fi[low] - f_min))))
+        # Only the dip around the lowest point: with two dips (strong friction) a window
+        # spanning both would fit one parabola through two minima.
+        halfwidth = max(refine_halfwidth_hz, _dip_halfwidth_hz(fi, pi, k, REFINE_DEPTH_DEG))
         near = np.abs(fi - f_min) <= halfwidth
         if near.sum() >= 5:
             x = fi[near] - f_min
@@ -115,6 +128,8 @@ def find_phi_min(
                 s2 = float(resid @ resid) / dof
                 g = np.array([x0 * x0, x0, 1.0])
                 uncertainty = float(np.sqrt(max(s2 * (g @ cov @ g), 0.0)))
+                # Never below the lowest measured cycle by more than its own uncertainty.
+                p_min = max(p_min, float(pi[k]) - uncertainty)
     return PhaseMinimum(
         phi_min_deg=p_min,
         f_hz=f_min,

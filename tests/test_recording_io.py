@@ -361,7 +361,7 @@ def test_missing_metadata_hints_at_case(good_csv: str) -> None:
         ("recorded_at", "yesterday"),
         ("static_force_N", "2e"),
         ("excitation_amplitude_m", "3"),
-        ("force_delay_s", "5"),
+        ("force_delay_s", "5ms"),
         ("tyre_pressure_bar", "-1"),
     ],
 )
@@ -370,6 +370,35 @@ def test_bad_metadata_value(good_csv: str, key: str, value: str) -> None:
     lines.insert(1, f"# {key}: {value}")
     err = reject("\n".join(lines), "bad_metadata_value")
     assert (err.line, err.found) == (2, value)
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "code"),
+    [
+        ("plate_mass_kg", "0", "plate_mass_implausible"),
+        ("plate_mass_kg", "4.9", "plate_mass_implausible"),
+        ("plate_mass_kg", "40.5", "plate_mass_implausible"),
+        ("force_delay_s", "0.09", "force_delay_implausible"),
+        ("force_delay_s", "-0.021", "force_delay_implausible"),
+    ],
+)
+def test_implausible_stand_metadata_is_refused(
+    good_csv: str, key: str, value: str, code: str
+) -> None:
+    lines = [s for s in good_csv.split("\n") if not s.startswith(f"# {key}:")]
+    lines.insert(1, f"# {key}: {value}")
+    err = reject("\n".join(lines), code)
+    assert err.line == 2
+    assert "np." not in err.message
+
+
+@pytest.mark.parametrize(
+    ("key", "value"), [("plate_mass_kg", "5"), ("plate_mass_kg", "40"), ("force_delay_s", "0.02")]
+)
+def test_stand_metadata_limits_are_inclusive(good_csv: str, key: str, value: str) -> None:
+    lines = [s for s in good_csv.split("\n") if not s.startswith(f"# {key}:")]
+    lines.insert(1, f"# {key}: {value}")
+    read_recording("\n".join(lines).encode())
 
 
 @pytest.mark.parametrize(

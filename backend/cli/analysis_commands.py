@@ -56,16 +56,29 @@ def _analyse(
 def _summary(res) -> str:  # type: ignore[no-untyped-def]
     if res.test_kind == "joint_play":
         return _joint_play_summary(res)
+    dq = res.data_quality
+    grade = res.grade_words.upper() if res.grade_words else "NO GRADE: data unusable"
+    phi = (
+        "Phi_min not defined"
+        if res.phi_min_deg is None
+        else f"Phi_min {res.phi_min_deg:5.1f} deg at {res.f_at_phi_min_hz:.1f} Hz"
+    )
+    uncorrected = (
+        ""
+        if res.phi_min_uncorrected_deg is None
+        else f"uncorrected {res.phi_min_uncorrected_deg:.1f} deg at "
+        f"{res.f_at_phi_min_uncorrected_hz:.1f} Hz; "
+    )
+    egea = "-" if res.egea_pass is None else ("pass" if res.egea_pass else "FAIL")
     lines = [
-        f"{res.wheel or '?'}  Phi_min {res.phi_min_deg:5.1f} deg at {res.f_at_phi_min_hz:.1f} Hz"
-        f"  ->  {res.grade_words.upper()}",
-        f"    uncorrected {res.phi_min_uncorrected_deg:.1f} deg at "
-        f"{res.f_at_phi_min_uncorrected_hz:.1f} Hz; EGEA "
-        f"{'pass' if res.egea_pass else 'FAIL'}; EUSAMA {res.eusama_adhesion_pct:.0f} %; "
+        f"{res.wheel or '?'}  {phi}  ->  {grade}",
+        f"    {uncorrected}EGEA {egea}; EUSAMA {res.eusama_adhesion_pct:.0f} %; "
         f"RFAmax {res.rfa_max_pct:.0f} %; tyre rigidity {res.tyre_rigidity_n_per_mm:.0f} N/mm",
+        f"    data quality: {dq.status}"
+        + "".join(f"; {c.code}" for c in dq.checks if not c.passed),
     ]
     t = res.theta1_estimate
-    if not any(w.code == "vertical_model_unavailable" for w in res.warnings):
+    if t is not None and not any(w.code == "vertical_model_unavailable" for w in res.warnings):
         lines.append(
             f"    theta1 (model {res.model.name}{', identified' if res.model.identified else ''}):"
             f" non-linear {_num(t.nonlinear)}, linear {_num(t.linear)}"

@@ -39,6 +39,12 @@ def skipped_note(left: AnalysisResult, right: AnalysisResult) -> str | None:
     """
     joint_play = [r.wheel or "a wheel" for r in (left, right) if r.test_kind == "joint_play"]
     if not joint_play:
+        no_phi = [r.wheel or "a wheel" for r in (left, right) if r.phi_min_deg is None]
+        if no_phi:
+            return (
+                f"left/right criteria not applied: {' and '.join(no_phi)} "
+                f"{'has' if len(no_phi) == 1 else 'have'} no Phi_min (see data quality)"
+            )
         return None
     return (
         f"left/right criteria not applied: {' and '.join(joint_play)} "

@@ -10,6 +10,8 @@ from backend.diagnostics.calibration_cache import curves_for, matched_test
 from backend.diagnostics.curves import SweepCurves, eusama_adhesion
 from backend.diagnostics.lateral import lateral_result
 from backend.diagnostics.prepared import PreparedRecording
+from backend.diagnostics.quality import plausibility
+from backend.diagnostics.quality.findings import Finding, data_quality, warnings_of
 from backend.diagnostics.result import (
     PHASE_FIELDS,
     AnalysisResult,
@@ -147,27 +149,40 @@ def analyze_prepared(
                 "over-inflation",
             )
         )
-    grade = grading.grade_phi_min(corr.phi_min_deg)
-    theta = (
+    grade: grading.Grade | None = grading.grade_phi_min(corr.phi_min_deg)
+    theta: Theta1Estimate | None = (
         theta1_estimates(vehicle, prep, band_hz, corr)
         if isinstance(vehicle, VehicleModel)
         else Theta1Estimate(linear=None, nonlinear=None)
     )
+    slope = rundown_slope_hz_per_s(c, band_hz)
+    findings = [*prep.findings, *_curve_findings(prep, vehicle, band_hz, corr, slope, theta)]
+    quality = data_quality(findings)
+    notices += warnings_of(findings)
+    phi_min: PhaseMinimum | None = corr
+    phi_min_m: PhaseMinimum | None = unc
+    egea_out: EgeaResult | None = egea
+    if quality.status == "unusable":
+        grade, theta, egea_out = None, None, None
+    elif any(f.code == "contact_loss" for f in findings):
+        # No phase minimum where the tyre leaves the plate; the wheel fails all the same.
+        grade, theta, phi_min, phi_min_m = "fail", None, None, None
+        egea_out = egea.model_copy(update={"phi_min_deg": None, "f_hz": None, "passed": False})
     return AnalysisResult(
         wheel=rec.meta.wheel,
         simulated=rec.meta.simulated,
-        phi_min_deg=corr.phi_min_deg,
-        phi_min_uncertainty_deg=corr.uncertainty_deg,
-        f_at_phi_min_hz=corr.f_hz,
-        phi_min_uncorrected_deg=unc.phi_min_deg,
-        f_at_phi_min_uncorrected_hz=unc.f_hz,
+        phi_min_deg=None if phi_min is None else phi_min.phi_min_deg,
+        phi_min_uncertainty_deg=None if phi_min is None else phi_min.uncertainty_deg,
+        f_at_phi_min_hz=None if phi_min is None else phi_min.f_hz,
+        phi_min_uncorrected_deg=None if phi_min_m is None else phi_min_m.phi_min_deg,
+        f_at_phi_min_uncorrected_hz=None if phi_min_m is None else phi_min_m.f_hz,
         band_hz=band_hz,
-        band_edge_minimum=corr.band_edge,
+        band_edge_minimum=None if phi_min is None else phi_min.band_edge,
         grade=grade,
-        grade_words=grading.GRADE_WORDS[grade],
+        grade_words=None if grade is None else grading.GRADE_WORDS[grade],
         grade_scheme=grading.PHASE_SCHEME_SOURCE,
-        egea_pass=egea.passed,
-        egea=egea,
+        egea_pass=None if egea_out is None else egea_out.passed,
+        egea=egea_out,
         eusama_adhesion_pct=adhesion,
         f_at_eusama_min_hz=float(c.f_hz[k_adh]),
         rfa_max_pct=rfa,
@@ -178,17 +193,41 @@ def analyze_prepared(
         friction=None,
         lateral=lateral,
         warnings=notices,
+        data_quality=quality,
         curve=_curves_model(c),
         static_load_n=sig.static_load_n,
         plate_mass_kg=sig.plate_mass_kg,
         acceleration_source=sig.acceleration_source,  # type: ignore[arg-type]
         static_load_source=sig.static_source,  # type: ignore[arg-type]
         force_delay_s=sig.force_delay_s,
-        rundown_slope_hz_per_s=rundown_slope_hz_per_s(c, band_hz),
+        rundown_slope_hz_per_s=slope,
         sample_rate_hz=sig.sample_rate_hz,
         duration_s=rec.duration_s,
         code_version=__version__,
     )
+
+
+def _curve_findings(
+    prep: PreparedRecording,
+    vehicle: Vehicle | None,
+    band_hz: tuple[float, float],
+    minimum: PhaseMinimum,
+    slope_hz_per_s: float,
+    theta: Theta1Estimate | None,
+) -> list[Finding]:
+    """The checks on the run-down curves: contact, passivity, run-down rate, theta1."""
+    c = prep.phase_curves
+    contact = plausibility.contact_loss(c, band_hz, minimum)
+    out = [contact, plausibility.rundown_slope(slope_hz_per_s)]
+    if contact.passed:
+        # Where the tyre leaves the plate the phase has no meaning to judge.
+        displacement_ok = all(f.passed for f in prep.findings if f.code.startswith("displ"))
+        out.append(plausibility.passivity(c, band_hz, displacement_ok))
+    if isinstance(vehicle, VehicleModel) and theta is not None:
+        table = plausibility.theta1_in_table(vehicle, theta.nonlinear)
+        if table is not None:
+            out.append(table)
+    return out
 
 
 def _joint_play_result(

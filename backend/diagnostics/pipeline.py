@@ -95,6 +95,6 @@ def analyze_recording(
     progress: ProgressFn | None = None,
 ) -> AnalysisResult:
     """The whole diagnosis of one wheel: the fast part, then identification and friction."""
-    prep = prepare(rec, plate_mass_kg, force_delay_s, notices)
+    prep = prepare(rec, plate_mass_kg, force_delay_s, notices, vehicle)
     fast = analyze_prepared(prep, vehicle, band_hz)
     return complete_analysis(prep, fast, vehicle, band_hz, friction, progress)

@@ -84,9 +84,12 @@ REST_MIN_S = 0.5
 REST_BAND_M = 1e-4
 STATIC_LOAD_MIN_N = 1000.0  # 100 daN
 STATIC_LOAD_MAX_N = 11000.0  # 1100 daN
-PLATE_MASS_MAX_KG = 200.0
-# force_delay_s beyond 0.1 s (100 samples at 1 kHz) is a wrong unit, not a delay.
-MAX_FORCE_DELAY_S = 0.1
+# A stand plate's moving mass: outside 5-40 kg it is a wrong value or unit (the reference
+# stand's is 14.5 kg). 0 only from the engine: a simulated sensor that sees no plate.
+PLATE_MASS_RANGE_KG = (5.0, 40.0)
+# force_delay_s beyond 20 ms (a third of a cycle at the 18 Hz top of the band) is a wrong
+# unit or a fault, not a channel delay.
+MAX_FORCE_DELAY_S = 0.02
 MAX_FOUND_CHARS = 80
 
 ERROR_CODES: dict[str, str] = {
@@ -115,6 +118,8 @@ ERROR_CODES: dict[str, str] = {
     "too_long": "longer than 120 s or more than 600,000 samples",
     "displacement_in_mm": "a displacement channel's values look like millimetres",
     "amplitude_out_of_range": "excitation amplitude outside 3 mm +/- 0.3 mm",
+    "plate_mass_implausible": "plate_mass_kg outside the 5-40 kg of a stand plate",
+    "force_delay_implausible": "force_delay_s beyond 20 ms",
     "force_clipped": "plate_force_N sits at its extreme for many consecutive samples",
     "no_rest_period": "no static_force_N and no >= 0.5 s still period at the start",
     "static_load_out_of_range": "static wheel load outside 100..1100 daN",
@@ -477,12 +482,18 @@ def _build_meta(entries: dict[str, _MetaEntry], is_json: bool, self_test: bool) 
         if key in _FLOAT_KEYS:
             x = _meta_float(key, entry)
             if key == "plate_mass_kg":
-                # 0 is valid: a simulated stand whose force sensor sees no plate inertia.
-                _check_range(key, entry, x, 0.0, PLATE_MASS_MAX_KG, "kg", include_lo=True)
+                _check_range(key, entry, x, 0.0, PLATE_MASS_RANGE_KG[1], "kg", include_lo=True)
             elif key == "excitation_amplitude_m":
                 _check_range(key, entry, x, 0.0, MAX_DISPLACEMENT_P2P_M, "m (SI: metres)")
-            elif key == "force_delay_s":
-                _check_range(key, entry, x, -MAX_FORCE_DELAY_S, MAX_FORCE_DELAY_S, "s")
+            elif key == "force_delay_s" and abs(x) > MAX_FORCE_DELAY_S:
+                raise _meta_error(
+                    "force_delay_implausible",
+                    key,
+                    entry,
+                    f"force_delay_s = {x:g} s is beyond the plausible "
+                    f"{MAX_FORCE_DELAY_S * 1e3:g} ms: a wrong unit (seconds expected) or a "
+                    "stand fault - run the stand self-test",
+                )
             elif key == "tyre_pressure_bar":
                 _check_range(key, entry, x, 0.0, 10.0, "bar")
             fields[_FLOAT_KEYS[key]] = x
@@ -536,6 +547,18 @@ def _build_meta(entries: dict[str, _MetaEntry], is_json: bool, self_test: bool) 
                 "missing_metadata",
                 f"the required metadata key {key} is missing{hint}",
                 column=f"meta.{key}" if is_json else None,
+            )
+    m3 = fields.get("plate_mass_kg")
+    simulated_without_plate = m3 == 0.0 and fields.get("simulated") is True
+    if m3 is not None and not simulated_without_plate:
+        lo, hi = PLATE_MASS_RANGE_KG
+        if not lo <= m3 <= hi:
+            raise _meta_error(
+                "plate_mass_implausible",
+                "plate_mass_kg",
+                entries["plate_mass_kg"],
+                f"plate_mass_kg = {m3:g} kg is outside the {lo:g}-{hi:g} kg of a stand "
+                "plate's moving mass: a wrong value or unit - run the stand self-test",
             )
     return RecordingMeta(
         wheel=fields.pop("wheel", None),
@@ -1055,7 +1078,9 @@ def _validate_signals(
     exc_name = "plate_lateral_displacement_m" if meta.mode == "lateral" else "plate_displacement_m"
     lo, hi = p2p[exc_name]
     amplitude = 0.5 * (hi - lo)
-    if meta.mode != "lateral" and abs(amplitude - AMPLITUDE_NOMINAL_M) > AMPLITUDE_TOLERANCE_M:
+    # Inclusive, at the spec's precision (0.01 mm): 3.30 mm is within 3 mm +/- 0.3 mm.
+    off_mm = round(abs(amplitude - AMPLITUDE_NOMINAL_M) * 1e3, 2)
+    if meta.mode != "lateral" and off_mm > round(AMPLITUDE_TOLERANCE_M * 1e3, 2):
         raise RecordingError(
             "amplitude_out_of_range",
             f"excitation amplitude {amplitude * 1e3:.2f} mm (half peak-to-peak of "

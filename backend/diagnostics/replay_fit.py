@@ -19,9 +19,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
-from backend.diagnostics.curves import SweepCurves
-from backend.diagnostics.prepared import PreparedRecording, ProgressFn, prepare
-from backend.diagnostics.signals import AnalysisError
+from backend.diagnostics.curves import SweepCurves, sweep_curves
+from backend.diagnostics.prepared import PreparedRecording, ProgressFn
+from backend.diagnostics.signals import AnalysisError, stand_signals
 from backend.diagnostics.stats import (
     inflated_sigma,
     integrated_autocorrelation,
@@ -174,7 +174,8 @@ class ReplayModel:
             c: SweepCurves | None = None
             if np.all(np.isfinite(tr.contact_force_n)):
                 try:
-                    c = prepare(to_recording(qc, tr, self.sensors)).phase_curves
+                    # A simulated stand has no sensor faults: the curves without the checks.
+                    c = sweep_curves(stand_signals(to_recording(qc, tr, self.sensors)))
                 except AnalysisError:
                     c = None
             self._seen[qc] = (c, self.target.residuals(c))

@@ -29,6 +29,36 @@ class Notice(_Model):
         return [cls(code=i.code, message=i.message) for i in issues]
 
 
+class DataCheck(_Model):
+    """One data-quality check of a recording: what was measured against which limit."""
+
+    code: str
+    passed: bool
+    value: float | None = Field(description="the measured quantity, in the unit the message says")
+    limit: str | float | None = Field(description="the limit it was held against")
+    message: str
+
+
+DataStatus = Literal["ok", "doubtful", "unusable"]
+
+
+class DataQuality(_Model):
+    """Whether the recording can be trusted: ok; doubtful (graded, but check what the failed
+    checks say); unusable (no grade: the failed checks say why)."""
+
+    status: DataStatus
+    checks: list[DataCheck]
+
+    @property
+    def failed(self) -> list[DataCheck]:
+        """The checks that did not pass."""
+        return [c for c in self.checks if not c.passed]
+
+
+# A result stored before the data-quality checks existed: nothing was checked.
+UNCHECKED = DataQuality(status="ok", checks=[])
+
+
 class Curves(_Model):
     """Per-cycle curves of the run-down, ordered by falling frequency."""
 
@@ -170,6 +200,10 @@ class AnalysisResult(_Model):
     friction: FrictionResult | None
     lateral: LateralResult | None = None
     warnings: list[Notice]
+    data_quality: DataQuality = Field(
+        default_factory=lambda: UNCHECKED.model_copy(deep=True),
+        description="the recording's data-quality checks; unusable means no grade",
+    )
     curve: Curves | None
     static_load_n: float
     plate_mass_kg: float
@@ -185,6 +219,12 @@ class AnalysisResult(_Model):
     def _fields_of_the_test_kind(self) -> AnalysisResult:
         if self.test_kind == "phase":
             missing = [n for n in PHASE_REQUIRED_FIELDS if getattr(self, n) is None]
+            if self.data_quality.status == "unusable":
+                # No grade from untrustworthy data (the failed checks say why).
+                missing = [n for n in missing if n not in UNUSABLE_NULL_FIELDS]
+            elif self.grade == "fail" and self.phi_min_deg is None:
+                # Contact loss: the tyre left the plate, no phase angle to grade, yet a fail.
+                missing = [n for n in missing if n not in CONTACT_LOSS_NULL_FIELDS]
             if missing:
                 raise ValueError(f"a phase test needs {', '.join(missing)}")
         else:
@@ -224,4 +264,26 @@ PHASE_FIELDS = (
     "phi_min_uncertainty_deg",
     "tyre_rigidity_flag",
     "friction",
+)
+# What an unusable recording leaves null: no grade, no phase-angle values to grade.
+UNUSABLE_NULL_FIELDS = (
+    "phi_min_deg",
+    "f_at_phi_min_hz",
+    "phi_min_uncorrected_deg",
+    "f_at_phi_min_uncorrected_hz",
+    "band_edge_minimum",
+    "grade",
+    "grade_words",
+    "egea_pass",
+    "egea",
+    "theta1_estimate",
+)
+# What a wheel that left the plate leaves null: graded "fail", no phase minimum.
+CONTACT_LOSS_NULL_FIELDS = (
+    "phi_min_deg",
+    "f_at_phi_min_hz",
+    "phi_min_uncorrected_deg",
+    "f_at_phi_min_uncorrected_hz",
+    "band_edge_minimum",
+    "theta1_estimate",
 )

@@ -40,7 +40,10 @@ def phase_plot_png(wheels: list[tuple[str, AnalysisResult]], title: str) -> byte
             ls="--",
             label=f"{wheel} uncorrected",
         )
-        ax.plot([res.f_at_phi_min_hz], [res.phi_min_deg], marker="o", color=colour, ms=5, zorder=5)
+        if res.phi_min_deg is not None:
+            ax.plot(
+                [res.f_at_phi_min_hz], [res.phi_min_deg], marker="o", color=colour, ms=5, zorder=5
+            )
     ax.set_xlim(2.0, 25.0)
     ax.set_ylim(0.0, 180.0)
     ax.set_yticks([0, 30, 60, 90, 120, 150, 180])

@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 from dataclasses import dataclass, field
 from datetime import datetime
+from xml.sax.saxutils import escape
 
 from reportlab.lib import colors
 from reportlab.lib.pagesizes import A4
@@ -22,7 +23,7 @@ from reportlab.platypus import (
 
 from backend.diagnostics.axle import axle_criteria, skipped_note
 from backend.diagnostics.lateral import condition_words
-from backend.diagnostics.result import AnalysisResult, FrictionResult
+from backend.diagnostics.result import AnalysisResult, DataQuality, FrictionResult
 from backend.reports.figures import lateral_plot_png, phase_plot_png
 
 GRADE_COLOURS = {
@@ -77,6 +78,25 @@ def friction_sentence(fr: FrictionResult | None) -> str:
     )
 
 
+def data_quality_sentence(dq: DataQuality) -> str:
+    """What the data-quality checks found, in words a technician acts on."""
+    failed = dq.failed
+    if not failed:
+        return "All data checks passed."
+    head = {
+        "ok": "Data usable",
+        "doubtful": "Doubtful data",
+        "unusable": "Unusable data, no grade",
+    }[dq.status]
+    return f"{head}: " + " ".join(escape(c.message.rstrip(".")) + "." for c in failed)
+
+
+def _grade_cell(res: AnalysisResult) -> str:
+    if res.grade is None:
+        return "<b>No grade</b> (the data are unusable, see data quality)"
+    return f'<font color="{GRADE_COLOURS[res.grade].hexval()}"><b>{res.grade_words}</b></font>'
+
+
 def _fmt(x: float | None, spec: str, unit: str = "") -> str:
     return "n/a" if x is None else f"{x:{spec}}{unit}"
 
@@ -88,26 +108,23 @@ def _wheel_table(entries: list[WheelEntry], styles: dict[str, ParagraphStyle]) -
     def row(label: str, values: list[object]) -> None:
         rows.append([label, *values])
 
-    row("Phi_min (corrected)", [f"{e.result.phi_min_deg:.1f} deg" for e in entries])
-    row("at frequency", [f"{e.result.f_at_phi_min_hz:.1f} Hz" for e in entries])
+    row("Phi_min (corrected)", [_fmt(e.result.phi_min_deg, ".1f", " deg") for e in entries])
+    row("at frequency", [_fmt(e.result.f_at_phi_min_hz, ".1f", " Hz") for e in entries])
+    row("Grade", [Paragraph(_grade_cell(e.result), styles["cell"]) for e in entries])
     row(
-        "Grade",
+        "Phi_min uncorrected (reference)",
+        [_fmt(e.result.phi_min_uncorrected_deg, ".1f", " deg") for e in entries],
+    )
+    row(
+        "EGEA (Phi_min >= 35 deg, 6-18 Hz)",
         [
-            Paragraph(
-                f'<font color="{GRADE_COLOURS[e.result.grade].hexval()}"><b>'
-                f"{e.result.grade_words}</b></font>",
-                styles["cell"],
-            )
+            "n/a" if e.result.egea_pass is None else ("PASS" if e.result.egea_pass else "FAIL")
             for e in entries
         ],
     )
     row(
-        "Phi_min uncorrected (reference)",
-        [f"{e.result.phi_min_uncorrected_deg:.1f} deg" for e in entries],
-    )
-    row(
-        "EGEA (Phi_min >= 35 deg, 6-18 Hz)",
-        ["PASS" if e.result.egea_pass else "FAIL" for e in entries],
+        "Data quality",
+        [Paragraph(data_quality_sentence(e.result.data_quality), styles["cell"]) for e in entries],
     )
     row("EUSAMA adhesion", [f"{e.result.eusama_adhesion_pct:.0f} %" for e in entries])
     row("RFAmax", [f"{e.result.rfa_max_pct:.0f} %" for e in entries])
@@ -119,11 +136,9 @@ def _wheel_table(entries: list[WheelEntry], styles: dict[str, ParagraphStyle]) -
             for e in entries
         ],
     )
-    row(
-        "theta1 (non-linear model)",
-        [_fmt(e.result.theta1_estimate.nonlinear, ".3f") for e in entries],
-    )
-    row("theta1 (linear model)", [_fmt(e.result.theta1_estimate.linear, ".3f") for e in entries])
+    theta = [e.result.theta1_estimate for e in entries]
+    row("theta1 (non-linear model)", [_fmt(t and t.nonlinear, ".3f") for t in theta])
+    row("theta1 (linear model)", [_fmt(t and t.linear, ".3f") for t in theta])
     row(
         "Vehicle model",
         [

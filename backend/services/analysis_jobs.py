@@ -70,7 +70,7 @@ def _prepared(ctx: JobContext, measurement_id: int) -> tuple[PreparedRecording, 
     rec, issues = read_recording(raw)
     plate_mass, delay = stand_defaults(stand)
     notices = Notice.of_issues(issues)
-    return prepare(rec, plate_mass, delay, notices), model_name
+    return prepare(rec, plate_mass, delay, notices, vehicle_model_of(model_name)), model_name
 
 
 @job_kind(COMPLETE_ANALYSIS)

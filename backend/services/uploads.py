@@ -304,8 +304,9 @@ def _ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
         session.rollback()  # ends the read transaction (on SQLite: releases the write lock)
     notices = Notice.of_issues(issues)
     try:
-        prep = prepare(rec, known.plate_mass_kg, known.force_delay_s, notices)
-        result = analyze_prepared(prep, vehicle_model_of(known.model_name))
+        model = vehicle_model_of(known.model_name)
+        prep = prepare(rec, known.plate_mass_kg, known.force_delay_s, notices, model)
+        result = analyze_prepared(prep, model)
     except AnalysisError as exc:
         raise UploadError(422, "invalid_recording", exc.message, detail=exc.to_dict()) from None
     if not held:
@@ -316,7 +317,9 @@ def _ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
     vehicle = (known.vehicle if held else None) or _vehicle(session, caller, up.vin)
     if vehicle.vehicle_model_name != known.model_name:
         # The vehicle's model changed meanwhile: analyse with the new one (rare).
-        result = analyze_prepared(prep, vehicle_model_of(vehicle.vehicle_model_name))
+        model = vehicle_model_of(vehicle.vehicle_model_name)
+        prep = prepare(rec, known.plate_mass_kg, known.force_delay_s, notices, model)
+        result = analyze_prepared(prep, model)
     if not held:
         earlier = _earlier(session, caller, vehicle, wheel, up.sha256)
         if earlier is not None:

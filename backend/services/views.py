@@ -145,6 +145,8 @@ def vehicle_histories(
                 "phi_min_deg": r["phi_min_deg"],
                 "grade": r["grade"],
                 "egea_pass": r["egea_pass"],
+                # Stored before the data-quality checks: nothing was checked ("ok").
+                "data_quality": (r.get("data_quality") or {}).get("status", "ok"),
                 "simulated": m.simulated,
                 "friction_warning": fr.get("warning"),
                 "joint_play_condition": lat.get("condition") if joint_play else None,

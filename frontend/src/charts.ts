@@ -151,7 +151,9 @@ export function phiChart(el: HTMLElement, wheels: readonly WheelCurve[]): ChartH
     const [f, phi] = sortedPairs(c.f_hz, c.phi_deg);
     const [, phiU] = sortedPairs(c.f_hz, c.phi_uncorrected_deg);
     tables.push([f, phi, phiU] as uPlot.AlignedData);
-    tables.push([[result.f_at_phi_min_hz], [result.phi_min_deg]] as uPlot.AlignedData);
+    // No marker where there is no Phi_min (the tyre left the plate, or unusable data).
+    const min = result.phi_min_deg === null || result.f_at_phi_min_hz === null ? [[], []] : [[result.f_at_phi_min_hz], [result.phi_min_deg]];
+    tables.push(min as uPlot.AlignedData);
     const color = i === 0 ? "#1f3f99" : "#a3206c";
     series.push(
       { label: `${wheel} corrected`, stroke: color, width: 2.5, spanGaps: true, value: fmt, points: { show: false } },

@@ -5,7 +5,7 @@
 import type { App } from "./app";
 import { ApiError, isAbort } from "./api/errors";
 import { isJointPlay } from "./api/types";
-import type { AnalysisResult, JointPlayResult, Job, Measurement, PhaseResult, ReplayToken, WheelId } from "./api/types";
+import type { AnalysisResult, DataQuality, JointPlayResult, Job, Measurement, PhaseResult, ReplayToken, WheelId } from "./api/types";
 import { errorBox, facts, gradeBadge, infoBox, passBadge, progressBar, simulatedBadge } from "./components";
 import { h, replace } from "./dom";
 import { downloadButton } from "./download";
@@ -28,10 +28,11 @@ export interface WheelCardOptions {
 
 export function theta1Facts(r: PhaseResult): [string, string][] {
   const none = r.model.name === null ? "\u2013 (no vehicle model)" : "\u2013 (outside the curve)";
-  const t = (x: number | null) => (x === null ? none : num(x, 3));
+  const t = (x: number | null | undefined) =>
+    r.theta1_estimate === null ? "\u2013 (no grade from these data)" : x === null || x === undefined ? none : num(x, 3);
   return [
-    ["\u03b81 (non-linear model)", t(r.theta1_estimate.nonlinear)],
-    ["\u03b81 (linear model)", t(r.theta1_estimate.linear)],
+    ["\u03b81 (non-linear model)", t(r.theta1_estimate?.nonlinear)],
+    ["\u03b81 (linear model)", t(r.theta1_estimate?.linear)],
   ];
 }
 
@@ -94,16 +95,28 @@ export function wheelCard(opts: WheelCardOptions): HTMLElement {
         r.phi_min_uncertainty_deg !== null ? ` \u00b7 \u00b1${num(r.phi_min_uncertainty_deg, 1)}\u00b0` : "",
       ),
     ),
-    h("div", { class: "phi-grade", "data-testid": "grade" }, gradeBadge(r.grade, { words: r.grade_words, size: "l" })),
+    h(
+      "div",
+      { class: "phi-grade", "data-testid": "grade" },
+      r.grade === null
+        ? h("span", { class: "badge badge-none badge-l" }, "No grade: the data are unusable")
+        : gradeBadge(r.grade, { words: r.grade_words ?? undefined, size: "l" }),
+    ),
   );
+  const quality = dataQualityBox(r.data_quality);
   const friction = h("div", { class: "friction", "aria-live": "polite", "data-testid": "friction" });
-  const warnings = r.warnings.filter((w) => w.message !== r.friction?.warning);
+  // The failed data checks are shown in their own box, not again among the warnings.
+  const failed = new Set((r.data_quality?.checks ?? []).filter((c) => !c.passed).map((c) => c.code));
+  const warnings = r.warnings.filter((w) => w.message !== r.friction?.warning && !failed.has(w.code));
   card.append(head, big);
+  if (quality) card.append(quality);
   card.append(
     facts([
       [
-        `EGEA (\u2265 ${num(r.egea.threshold_deg, 0)}\u00b0 in ${r.egea.band_hz[0]}\u2013${r.egea.band_hz[1]} Hz)`,
-        passBadge(r.egea_pass),
+        r.egea === null
+          ? "EGEA"
+          : `EGEA (\u2265 ${num(r.egea.threshold_deg, 0)}\u00b0 in ${r.egea.band_hz[0]}\u2013${r.egea.band_hz[1]} Hz)`,
+        r.egea_pass === null ? "\u2013 (no grade from these data)" : passBadge(r.egea_pass),
       ],
       ["EUSAMA adhesion", `${pct(r.eusama_adhesion_pct)} at ${hz(r.f_at_eusama_min_hz)}`],
       ["RFAmax", pct(r.rfa_max_pct)],
@@ -124,6 +137,21 @@ export function wheelCard(opts: WheelCardOptions): HTMLElement {
   const fr = r.friction;
   if (fr?.status === "pending" && fr.job_id !== null && m) followJob(friction, opts, m, fr.job_id);
   return card;
+}
+
+/** What the data-quality checks found, in words a technician acts on; null when all passed. */
+export function dataQualityBox(dq: DataQuality | undefined): HTMLElement | null {
+  const failed = (dq?.checks ?? []).filter((c) => !c.passed);
+  if (!dq || failed.length === 0) return null;
+  const title = { ok: "Data checked", doubtful: "Doubtful data: check before relying on the grade", unusable: "Unusable data: no grade" }[
+    dq.status
+  ];
+  return h(
+    "div",
+    { class: ["data-quality", `data-quality-${dq.status}`], "data-testid": "data-quality", "data-status": dq.status, role: dq.status === "ok" ? null : "alert" },
+    h("strong", null, title),
+    h("ul", null, failed.map((c) => h("li", { "data-code": c.code }, c.message))),
+  );
 }
 
 /** A joint-play test: what it is, the condition in big words, its confidence and warnings. */

@@ -126,33 +126,52 @@ interface ResultBase {
   model: { name: string | null; identified: boolean };
   friction: FrictionResult | null;
   warnings: Notice[];
+  /** Absent in results stored before the data-quality checks existed. */
+  data_quality?: DataQuality;
   static_load_n: number;
   code_version: string;
   lateral?: LateralResult | null;
 }
 
-/** A phase-angle test (vertical or mixed platform mode): the whole phase-angle diagnosis. */
+/** One data-quality check of a recording. */
+export interface DataCheck {
+  code: string;
+  passed: boolean;
+  value: number | null;
+  limit: string | number | null;
+  message: string;
+}
+
+/** ok; doubtful (graded, check what the failed checks say); unusable (no grade). */
+export interface DataQuality {
+  status: "ok" | "doubtful" | "unusable";
+  checks: DataCheck[];
+}
+
+/** A phase-angle test (vertical or mixed platform mode): the whole phase-angle diagnosis.
+ * Unusable data leave the grade, EGEA and theta1 null; a tyre that left the plate leaves
+ * Phi_min null (grade "fail"): `data_quality` says why. */
 export interface PhaseResult extends ResultBase {
   /** Absent in results stored before joint-play tests existed. */
   test_kind?: "phase";
-  phi_min_deg: number;
+  phi_min_deg: number | null;
   phi_min_uncertainty_deg: number | null;
-  f_at_phi_min_hz: number;
-  phi_min_uncorrected_deg: number;
-  f_at_phi_min_uncorrected_hz: number;
+  f_at_phi_min_hz: number | null;
+  phi_min_uncorrected_deg: number | null;
+  f_at_phi_min_uncorrected_hz: number | null;
   band_hz: [number, number];
-  band_edge_minimum: boolean;
-  grade: Grade;
-  grade_words: string;
+  band_edge_minimum: boolean | null;
+  grade: Grade | null;
+  grade_words: string | null;
   grade_scheme: string;
-  egea_pass: boolean;
-  egea: EgeaResult;
+  egea_pass: boolean | null;
+  egea: EgeaResult | null;
   eusama_adhesion_pct: number;
   f_at_eusama_min_hz: number;
   rfa_max_pct: number;
   tyre_rigidity_n_per_mm: number;
   tyre_rigidity_flag: "low" | "high" | null;
-  theta1_estimate: { linear: number | null; nonlinear: number | null };
+  theta1_estimate: { linear: number | null; nonlinear: number | null } | null;
   curve: Curves;
 }
 

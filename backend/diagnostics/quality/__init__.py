@@ -1,0 +1,1 @@
+"""Data-quality checks of a stand recording: channels, mains hum, delay, plausibility."""

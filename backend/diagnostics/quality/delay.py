@@ -1,0 +1,188 @@
+"""The force channel's lag against the displacement, estimated from the top of the sweep.
+
+At the top of the sweep (18-25 Hz) the plate's inertia nearly cancels the tyre force in
+the measured force, so a lag there moves the corrected Phi in a way the linear model
+separates from the car's own phase when the car is like its model (its damping matched
+to the measured Phi_min). Without a model only a lag that pushes Phi out of 0-180 deg
+(a wheel that gives energy to the plate) is identifiable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from backend.diagnostics.curves import SweepCurves
+from backend.diagnostics.quality.findings import Finding, plain
+from models.linear import critical_damping_n_s_per_m, h_fdz
+from models.vehicle import LinearParams
+
+TOP_MIN_HZ = 18.0
+LOW_HZ = 4.0
+# Relative damping grid the linear model's damping is matched on; candidate lags.
+THETA_GRID = np.geomspace(0.01, 3.0, 80)
+LAG_GRID_S = np.arange(-4.0e-3, 4.0001e-3, 0.1e-3)
+# What the linear model cannot know about a real car at the top of the sweep beyond what
+# the residual shows (tyre damping, the tyre's non-linearity), deg.
+MODEL_PHASE_FLOOR_DEG = 0.3
+DELAY_FLAG_MIN_S = 0.3e-3  # the issue's max(0.3 ms, 3 sigma)
+DELAY_CORRECT_MAX_SIGMA_S = 0.25e-3  # good enough to correct: 1 sigma at most 0.25 ms
+PASSIVE_MARGIN_DEG = 3.0
+SMOOTH_CYCLES = 5
+
+
+@dataclass(frozen=True)
+class DelayEstimate:
+    """A residual force-channel lag, s, beyond the delay already removed, with 1 sigma."""
+
+    lag_s: float
+    sigma_s: float
+    model_based: bool
+
+    @property
+    def suspected(self) -> bool:
+        return abs(self.lag_s) > max(DELAY_FLAG_MIN_S, 3.0 * self.sigma_s)
+
+    @property
+    def correctable(self) -> bool:
+        return self.model_based and self.suspected and self.sigma_s <= DELAY_CORRECT_MAX_SIGMA_S
+
+
+def _phi_rows(ratio: NDArray[np.complex128]) -> NDArray[np.float64]:
+    """Phi (deg) of each row of F_dz/zeta ratios ordered by falling frequency."""
+    phi = np.unwrap(np.angle(ratio), axis=-1)
+    phi -= 2 * np.pi * np.round(phi[..., :1] / (2 * np.pi))
+    return 180.0 - np.degrees(phi)
+
+
+def _smoothed_rows(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Running mean over SMOOTH_CYCLES cycles along each row."""
+    if x.shape[-1] < SMOOTH_CYCLES:
+        return x
+    c = np.cumsum(np.pad(x, ((0, 0), (1, 0))), axis=-1)
+    return (c[:, SMOOTH_CYCLES:] - c[:, :-SMOOTH_CYCLES]) / SMOOTH_CYCLES
+
+
+def _phi_with_lags(c: SweepCurves, sel: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """Phi(f) of the selected cycles with each candidate lag removed from the force.
+
+    The force sensor measures F_md (tyre force plus plate inertia): a lag d turns its
+    ratio into R_md e^{-i omega d}, so the corrected ratio for a lag d is
+    R_md e^{i omega d} - (R_md - R_dz), the plate-inertia term taken unchanged.
+    """
+    w = 2 * np.pi * c.f_hz[sel]
+    r_md, inertia = c.ratio_md[sel], c.ratio_md[sel] - c.ratio_dz[sel]
+    return _phi_rows(r_md[None, :] * np.exp(1j * w[None, :] * LAG_GRID_S[:, None]) - inertia)
+
+
+def estimate_with_model(
+    c: SweepCurves, p: LinearParams, band_hz: tuple[float, float]
+) -> DelayEstimate | None:
+    """The lag that reconciles the top of the sweep (18-25 Hz) with the linear model.
+
+    For each candidate lag the model's damping is matched to the lag-corrected Phi_min,
+    and the RMS difference from the model above TOP_MIN_HZ taken; the best lag's sigma
+    is the remaining RMS (with MODEL_PHASE_FLOOR_DEG) over how fast the RMS grows with
+    the lag. A car unlike its model leaves a large RMS: then no lag is claimed.
+    """
+    sel = c.f_hz >= LOW_HZ
+    f = c.f_hz[sel]
+    band = (f >= band_hz[0]) & (f <= band_hz[1])
+    top = f >= TOP_MIN_HZ
+    if band.sum() < 2 * SMOOTH_CYCLES or top.sum() < 5:
+        return None
+    phi = _phi_with_lags(c, sel)
+    c1 = THETA_GRID[:, None] * critical_damping_n_s_per_m(p)
+    model = _phi_rows(h_fdz(p, f[None, :], c1))
+    model_min = np.min(model[:, band], axis=1)
+    # Only the rising part of Phi_min(theta1) can be inverted.
+    rising = int(np.argmax(model_min)) + 1
+    measured_min = np.min(_smoothed_rows(phi[:, band]), axis=1)
+    j = np.interp(measured_min, model_min[:rising], np.arange(rising))
+    lo = np.floor(j).astype(int)
+    hi = np.minimum(lo + 1, rising - 1)
+    frac = (j - lo)[:, None]
+    predicted = model[lo][:, top] + frac * (model[hi][:, top] - model[lo][:, top])
+    mse = np.mean((phi[:, top] - predicted) ** 2, axis=1)
+    k = int(np.argmin(mse))
+    if k in (0, LAG_GRID_S.size - 1):
+        return None  # no minimum inside the plausible lags: not identifiable
+    step = float(LAG_GRID_S[1] - LAG_GRID_S[0])
+    curvature = (mse[k + 1] + mse[k - 1] - 2 * mse[k]) / (2 * step * step)
+    if curvature <= 0:
+        return None
+    rms = float(np.sqrt(mse[k]))
+    sigma = float(np.hypot(rms, MODEL_PHASE_FLOOR_DEG)) / float(np.sqrt(curvature))
+    return DelayEstimate(float(LAG_GRID_S[k]), sigma, model_based=True)
+
+
+def estimate_from_passivity(c: SweepCurves) -> DelayEstimate | None:
+    """Without a model: the smallest lag that brings Phi(f) back within 0-180 deg.
+
+    None while the curve is passive already (then no lag is identifiable), or when no
+    candidate lag makes it passive (then it is no lag).
+    """
+    sel = c.f_hz >= LOW_HZ
+    if sel.sum() < 2 * SMOOTH_CYCLES:
+        return None
+    phi = _smoothed_rows(_phi_with_lags(c, sel))
+    passive = (phi.min(axis=1) >= -PASSIVE_MARGIN_DEG) & (
+        phi.max(axis=1) <= 180.0 + PASSIVE_MARGIN_DEG
+    )
+    zero = int(np.argmin(np.abs(LAG_GRID_S)))
+    if passive[zero] or not passive.any():
+        return None
+    candidates = np.nonzero(passive)[0]
+    k = int(candidates[np.argmin(np.abs(LAG_GRID_S[candidates]))])
+    lag = float(LAG_GRID_S[k])
+    return DelayEstimate(lag, abs(lag) / 3.0, model_based=False)
+
+
+def delay_finding(
+    est: DelayEstimate | None, assumed_s: float, corrected: bool, source: str
+) -> Finding:
+    """The channel-delay check as a finding: passed, suspected, or corrected."""
+    limit = "max(0.3 ms, 3 sigma of the estimate)"
+    if est is None or not est.suspected:
+        value = None if est is None else plain(est.lag_s * 1e3, 2)
+        return Finding.ok(
+            "channel_delay",
+            value,
+            limit,
+            f"the force channel's timing agrees with the {source} "
+            f"({assumed_s * 1e3:.2f} ms removed)",
+        )
+    total_ms = (assumed_s + est.lag_s) * 1e3
+    if not est.model_based:
+        return Finding(
+            "channel_delay_suspected",
+            False,
+            plain(est.lag_s * 1e3, 2),
+            limit,
+            f"re-test: the force signal lags the plate by at least {est.lag_s * 1e3:.1f} ms "
+            f"more than the {assumed_s * 1e3:.2f} ms of the {source} (the phase angle leaves "
+            "0-180 deg, which no wheel can produce) - run the stand "
+            "self-test; no grade from this recording",
+            "unusable",
+        )
+    if corrected:
+        return Finding(
+            "channel_delay_suspected",
+            False,
+            plain(est.lag_s * 1e3, 2),
+            limit,
+            f"the force signal lags the plate by about {total_ms:.1f} ms (+/- "
+            f"{est.sigma_s * 1e3:.1f} ms), not the {assumed_s * 1e3:.2f} ms of the {source}: "
+            "the analysis removed the estimated lag - run the stand self-test to confirm",
+        )
+    return Finding(
+        "channel_delay_suspected",
+        False,
+        plain(est.lag_s * 1e3, 2),
+        limit,
+        f"re-test: the force signal lags the plate by about {total_ms:.1f} ms (+/- "
+        f"{est.sigma_s * 1e3:.1f} ms), not the {assumed_s * 1e3:.2f} ms of the {source} - "
+        "run the stand self-test; the phase angle may be off by several degrees",
+    )
