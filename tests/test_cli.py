@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -93,3 +94,25 @@ def test_calibration_json_and_clear_errors() -> None:
     assert "unknown vehicle model" in bad.stderr
     wrong = _run("simulate", "--vehicle", "opel-agila-rear", "--setting", "99", "--out", "x.csv")
     assert wrong.returncode == 1 and "no damper setting 99" in wrong.stderr
+
+
+def test_analyze_says_plainly_why_a_recording_gets_no_grade(
+    recordings: tuple[Path, Path], tmp_path: Path
+) -> None:
+    from backend.diagnostics.recording_io import read_recording_file
+    from models.recording import to_csv
+
+    rec, _ = read_recording_file(recordings[0])
+    flipped = dataclasses.replace(
+        rec, channels={**rec.channels, "plate_displacement_m": -rec.plate_displacement_m}
+    )
+    path = tmp_path / "inverted.csv"
+    path.write_text(to_csv(flipped))
+    text = _run("analyze", str(path), "--no-friction")
+    assert text.returncode == 0, text.stderr
+    assert "NO GRADE" in text.stdout and "data quality: unusable" in text.stdout
+    assert "displacement signal is inverted" in text.stdout
+    doc = json.loads(_run("analyze", str(path), "--no-friction", "--json").stdout)
+    assert doc["grade"] is None and doc["egea_pass"] is None
+    assert doc["data_quality"]["status"] == "unusable"
+    assert {"code", "passed", "value", "limit", "message"} == set(doc["data_quality"]["checks"][0])

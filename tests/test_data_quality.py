@@ -14,6 +14,7 @@ import pytest
 
 from backend.diagnostics.grading import grade_phi_min
 from backend.diagnostics.phase import analyze_prepared
+from backend.diagnostics.pipeline import analyze_recording
 from backend.diagnostics.prepared import prepare
 from backend.diagnostics.recording_io import RecordingError, read_recording
 from backend.diagnostics.result import AnalysisResult
@@ -218,3 +219,49 @@ def test_data_quality_survives_the_reader_round_trip() -> None:
     assert "accelerometer_disagrees" in _failed(res)
     assert res.acceleration_source == "derived"
     assert np.isfinite(res.phi_min_deg)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("m2_factor", "k2_scale"), [(2.0, 1.0), (1.0, 0.7)])
+def test_friction_is_right_or_says_it_is_undetermined(m2_factor: float, k2_scale: float) -> None:
+    v = load_vehicle(ASTRA)
+    qc = QuarterCar.from_vehicle(v, 0.49, m2_kg=v.linear.m2_kg * m2_factor, k2_scale=k2_scale)
+    rec, _ = simulate_standard_test(qc, SensorOptions(seed=4))
+    res = analyze_recording(rec, v)
+    fr = res.friction
+    assert fr is not None
+    if fr.status == "undetermined":
+        assert fr.estimate_n is None and fr.damper_scale is None
+        assert any(w.code == "friction_undetermined" for w in res.warnings)
+        assert fr.message and "not determined" in fr.message
+    else:
+        assert fr.status == "done" and fr.estimate_n is not None
+        assert abs(fr.estimate_n - qc.ats1_n) <= 10.0
+    if m2_factor >= 2.0:
+        # Twice the unsprung mass: never a confident number from a parameter at its bound.
+        assert fr.status == "undetermined"
+
+
+def test_a_grade_less_result_gets_no_friction_fit() -> None:
+    case = next(c for c in CORPUS if c.name == "astra-0.05-contact-loss")
+    rec, _, _ = simulated(case)
+    res = analyze_recording(rec, load_vehicle(ASTRA))
+    assert res.friction is not None and res.friction.status == "unavailable"
+    assert "left the plate" in (res.friction.message or "")
+
+
+def test_the_stand_self_test_is_recommended_when_missing_or_old() -> None:
+    from datetime import UTC, datetime, timedelta
+
+    from backend.services.analysis_jobs import SELFTEST_MAX_AGE_DAYS, selftest_notices
+    from backend.storage.models import Stand
+
+    now = datetime(2026, 12, 17, tzinfo=UTC)
+    never = Stand(name="TUZ-1", calibrated_at=None)
+    fresh = Stand(name="TUZ-2", calibrated_at=now - timedelta(days=10))
+    old = Stand(name="TUZ-3", calibrated_at=now - timedelta(days=SELFTEST_MAX_AGE_DAYS + 5))
+    assert [n.code for n in selftest_notices(never, now)] == ["stand_selftest_recommended"]
+    assert "no self-test" in selftest_notices(never, now)[0].message
+    assert selftest_notices(fresh, now) == []
+    assert f"{SELFTEST_MAX_AGE_DAYS + 5} days old" in selftest_notices(old, now)[0].message
+    assert selftest_notices(None, now) == []

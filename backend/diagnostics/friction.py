@@ -68,6 +68,11 @@ START_ATS1_N = (10.0, 60.0)
 # A fit whose residual variance (in units of the per-cycle scatter) exceeds this is
 # poor: the fit is repeated with the tyre stiffness free (k2 scale within the bounds).
 POOR_FIT_VARIANCE = 10.0
+# Beyond this residual variance per degree of freedom (30 x the scatter) the model
+# explains something else than damping and friction: no friction estimate.
+UNDETERMINED_VARIANCE = 900.0
+BOUND_MARGIN = 0.01  # a parameter within 1 % of its range from a bound sits on it
+NEGATIVE_CONTRIBUTION_DEG = 0.5
 K2_SCALE_BOUNDS = (0.6, 1.5)
 K2_SCALE_STEP = 0.005
 START_K2_SCALES = (0.85, 1.15)
@@ -108,6 +113,38 @@ def warning_text(
         f"phase angle: the shock absorber alone would {still}grade {words} "
         f"({damper_only_deg:.0f} deg)"
     )
+
+
+def _undetermined(
+    x: NDArray, residual_variance: float, contribution_deg: float, result: AnalysisResult
+) -> str | None:
+    """Why the fit does not separate friction from damping, or None when it does.
+
+    A parameter at its bound is no estimate (the car differs from the model in a way the
+    fit cannot follow); friction that would lower Phi_min is not friction; a model that
+    misses the curves by far explains something else (unsprung mass, tyre, sensors).
+    """
+    bounds = [SCALE_BOUNDS, ATS1_BOUNDS_N] + [K2_SCALE_BOUNDS] * (x.size - 2)
+    names = ["the damper scale", "the friction", "the tyre stiffness"]
+    for value, (lo, hi), name in zip(x, bounds, names, strict=False):
+        margin = BOUND_MARGIN * (hi - lo)
+        if (value <= lo + margin and lo > 0) or value >= hi - margin:
+            return (
+                f"{name} ends at its bound ({float(value):.3g}): the car differs from its "
+                "vehicle model (unsprung mass, tyre) more than the fit can follow"
+            )
+    tol = result.phi_min_uncertainty_deg or 0.0
+    if contribution_deg < -max(tol, NEGATIVE_CONTRIBUTION_DEG):
+        return (
+            f"the fit would have friction lower Phi_min by {-contribution_deg:.1f} deg, "
+            "which friction cannot do: the car differs from its vehicle model"
+        )
+    if residual_variance > UNDETERMINED_VARIANCE:
+        return (
+            f"the vehicle model misses the measured curves by "
+            f"{np.sqrt(residual_variance):.0f} times their scatter"
+        )
+    return None
 
 
 def separate_friction(
@@ -247,7 +284,16 @@ def _separate(
         # whose fit also left the masses, stiffnesses and damper exponents free.
         uncertainty = max(uncertainty, result.model.uncertainties.get("ats1_n", 0.0))
     contribution = m_fit.phi_min_deg - m_zero.phi_min_deg
+    assert result.phi_min_deg is not None  # the pipeline separates only a measured minimum
     damper_only = result.phi_min_deg - contribution
+    why = _undetermined(fit.x, fit.residual_variance, contribution, result)
+    if why is not None:
+        return FrictionResult(
+            status="undetermined",
+            damper_scale=None,
+            message=f"friction not determined: {why}",
+            warning=None,
+        )
     grade = grade_phi_min(damper_only)
     return FrictionResult(
         status="done",

@@ -54,6 +54,11 @@ def complete_analysis(
             "quarter-car model",
         )
         return fast.model_copy(update={"friction": unavailable if friction else None})
+    if fast.phi_min_deg is None or fast.grade is None:
+        # Unusable data or a tyre off the plate: no phase minimum to model or separate.
+        reason = "; ".join(c.message for c in fast.data_quality.failed) or "no Phi_min"
+        unusable = FrictionResult(status="unavailable", message=f"friction not separated: {reason}")
+        return fast.model_copy(update={"friction": unusable if friction else None})
     update: dict[str, object] = {}
     model = vehicle
     if model is None:
@@ -80,6 +85,11 @@ def complete_analysis(
             update["warnings"] = [
                 *fast.warnings,
                 Notice(code="friction_masks_damper", message=fr.warning),
+            ]
+        elif fr.status == "undetermined":
+            update["warnings"] = [
+                *fast.warnings,
+                Notice(code="friction_undetermined", message=fr.message or ""),
             ]
     return fast.model_copy(update=update)
 

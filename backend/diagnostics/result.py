@@ -92,7 +92,11 @@ class Theta1Estimate(_Model):
 class FrictionResult(_Model):
     """Friction separation: how much of Phi_min suspension friction explains."""
 
-    status: Literal["done", "pending", "failed", "unavailable"] = "done"
+    status: Literal["done", "pending", "failed", "unavailable", "undetermined"] = Field(
+        "done",
+        description="undetermined: the data do not separate friction from damping (the "
+        "message says why; estimate_n is null)",
+    )
     estimate_n: float | None = None
     uncertainty_n: float | None = None
     damper_scale: float | None = None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from datetime import UTC, datetime
 from typing import Any
 
 from backend import __version__
@@ -23,6 +24,8 @@ from models.vehicle import VehicleModel, load_vehicle
 COMPLETE_ANALYSIS = "complete_analysis"
 REANALYSIS = "reanalysis"
 
+SELFTEST_MAX_AGE_DAYS = 90
+
 # Rough shares of a job's time, for the progress bar: identification, then friction.
 _STEPS = {"identifying": 0.1, "separating": 0.5}
 
@@ -32,6 +35,38 @@ def stand_defaults(stand: Stand | None) -> tuple[float | None, float | None]:
     if stand is None:
         return None, None
     return stand.plate_mass_kg, stand.force_delay_s
+
+
+def selftest_notices(stand: Stand | None, now: datetime | None = None) -> list[Notice]:
+    """A recommendation to run the stand self-test when the stand has none or it is old.
+
+    The self-test (an empty-plate run) measures the plate mass and the force delay the
+    analysis checks every recording against.
+    """
+    if stand is None:
+        return []
+    if stand.calibrated_at is None:
+        return [
+            Notice(
+                code="stand_selftest_recommended",
+                message=f"stand {stand.name} has no self-test: run one (an empty-plate run) so "
+                "its plate mass and force delay are measured and every test is checked against "
+                "them",
+            )
+        ]
+    done = stand.calibrated_at
+    if done.tzinfo is None:
+        done = done.replace(tzinfo=UTC)
+    age_days = ((now or datetime.now(UTC)) - done).days
+    if age_days <= SELFTEST_MAX_AGE_DAYS:
+        return []
+    return [
+        Notice(
+            code="stand_selftest_recommended",
+            message=f"stand {stand.name}'s last self-test is {age_days} days old: run it again "
+            f"(recommended at least every {SELFTEST_MAX_AGE_DAYS} days)",
+        )
+    ]
 
 
 def vehicle_model_of(name: str | None) -> VehicleModel | None:
@@ -69,7 +104,7 @@ def _prepared(ctx: JobContext, measurement_id: int) -> tuple[PreparedRecording, 
     raw, model_name, stand = _load(ctx, measurement_id)
     rec, issues = read_recording(raw)
     plate_mass, delay = stand_defaults(stand)
-    notices = Notice.of_issues(issues)
+    notices = [*Notice.of_issues(issues), *selftest_notices(stand)]
     return prepare(rec, plate_mass, delay, notices, vehicle_model_of(model_name)), model_name
 
 

@@ -20,7 +20,12 @@ from backend.diagnostics.recording_io import RecordingError, RecordingIssue, rea
 from backend.diagnostics.result import Notice
 from backend.diagnostics.signals import AnalysisError
 from backend.jobs import enqueue
-from backend.services.analysis_jobs import COMPLETE_ANALYSIS, stand_defaults, vehicle_model_of
+from backend.services.analysis_jobs import (
+    COMPLETE_ANALYSIS,
+    selftest_notices,
+    stand_defaults,
+    vehicle_model_of,
+)
 from backend.storage.errors import ConflictError
 from backend.storage.models import Measurement, Stand, TestSession, Vehicle, Wheel
 from backend.storage.repositories import (
@@ -255,6 +260,7 @@ class _Known:
     model_name: str | None
     plate_mass_kg: float | None
     force_delay_s: float | None
+    selftest: list[Notice]  # read with the stand: its self-test's recommendation
 
 
 def _read(
@@ -271,7 +277,7 @@ def _read(
     stand = _stand_for_reading(session, caller, rec.meta.stand_id)
     plate_mass, delay = stand_defaults(stand)
     model_name = None if known is None else known.vehicle_model_name
-    return _Known(known, stand, model_name, plate_mass, delay)
+    return _Known(known, stand, model_name, plate_mass, delay, selftest_notices(stand))
 
 
 def _hold_vehicle(session: Session, caller: Caller, vin: str) -> bool:
@@ -302,7 +308,7 @@ def _ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
     compressing = _COMPRESSION.submit(compress_recording, up.data)
     if not held:
         session.rollback()  # ends the read transaction (on SQLite: releases the write lock)
-    notices = Notice.of_issues(issues)
+    notices = [*Notice.of_issues(issues), *known.selftest]
     try:
         model = vehicle_model_of(known.model_name)
         prep = prepare(rec, known.plate_mass_kg, known.force_delay_s, notices, model)

@@ -16,6 +16,7 @@ function asSentence(text: string): string {
 }
 
 export function frictionText(fr: FrictionResult | null | undefined, job?: Job | null): FrictionText {
+  if (fr?.status === "unavailable" && fr.message) return { state: "unavailable", sentence: asSentence(fr.message) };
   if (!fr || fr.status === "unavailable") {
     return {
       state: "unavailable",
@@ -35,6 +36,14 @@ export function frictionText(fr: FrictionResult | null | undefined, job?: Job | 
     return {
       state: "pending",
       sentence: `Suspension friction is being computed${where}: its effect on the phase angle appears here when it is done.`,
+    };
+  }
+  if (fr.status === "undetermined") {
+    return {
+      state: "warning",
+      sentence: asSentence(
+        `The recording does not tell suspension friction from damping${fr.message ? ` (${fr.message})` : ""}: the grade stands for damper and friction together`,
+      ),
     };
   }
   if (fr.status === "failed") {

@@ -46,7 +46,7 @@ export function wheelCard(opts: WheelCardOptions): HTMLElement {
   const { result: r, wheel, measurement: m } = opts;
   const simulated = opts.simulated ?? r?.simulated ?? m?.simulated ?? false;
   const title = wheel ? `${wheelName(wheel)} (${wheel})` : "Wheel";
-  const look = !r ? "no-result" : isJointPlay(r) ? jointPlayLook(r.lateral.condition).cssClass : GRADE_LOOK[r.grade].cssClass;
+  const look = !r ? "no-result" : isJointPlay(r) ? jointPlayLook(r.lateral.condition).cssClass : r.grade === null ? "no-result" : GRADE_LOOK[r.grade].cssClass;
   const card = h("article", {
     class: ["wheel-card", look],
     "data-wheel": wheel ?? "",

@@ -98,7 +98,7 @@ export interface Curves {
 }
 
 export interface FrictionResult {
-  status: "done" | "pending" | "failed" | "unavailable";
+  status: "done" | "pending" | "failed" | "unavailable" | "undetermined";
   estimate_n: number | null;
   uncertainty_n: number | null;
   damper_scale: number | null;

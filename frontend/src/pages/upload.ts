@@ -257,7 +257,7 @@ export function renderUpload(ctx: PageContext): void {
               ]
             : [
                 h("span", { class: "row-phi" }, `${wheelName(res.wheel)}: \u03a6min ${deg(res.phi_min_deg)}`),
-                gradeBadge(res.grade, { words: res.grade_words, size: "s" }),
+                gradeBadge(res.grade, { words: res.grade_words ?? undefined, size: "s" }),
               ]),
           res.simulated ? simulatedBadge() : null,
           h("a", { href: `/sessions/${answer.test_session_id}` }, "Open the test session"),
