@@ -58,12 +58,15 @@ def _time_each(fn: Any, recs: list[Recording], warmup: int = WARMUP) -> tuple[di
 
 
 def bench_fast(vehicle: VehicleModel) -> Result:
-    """`prepare` + `analyze_prepared` with the vehicle model (calibration curves cached)."""
+    """`prepare` + `analyze_prepared` with the vehicle model and every data-quality check
+    (calibration curves cached)."""
     from backend.diagnostics.phase import analyze_prepared
     from backend.diagnostics.prepared import prepare
 
     recs = recordings(vehicle, FAST_RUNS + 3, 100)
-    t, res = _time_each(lambda r: analyze_prepared(prepare(r), vehicle), recs, warmup=3)
+    t, res = _time_each(
+        lambda r: analyze_prepared(prepare(r, vehicle=vehicle), vehicle), recs, warmup=3
+    )
     metrics = {**t, "target_ms": FAST_TARGET_MS, "runs": FAST_RUNS, "duration_s": res.duration_s}
     return Result("analysis.fast", "median_ms", FAST_TARGET_MS, metrics)
 

@@ -19,6 +19,7 @@ from backend.diagnostics.quality.delay import (
 )
 from backend.diagnostics.quality.findings import Finding
 from backend.diagnostics.quality.mains import remove_mains
+from backend.diagnostics.recording_io import rest_end_index
 from backend.diagnostics.result import Notice, TestKind
 from backend.diagnostics.signals import AnalysisError, StandSignals, stand_signals
 from models.phase import DEFAULT_BAND_HZ
@@ -91,14 +92,11 @@ def prepare(
         return PreparedRecording(rec, sig, None, (*out, *_stand_notices(rec, sig)))
     had_accelerometer = rec.plate_acceleration_m_s2 is not None
     findings: list[Finding] = []
-    sign = check_displacement_sign(rec)
+    rest_end = rest_end_index(rec.channels)
+    sign = check_displacement_sign(rec, rest_end)
     if sign is not None:
         findings.append(sign)
-    if sign is None or sign.passed:
-        rec, acc = check_accelerometer(rec)
-        if acc is not None:
-            findings.append(acc)
-    rec, mains = remove_mains(rec)
+    rec, mains = remove_mains(rec, rest_end)
     if mains is not None:
         findings.append(mains)
     plate = check_plate_mass(rec.meta.plate_mass_kg, plate_mass_kg)
@@ -106,6 +104,15 @@ def prepare(
         findings.append(plate)
     sig = stand_signals(rec, plate_mass_kg, force_delay_s)
     curves = sweep_curves(sig)
+    if sign is None or sign.passed:
+        # An inverted displacement would make the accelerometer look inverted too.
+        checked, acc = check_accelerometer(rec, curves, sig.plate_mass_kg)
+        if acc is not None:
+            findings.append(acc)
+        if checked is not rec:
+            rec = checked
+            sig = stand_signals(rec, plate_mass_kg, force_delay_s)
+            curves = sweep_curves(sig)
     rec, sig, curves, timing = _check_delay(rec, sig, curves, vehicle, force_delay_s)
     findings.append(timing)
     if sig.acceleration_source == "derived" and not had_accelerometer:

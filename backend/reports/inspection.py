@@ -65,11 +65,18 @@ class ReportData:
 def friction_sentence(fr: FrictionResult | None) -> str:
     """The friction part of a wheel's diagnosis, in one plain sentence."""
     if fr is None or fr.status == "unavailable":
-        return "Friction separation: not performed."
+        return (
+            f"Friction separation: not performed{f' ({fr.message})' if fr and fr.message else ''}."
+        )
     if fr.status == "pending":
         return "Friction separation: still being computed."
     if fr.status == "failed":
         return f"Friction separation: could not be computed ({fr.message or 'fit failed'})."
+    if fr.status == "undetermined":
+        return (
+            "Friction separation: the recording does not tell friction from damping "
+            f"({fr.message or 'undetermined'}); the grade stands for both together."
+        )
     if fr.warning:
         return fr.warning
     return (

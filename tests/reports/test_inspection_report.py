@@ -142,3 +142,36 @@ def test_report_of_a_joint_play_test_names_the_condition_and_gives_no_grade() ->
     assert "Left/right criteria not applied: FL was tested in the lateral mode" in text
     # The phase test of the other wheel keeps its whole table.
     assert f"{phase.phi_min_deg:.1f} deg" in text and phase.grade_words in text
+
+
+def test_report_of_unusable_data_gives_no_grade_and_says_why() -> None:
+    import dataclasses
+
+    v = load_vehicle("opel-agila-rear")
+    rec, _ = simulate_standard_test(QuarterCar.from_vehicle(v, 0.3), SensorOptions(seed=4))
+    flipped = dataclasses.replace(
+        rec, channels={**rec.channels, "plate_displacement_m": -rec.plate_displacement_m}
+    )
+    bad = analyze_prepared(prepare(flipped, vehicle=v), v)
+    assert bad.data_quality.status == "unusable"
+    good = _result(0.3, 5, "RR")
+    data = ReportData(
+        workshop="Garage Nord",
+        vin="W0L0XCF0814000001",
+        registration=None,
+        make="Opel",
+        model="Agila",
+        odometer_km=None,
+        tested_at=datetime(2026, 12, 12, 10, 15, tzinfo=UTC),
+        stand_id="TUZ-1E-0042",
+        technician=None,
+        code_version="9.9.9",
+        wheels=[WheelEntry("RL", bad), WheelEntry("RR", good)],
+    )
+    text = "\n".join(
+        p.extract_text() for p in PdfReader(io.BytesIO(render_inspection_report(data))).pages
+    )
+    flat = " ".join(text.split())
+    assert "No grade" in flat
+    assert "Unusable data, no grade" in flat
+    assert "displacement signal is inverted" in flat

@@ -5,20 +5,17 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from numpy.typing import NDArray
 
+from backend.diagnostics.curves import SweepCurves
 from backend.diagnostics.quality.findings import Finding, plain
-from backend.diagnostics.recording_io import rest_end_index
-from backend.diagnostics.signals import derived_acceleration_m_s2
 from models.recording import Recording
 
 # The MEMS accelerometer is good to 0.5 % of full scale; the derived acceleration to a
 # fraction of a percent at the top of the sweep. Beyond these the two disagree.
 ACCELEROMETER_GAIN_TOLERANCE = 0.05
 ACCELEROMETER_LAG_TOLERANCE_S = 0.3e-3
-# The plate rests at the bottom of its stroke (zeta from 0 to 6 mm): a rest level in the
-# top quarter of the excursion is a displacement channel read with the wrong sign.
-REST_LEVEL_INVERTED = 0.75
+# Below this the plate acceleration is too small against the accelerometer's noise.
+ACCELEROMETER_MIN_HZ = 8.0
 MIN_REST_SAMPLES = 50
 # The recording's plate mass against the stand's self-test: the self-test's own spread
 # is a few tenths of a kilogram (stand_selftest.MASS_AGREEMENT_KG).
@@ -27,7 +24,7 @@ PLATE_MASS_AGREEMENT_KG = 0.5
 
 @dataclasses.dataclass(frozen=True)
 class AccelerometerFit:
-    """The accelerometer as gain x (derived acceleration delayed by lag_s)."""
+    """The accelerometer as gain x (zeta'' delayed by lag_s), from the per-cycle fundamentals."""
 
     gain: float
     lag_s: float
@@ -40,32 +37,40 @@ class AccelerometerFit:
         )
 
 
-def fit_accelerometer(
-    t_s: NDArray[np.float64], zeta_m: NDArray[np.float64], acc_m_s2: NDArray[np.float64]
-) -> AccelerometerFit:
-    """Gain and lag of the accelerometer against the second derivative of the displacement.
+def fit_accelerometer(c: SweepCurves, plate_mass_kg: float) -> AccelerometerFit | None:
+    """Gain and lag of the accelerometer against -omega^2 x the displacement, per cycle.
 
-    A small lag d turns a(t) into a(t - d) ~= a(t) - d a'(t): the least-squares fit of
-    acc = g a + b a' gives the gain g and the lag d = -b / g, s.
+    The inertia correction F_dz = F_md - m3 zeta'' makes (R_md - R_dz) / m3 the
+    accelerometer's fundamental per displacement; a true zeta'' gives -omega^2. The cycles
+    above ACCELEROMETER_MIN_HZ (where the plate acceleration is well above the noise) give
+    the median gain and the lag from the phase (positive: the accelerometer is late).
+    None without plate mass (no inertia term to read it from).
     """
-    derived = derived_acceleration_m_s2(t_s, zeta_m)
-    rate = np.gradient(derived, t_s)
-    x = np.vstack([derived, rate])
-    (g, b), *_ = np.linalg.lstsq(x.T, acc_m_s2, rcond=None)
-    return AccelerometerFit(gain=float(g), lag_s=float(-b / g) if g != 0 else float("inf"))
+    if plate_mass_kg <= 0:
+        return None
+    sel = c.f_hz >= ACCELEROMETER_MIN_HZ
+    if sel.sum() < 5:
+        return None
+    w = 2 * np.pi * c.f_hz[sel]
+    rel = (c.ratio_md[sel] - c.ratio_dz[sel]) / plate_mass_kg / -(w**2)
+    gain = float(np.median(np.real(rel)))
+    lag = float(np.median(-np.angle(rel * np.sign(gain or 1.0)) / w))
+    return AccelerometerFit(gain=gain, lag_s=lag)
 
 
-def check_accelerometer(rec: Recording) -> tuple[Recording, Finding | None]:
+def check_accelerometer(
+    rec: Recording, c: SweepCurves, plate_mass_kg: float
+) -> tuple[Recording, Finding | None]:
     """The accelerometer against the displacement; on disagreement it is dropped (derived used).
 
-    Returns the recording the analysis goes on with and the finding (None: no channel).
+    Returns the recording the analysis goes on with and the finding (None: no channel, or
+    no plate mass to read the channel through).
     """
-    acc = rec.plate_acceleration_m_s2
-    if acc is None:
+    if rec.plate_acceleration_m_s2 is None:
         return rec, None
-    start = rest_end_index(rec.channels)
-    t = rec.time_s[start:]
-    fit = fit_accelerometer(t - t[0], rec.plate_displacement_m[start:], acc[start:])
+    fit = fit_accelerometer(c, plate_mass_kg)
+    if fit is None:
+        return rec, None
     limit = (
         f"gain 1 +/- {ACCELEROMETER_GAIN_TOLERANCE:g}, lag within "
         f"{ACCELEROMETER_LAG_TOLERANCE_S * 1e3:g} ms"
@@ -98,31 +103,30 @@ def check_accelerometer(rec: Recording) -> tuple[Recording, Finding | None]:
     )
 
 
-def check_displacement_sign(rec: Recording) -> Finding | None:
-    """The plate rests at the bottom of its stroke: resting at the top means an inverted channel.
+def check_displacement_sign(rec: Recording, rest_end: int) -> Finding | None:
+    """The plate rests at the bottom of its stroke and moves up from there (zeta from 0 to
+    6 mm): a mean position below the rest level means an inverted channel.
 
     None when the recording has no rest period to judge by.
     """
     zeta = rec.plate_displacement_m
-    rest = rest_end_index(rec.channels)
-    if rest < MIN_REST_SAMPLES or rest >= zeta.size:
+    if rest_end < MIN_REST_SAMPLES or rest_end >= zeta.size:
         return None
-    lo, hi = np.percentile(zeta[rest:], (1.0, 99.0))
-    level = float((np.median(zeta[:rest]) - lo) / max(hi - lo, 1e-12))
-    if level < REST_LEVEL_INVERTED:
+    rise_m = float(np.mean(zeta[rest_end:]) - np.mean(zeta[:rest_end]))
+    if rise_m > 0:
         return Finding.ok(
             "displacement_sign",
-            plain(level, 3),
-            REST_LEVEL_INVERTED,
-            "the plate rests at the bottom of its stroke, as it should",
+            plain(rise_m * 1e3, 3),
+            0.0,
+            "the plate moves up from its rest at the bottom of the stroke, as it should",
         )
     return Finding(
         "displacement_inverted",
         False,
-        plain(level, 3),
-        REST_LEVEL_INVERTED,
-        "re-test: the displacement signal is inverted (the plate seems to rest at the top of "
-        "its stroke) - check the displacement sensor's sign; no grade from this recording",
+        plain(rise_m * 1e3, 3),
+        0.0,
+        "re-test: the displacement signal is inverted (the plate seems to move down from its "
+        "rest) - check the displacement sensor's sign; no grade from this recording",
         "unusable",
     )
 

@@ -22,7 +22,7 @@ from models.vehicle import LinearParams
 TOP_MIN_HZ = 18.0
 LOW_HZ = 4.0
 # Relative damping grid the linear model's damping is matched on; candidate lags.
-THETA_GRID = np.geomspace(0.01, 3.0, 80)
+THETA_GRID = np.geomspace(0.01, 3.0, 48)
 LAG_GRID_S = np.arange(-4.0e-3, 4.0001e-3, 0.1e-3)
 # What the linear model cannot know about a real car at the top of the sweep beyond what
 # the residual shows (tyre damping, the tyre's non-linearity), deg.

@@ -9,14 +9,13 @@ from numpy.typing import NDArray
 from scipy.signal import filtfilt, iirnotch
 
 from backend.diagnostics.quality.findings import Finding, plain
-from backend.diagnostics.recording_io import rest_end_index
 from models.recording import Recording
 
 MAINS_HZ = (50.0, 60.0)
 HARMONICS = (1, 2, 3)
 # Mains frequency wanders by a few tenths of a hertz: the line is searched this far.
 SEARCH_HALFWIDTH_HZ = 0.5
-SEARCH_STEP_HZ = 0.05
+SEARCH_STEP_HZ = 0.2  # the zero-padded spectrum's bin: the notch is 1.7 Hz wide
 # A line this many standard errors above the noise is interference, not chance (a
 # clean recording passes with a probability of 1 - 4e-6 per line).
 DETECTION_SIGMA = 5.0
@@ -47,7 +46,7 @@ def find_lines(x: NDArray[np.float64], fs_hz: float, channel: str) -> list[Line]
     """
     x = x - np.mean(x)
     n = x.size
-    nfft = max(n, int(np.ceil(fs_hz / SEARCH_STEP_HZ)))
+    nfft = 1 << int(np.ceil(np.log2(max(n, fs_hz / SEARCH_STEP_HZ))))
     amp = 2.0 * np.abs(np.fft.rfft(x, nfft)) / n
     f = np.fft.rfftfreq(nfft, 1.0 / fs_hz)
     sigma_amp = float(np.std(x)) * np.sqrt(2.0 / n)
@@ -63,13 +62,13 @@ def find_lines(x: NDArray[np.float64], fs_hz: float, channel: str) -> list[Line]
     return lines
 
 
-def remove_mains(rec: Recording) -> tuple[Recording, Finding | None]:
+def remove_mains(rec: Recording, rest_end: int) -> tuple[Recording, Finding | None]:
     """Detect mains lines in the rest period and notch them (zero phase) out of the channels.
 
     Returns the recording the analysis goes on with and the finding (None: no rest period
     long enough to look for the lines).
     """
-    rest = rest_end_index(rec.channels)
+    rest = rest_end
     t = rec.time_s[:rest] - rec.time_s[0]
     if t.size < 2 or t[-1] < MIN_REST_S:
         return rec, None
