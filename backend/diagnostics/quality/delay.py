@@ -24,6 +24,7 @@ LOW_HZ = 4.0
 # Relative damping grid the linear model's damping is matched on; candidate lags.
 THETA_GRID = np.geomspace(0.01, 3.0, 48)
 LAG_GRID_S = np.arange(-4.0e-3, 4.0001e-3, 0.1e-3)
+COARSE_EVERY = 4
 # What the linear model cannot know about a real car at the top of the sweep beyond what
 # the residual shows (tyre damping, the tyre's non-linearity), deg.
 MODEL_PHASE_FLOOR_DEG = 0.3
@@ -65,7 +66,9 @@ def _smoothed_rows(x: NDArray[np.float64]) -> NDArray[np.float64]:
     return (c[:, SMOOTH_CYCLES:] - c[:, :-SMOOTH_CYCLES]) / SMOOTH_CYCLES
 
 
-def _phi_with_lags(c: SweepCurves, sel: NDArray[np.bool_]) -> NDArray[np.float64]:
+def _phi_with_lags(
+    c: SweepCurves, sel: NDArray[np.bool_], lags_s: NDArray[np.float64]
+) -> NDArray[np.float64]:
     """Phi(f) of the selected cycles with each candidate lag removed from the force.
 
     The force sensor measures F_md (tyre force plus plate inertia): a lag d turns its
@@ -74,7 +77,7 @@ def _phi_with_lags(c: SweepCurves, sel: NDArray[np.bool_]) -> NDArray[np.float64
     """
     w = 2 * np.pi * c.f_hz[sel]
     r_md, inertia = c.ratio_md[sel], c.ratio_md[sel] - c.ratio_dz[sel]
-    return _phi_rows(r_md[None, :] * np.exp(1j * w[None, :] * LAG_GRID_S[:, None]) - inertia)
+    return _phi_rows(r_md[None, :] * np.exp(1j * w[None, :] * lags_s[:, None]) - inertia)
 
 
 def estimate_with_model(
@@ -85,7 +88,8 @@ def estimate_with_model(
     For each candidate lag the model's damping is matched to the lag-corrected Phi_min,
     and the RMS difference from the model above TOP_MIN_HZ taken; the best lag's sigma
     is the remaining RMS (with MODEL_PHASE_FLOOR_DEG) over how fast the RMS grows with
-    the lag. A car unlike its model leaves a large RMS: then no lag is claimed.
+    the lag. A car unlike its model leaves a large RMS: then no lag is claimed. The lags
+    are searched coarse (every COARSE_EVERY-th of LAG_GRID_S), then fine around the best.
     """
     sel = c.f_hz >= LOW_HZ
     f = c.f_hz[sel]
@@ -93,29 +97,38 @@ def estimate_with_model(
     top = f >= TOP_MIN_HZ
     if band.sum() < 2 * SMOOTH_CYCLES or top.sum() < 5:
         return None
-    phi = _phi_with_lags(c, sel)
     c1 = THETA_GRID[:, None] * critical_damping_n_s_per_m(p)
     model = _phi_rows(h_fdz(p, f[None, :], c1))
     model_min = np.min(model[:, band], axis=1)
     # Only the rising part of Phi_min(theta1) can be inverted.
     rising = int(np.argmax(model_min)) + 1
-    measured_min = np.min(_smoothed_rows(phi[:, band]), axis=1)
-    j = np.interp(measured_min, model_min[:rising], np.arange(rising))
-    lo = np.floor(j).astype(int)
-    hi = np.minimum(lo + 1, rising - 1)
-    frac = (j - lo)[:, None]
-    predicted = model[lo][:, top] + frac * (model[hi][:, top] - model[lo][:, top])
-    mse = np.mean((phi[:, top] - predicted) ** 2, axis=1)
-    k = int(np.argmin(mse))
-    if k in (0, LAG_GRID_S.size - 1):
+
+    def mse_of(lags: NDArray[np.float64]) -> NDArray[np.float64]:
+        phi = _phi_with_lags(c, sel, lags)
+        measured_min = np.min(_smoothed_rows(phi[:, band]), axis=1)
+        j = np.interp(measured_min, model_min[:rising], np.arange(rising))
+        lo = np.floor(j).astype(int)
+        hi = np.minimum(lo + 1, rising - 1)
+        frac = (j - lo)[:, None]
+        predicted = model[lo][:, top] + frac * (model[hi][:, top] - model[lo][:, top])
+        return np.mean((phi[:, top] - predicted) ** 2, axis=1)
+
+    coarse = LAG_GRID_S[::COARSE_EVERY]
+    kc = int(np.argmin(mse_of(coarse)))
+    if kc in (0, coarse.size - 1):
         return None  # no minimum inside the plausible lags: not identifiable
     step = float(LAG_GRID_S[1] - LAG_GRID_S[0])
+    fine = LAG_GRID_S[np.abs(LAG_GRID_S - coarse[kc]) <= (COARSE_EVERY + 0.5) * step]
+    mse = mse_of(fine)
+    k = int(np.argmin(mse))
+    if k in (0, fine.size - 1):
+        return None
     curvature = (mse[k + 1] + mse[k - 1] - 2 * mse[k]) / (2 * step * step)
     if curvature <= 0:
         return None
     rms = float(np.sqrt(mse[k]))
     sigma = float(np.hypot(rms, MODEL_PHASE_FLOOR_DEG)) / float(np.sqrt(curvature))
-    return DelayEstimate(float(LAG_GRID_S[k]), sigma, model_based=True)
+    return DelayEstimate(float(fine[k]), sigma, model_based=True)
 
 
 def estimate_from_passivity(c: SweepCurves) -> DelayEstimate | None:
@@ -127,16 +140,17 @@ def estimate_from_passivity(c: SweepCurves) -> DelayEstimate | None:
     sel = c.f_hz >= LOW_HZ
     if sel.sum() < 2 * SMOOTH_CYCLES:
         return None
-    phi = _smoothed_rows(_phi_with_lags(c, sel))
+    phi = _smoothed_rows(_phi_with_lags(c, sel, LAG_GRID_S[::COARSE_EVERY]))
     passive = (phi.min(axis=1) >= -PASSIVE_MARGIN_DEG) & (
         phi.max(axis=1) <= 180.0 + PASSIVE_MARGIN_DEG
     )
-    zero = int(np.argmin(np.abs(LAG_GRID_S)))
+    lags = LAG_GRID_S[::COARSE_EVERY]
+    zero = int(np.argmin(np.abs(lags)))
     if passive[zero] or not passive.any():
         return None
     candidates = np.nonzero(passive)[0]
-    k = int(candidates[np.argmin(np.abs(LAG_GRID_S[candidates]))])
-    lag = float(LAG_GRID_S[k])
+    k = int(candidates[np.argmin(np.abs(lags[candidates]))])
+    lag = float(lags[k])
     return DelayEstimate(lag, abs(lag) / 3.0, model_based=False)
 
 
