@@ -92,9 +92,8 @@ def check_accelerometer(
     else:
         what = f"lags the displacement by {fit.lag_s * 1e3:.2f} ms"
     channels = {k: v for k, v in rec.channels.items() if k != "plate_acceleration_m_s2"}
-    return dataclasses.replace(rec, channels=channels), Finding(
+    return dataclasses.replace(rec, channels=channels), Finding.fail(
         "accelerometer_disagrees",
-        False,
         plain(fit.gain, 3),
         limit,
         f"the plate accelerometer {what}: gain {fit.gain:.3f} and lag {fit.lag_s * 1e3:.2f} ms "
@@ -120,9 +119,8 @@ def check_displacement_sign(rec: Recording, rest_end: int) -> Finding | None:
             0.0,
             "the plate moves up from its rest at the bottom of the stroke, as it should",
         )
-    return Finding(
+    return Finding.fail(
         "displacement_inverted",
-        False,
         plain(rise_m * 1e3, 3),
         0.0,
         "re-test: the displacement signal is inverted (the plate seems to move down from its "
@@ -143,9 +141,8 @@ def check_plate_mass(recorded_kg: float | None, stand_kg: float | None) -> Findi
             PLATE_MASS_AGREEMENT_KG,
             f"the recording's plate mass agrees with the stand's self-test ({stand_kg:.2f} kg)",
         )
-    return Finding(
+    return Finding.fail(
         "plate_mass_suspect",
-        False,
         plain(diff, 2),
         PLATE_MASS_AGREEMENT_KG,
         f"the recording says plate_mass_kg {recorded_kg:.2f} kg, the stand's self-test "

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from backend.diagnostics.curves import SweepCurves
-from backend.diagnostics.quality.findings import Finding, plain
+from backend.diagnostics.quality.findings import Finding, Severity, plain
 from models.linear import critical_damping_n_s_per_m, h_fdz
 from models.vehicle import LinearParams
 
@@ -168,35 +168,26 @@ def delay_finding(
             f"the force channel's timing agrees with the {source} "
             f"({assumed_s * 1e3:.2f} ms removed)",
         )
-    total_ms = (assumed_s + est.lag_s) * 1e3
-    if not est.model_based:
-        return Finding(
-            "channel_delay_suspected",
-            False,
-            plain(est.lag_s * 1e3, 2),
-            limit,
-            f"re-test: the force signal lags the plate by at least {est.lag_s * 1e3:.1f} ms "
-            f"more than the {assumed_s * 1e3:.2f} ms of the {source} (the phase angle leaves "
-            "0-180 deg, which no wheel can produce) - run the stand "
-            "self-test; no grade from this recording",
-            "unusable",
-        )
-    if corrected:
-        return Finding(
-            "channel_delay_suspected",
-            False,
-            plain(est.lag_s * 1e3, 2),
-            limit,
-            f"the force signal lags the plate by about {total_ms:.1f} ms (+/- "
-            f"{est.sigma_s * 1e3:.1f} ms), not the {assumed_s * 1e3:.2f} ms of the {source}: "
-            "the analysis removed the estimated lag - run the stand self-test to confirm",
-        )
-    return Finding(
-        "channel_delay_suspected",
-        False,
-        plain(est.lag_s * 1e3, 2),
-        limit,
-        f"re-test: the force signal lags the plate by about {total_ms:.1f} ms (+/- "
-        f"{est.sigma_s * 1e3:.1f} ms), not the {assumed_s * 1e3:.2f} ms of the {source} - "
-        "run the stand self-test; the phase angle may be off by several degrees",
+    lag_ms, stated_ms = est.lag_s * 1e3, assumed_s * 1e3
+    about = (
+        f"about {stated_ms + lag_ms:.1f} ms (+/- {est.sigma_s * 1e3:.1f} ms), not the "
+        f"{stated_ms:.2f} ms of the {source}"
     )
+    if not est.model_based:
+        message = (
+            f"re-test: the force signal lags the plate by at least {lag_ms:.1f} ms more than "
+            f"the {stated_ms:.2f} ms of the {source} (the phase angle leaves 0-180 deg, which "
+            "no wheel can produce) - run the stand self-test; no grade from this recording"
+        )
+    elif corrected:
+        message = (
+            f"the force signal lags the plate by {about}: the analysis removed the estimated "
+            "lag - run the stand self-test to confirm"
+        )
+    else:
+        message = (
+            f"re-test: the force signal lags the plate by {about} - run the stand self-test; "
+            "the phase angle may be off by several degrees"
+        )
+    severity: Severity = "doubtful" if est.model_based else "unusable"
+    return Finding.fail("channel_delay_suspected", plain(lag_ms, 2), limit, message, severity)

@@ -31,6 +31,18 @@ class Finding:
         """A passed check."""
         return cls(code, True, value, limit, message)
 
+    @classmethod
+    def fail(
+        cls,
+        code: str,
+        value: float | None,
+        limit: str | float | None,
+        message: str,
+        severity: Severity = "doubtful",
+    ) -> Finding:
+        """A failed check: said in the warnings; `severity` sets what it does to the status."""
+        return cls(code, False, value, limit, message, severity)
+
 
 def plain(x: float | None, digits: int = 2) -> float | None:
     """A finite number as a plain rounded float (no numpy scalar in the JSON)."""

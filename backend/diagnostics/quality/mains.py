@@ -101,9 +101,8 @@ def remove_mains(rec: Recording, rest_end: int) -> tuple[Recording, Finding | No
         f"({'force' if ln.channel == 'plate_force_N' else 'acceleration'})"
         for ln in lines
     )
-    return dataclasses.replace(rec, channels=channels), Finding(
+    return dataclasses.replace(rec, channels=channels), Finding.fail(
         "mains_interference_removed",
-        False,
         plain(worst.amplitude, 1),
         limit,
         f"mains interference removed with a zero-phase notch before the per-cycle fit: {said}; "

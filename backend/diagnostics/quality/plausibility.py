@@ -44,9 +44,8 @@ def contact_loss(c: SweepCurves, band_hz: tuple[float, float], minimum: PhaseMin
             "the tyre stayed on the plate where the phase angle is measured",
         )
     f_worst = float(c.f_hz[int(np.nanargmax(loss))])
-    return Finding(
+    return Finding.fail(
         "contact_loss",
-        False,
         plain(worst, 3),
         limit,
         f"the tyre left the plate for up to {worst:.0%} of a cycle around {f_worst:.1f} Hz: "
@@ -72,9 +71,8 @@ def passivity(c: SweepCurves, band_hz: tuple[float, float], displacement_ok: boo
         )
     shifted = np.mod(phi + 180.0, 360.0)
     if displacement_ok and shifted.min() >= -PASSIVITY_MARGIN_DEG and shifted.max() <= 183.0:
-        return Finding(
+        return Finding.fail(
             "force_inverted",
-            False,
             plain(out, 2),
             limit,
             f"re-test: the phase angle runs from {lo:.1f} to {hi:.1f} deg, half a turn from "
@@ -82,9 +80,8 @@ def passivity(c: SweepCurves, band_hz: tuple[float, float], displacement_ok: boo
             "sensor's sign; no grade from this recording",
             "unusable",
         )
-    return Finding(
+    return Finding.fail(
         "phase_implausible",
-        False,
         plain(out, 2),
         limit,
         f"re-test: the phase angle runs from {lo:.1f} to {hi:.1f} deg, outside the 0 to 180 "
@@ -103,9 +100,8 @@ def rundown_slope(slope_hz_per_s: float) -> Finding:
             MAX_RUNDOWN_HZ_PER_S,
             f"run-down {slope_hz_per_s:.2f} Hz/s (EGEA allows at most 3 Hz/s)",
         )
-    return Finding(
+    return Finding.fail(
         "rundown_too_steep",
-        False,
         plain(slope_hz_per_s, 2),
         MAX_RUNDOWN_HZ_PER_S,
         f"the run-down falls {slope_hz_per_s:.2f} Hz/s, steeper than the 3 Hz/s EGEA allows: "
@@ -125,9 +121,8 @@ def theta1_in_table(vehicle: VehicleModel, theta1: float | None) -> Finding | No
             "theta1_in_table", plain(theta1, 3), limit, "theta1 lies within the settings table"
         )
     side = "below" if theta1 < lo else "above"
-    return Finding(
+    return Finding.fail(
         "theta1_extrapolated",
-        False,
         plain(theta1, 3),
         limit,
         f"theta1 {theta1:.3f} (non-linear model) lies {side} the settings table of "
