@@ -54,6 +54,11 @@ def complete_analysis(
             "quarter-car model",
         )
         return fast.model_copy(update={"friction": unavailable if friction else None})
+    if fast.phi_min_deg is None or fast.grade is None:
+        # Unusable data or a tyre off the plate: no phase minimum to model or separate.
+        reason = "; ".join(c.message for c in fast.data_quality.failed) or "no Phi_min"
+        unusable = FrictionResult(status="unavailable", message=f"friction not separated: {reason}")
+        return fast.model_copy(update={"friction": unusable if friction else None})
     update: dict[str, object] = {}
     model = vehicle
     if model is None:
@@ -81,6 +86,11 @@ def complete_analysis(
                 *fast.warnings,
                 Notice(code="friction_masks_damper", message=fr.warning),
             ]
+        elif fr.status == "undetermined":
+            update["warnings"] = [
+                *fast.warnings,
+                Notice(code="friction_undetermined", message=fr.message or ""),
+            ]
     return fast.model_copy(update=update)
 
 
@@ -95,6 +105,6 @@ def analyze_recording(
     progress: ProgressFn | None = None,
 ) -> AnalysisResult:
     """The whole diagnosis of one wheel: the fast part, then identification and friction."""
-    prep = prepare(rec, plate_mass_kg, force_delay_s, notices)
+    prep = prepare(rec, plate_mass_kg, force_delay_s, notices, vehicle)
     fast = analyze_prepared(prep, vehicle, band_hz)
     return complete_analysis(prep, fast, vehicle, band_hz, friction, progress)
