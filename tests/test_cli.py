@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 SHOCKLAB = str(Path(sys.executable).parent / "shocklab")
+SEVERITIES = ("ok", "advisory", "retest", "fail")
 
 
 def _run(*args: str) -> subprocess.CompletedProcess[str]:
@@ -61,7 +62,8 @@ def test_analyze_axle_applies_the_relative_criteria(recordings: tuple[Path, Path
              "--no-friction", "--json")  # fmt: skip
     assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout)
-    assert set(doc) == {"left", "right", "relative"}
+    assert set(doc) == {"left", "right", "relative", "verdict"}
+    assert doc["verdict"]["axle"] == "rear" and doc["verdict"]["severity"] in SEVERITIES
     assert set(doc["relative"]) == {"phi_min_pct", "rfa_max_pct", "rigidity_pct", "pass"}
     lp, rp = doc["left"]["phi_min_deg"], doc["right"]["phi_min_deg"]
     assert doc["relative"]["phi_min_pct"] == pytest.approx(abs(lp - rp) / max(lp, rp) * 100)

@@ -14,8 +14,15 @@ from pydantic import (
     field_validator,
 )
 
+from backend.services.views import HistoryPoint, LastVisit
 from backend.storage.credentials import PASSWORD_MIN_LENGTH
-from backend.storage.models import STAND_NAME_PATTERN, JobStatus, Role
+from backend.storage.models import (
+    NOTE_LENGTH,
+    STAND_NAME_PATTERN,
+    VOID_REASON_LENGTH,
+    JobStatus,
+    Role,
+)
 
 T = TypeVar("T")
 
@@ -138,8 +145,8 @@ class VehicleOut(BaseModel):
 class VehicleListItem(VehicleOut):
     """A vehicle in a listing, with its last test's grade per axle."""
 
-    last_test: dict[str, Any] | None = Field(
-        description="test_session_id, tested_at, axles: {front|rear: worst wheel's grade}"
+    last_test: LastVisit | None = Field(
+        description="the last visit with a result: its axle verdicts and the vehicle verdict"
     )
 
 
@@ -147,10 +154,10 @@ class VehicleDetail(VehicleOut):
     """A vehicle with its visits and its Phi_min history per wheel."""
 
     test_sessions: list[dict[str, Any]]
-    history: list[dict[str, Any]] = Field(
-        description="one point per measurement: tested_at, wheel, test_kind, phi_min_deg, "
-        "grade, ...; a joint-play test (lateral mode) has null phi_min_deg, grade and "
-        "egea_pass and gives joint_play_condition and joint_play_warning instead"
+    history: list[HistoryPoint] = Field(
+        description="one point per current measurement with its verdict; a joint-play test "
+        "(lateral mode) has null phi_min_deg, grade and egea_pass and gives "
+        "joint_play_condition and joint_play_warning instead"
     )
 
 
@@ -238,3 +245,17 @@ class StandKeyIssued(StandKeyOut):
     """A new stand key, with the key shown this once."""
 
     key: str
+
+
+class MeasurementNote(BaseModel):
+    """A technician's note on a test; empty or null removes it."""
+
+    note: str | None = Field(max_length=NOTE_LENGTH)
+
+
+class MeasurementVoid(BaseModel):
+    """Why a test is void (it stays stored and visible, but is judged nowhere)."""
+
+    reason: Annotated[
+        str, StringConstraints(strip_whitespace=True, min_length=3, max_length=VOID_REASON_LENGTH)
+    ]

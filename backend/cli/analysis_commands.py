@@ -25,14 +25,8 @@ def register(app: typer.Typer) -> None:
     app.command("analyze-axle")(analyze_axle)
 
 
-def _analyse(
-    path: Path, vehicle_name: str | None, band: tuple[float, float], friction: bool, json_out: bool
-):  # type: ignore[no-untyped-def]
-    """Read, validate and analyse one file; invalid input exits 2 with the structured error."""
-    from backend.diagnostics.pipeline import analyze_recording
-    from backend.diagnostics.recording_io import RecordingError, read_recording_file
-    from backend.diagnostics.result import Notice
-    from backend.diagnostics.signals import AnalysisError
+def _options(vehicle_name: str | None, band: tuple[float, float]):  # type: ignore[no-untyped-def]
+    """The vehicle model and the band checked; a bad option exits 1."""
     from models.vehicle import VehicleModelError, load_vehicle
 
     try:
@@ -41,24 +35,53 @@ def _analyse(
         fail(str(exc))
     if not (0 < band[0] < band[1] <= 30):
         fail(f"--band must be two frequencies 0 < LO < HI <= 30 Hz, got {band[0]} {band[1]}")
+    return vehicle
+
+
+def _read(path: Path, json_out: bool):  # type: ignore[no-untyped-def]
+    """Read and validate one file; invalid input exits 2 with the structured error."""
+    from backend.diagnostics.recording_io import RecordingError, read_recording_file
+    from backend.diagnostics.result import Notice
+
     try:
         rec, issues = read_recording_file(path)
-        notices = Notice.of_issues(issues)
-        return analyze_recording(
-            rec, vehicle, band, friction=friction, notices=notices, progress=progress
-        )
-    except (RecordingError, AnalysisError) as exc:
+    except RecordingError as exc:
         invalid_input(exc.to_dict(), path, json_out)
     except OSError as exc:
         fail(f"{path}: {exc.strerror or exc}")
+    return rec, Notice.of_issues(issues)
+
+
+def _analyse(path: Path, read, vehicle, band, friction: bool, json_out: bool):  # type: ignore[no-untyped-def]
+    """The whole diagnosis of a read file; a recording it cannot analyse exits 2."""
+    from backend.diagnostics.pipeline import analyze_recording
+    from backend.diagnostics.signals import AnalysisError
+
+    rec, notices = read
+    try:
+        return analyze_recording(
+            rec, vehicle, band, friction=friction, notices=notices, progress=progress
+        )
+    except AnalysisError as exc:
+        invalid_input(exc.to_dict(), path, json_out)
+
+
+def _verdict_lines(res) -> list[str]:  # type: ignore[no-untyped-def]
+    """The wheel's verdict headline and action, as every page and report shows them."""
+    v = res.verdict
+    lines = [f"{res.wheel or '?'}  {v.severity.upper()}: {v.headline}"]
+    if v.action:
+        lines.append(f"    -> {v.action}")
+    return lines
 
 
 def _summary(res) -> str:  # type: ignore[no-untyped-def]
     if res.test_kind == "joint_play":
         return _joint_play_summary(res)
     lines = [
-        f"{res.wheel or '?'}  Phi_min {res.phi_min_deg:5.1f} deg at {res.f_at_phi_min_hz:.1f} Hz"
-        f"  ->  {res.grade_words.upper()}",
+        *_verdict_lines(res),
+        f"    Phi_min {res.phi_min_deg:.1f}° at {res.f_at_phi_min_hz:.1f} Hz, grade of the "
+        f"measured value: {res.grade_words}",
         f"    uncorrected {res.phi_min_uncorrected_deg:.1f} deg at "
         f"{res.f_at_phi_min_uncorrected_hz:.1f} Hz; EGEA "
         f"{'pass' if res.egea_pass else 'FAIL'}; EUSAMA {res.eusama_adhesion_pct:.0f} %; "
@@ -108,7 +131,8 @@ def _joint_play_summary(res) -> str:  # type: ignore[no-untyped-def]
         else f"{condition_words(lat.condition).upper()} ({lat.confidence:.0%} confidence)"
     )
     lines = [
-        f"{res.wheel or '?'}  joint-play test (lateral mode): no phase-angle grade  ->  {found}",
+        *_verdict_lines(res),
+        f"    joint-play test (lateral mode): no phase-angle grade; {found}",
         _w_y_line(lat),
         f"    static load {res.static_load_n:.0f} N ({res.static_load_source.replace('_', ' ')})",
     ]
@@ -130,7 +154,8 @@ def analyze(
     json_out: JsonOpt = False,
 ) -> None:
     """Analyse one wheel's stand recording: Phi_min, grades, adhesion, theta1, friction."""
-    res = _analyse(file, vehicle, band, not no_friction, json_out)
+    model = _options(vehicle, band)
+    res = _analyse(file, _read(file, json_out), model, band, not no_friction, json_out)
     if json_out:
         print_json(res.model_dump(mode="json"))
     else:
@@ -145,13 +170,21 @@ def analyze_axle(
     no_friction: NoFrictionOpt = False,
     json_out: JsonOpt = False,
 ) -> None:
-    """Analyse both wheels of an axle and apply the EGEA left/right criteria."""
+    """Analyse both wheels of an axle: the EGEA left/right criteria and the axle verdict."""
     from backend.diagnostics.axle import axle_criteria, skipped_note
+    from backend.diagnostics.verdict import axle_of_pair, axle_verdict
 
-    lres = _analyse(left, vehicle, band, not no_friction, json_out)
-    rres = _analyse(right, vehicle, band, not no_friction, json_out)
+    model = _options(vehicle, band)
+    lread, rread = _read(left, json_out), _read(right, json_out)
+    try:  # before the slow analyses: two files of one wheel are a mistake, not an axle
+        axle = axle_of_pair(lread[0].meta.wheel, rread[0].meta.wheel)
+    except ValueError as exc:
+        invalid_input({"code": "not_an_axle", "message": str(exc)}, right, json_out)
+    lres = _analyse(left, lread, model, band, not no_friction, json_out)
+    rres = _analyse(right, rread, model, band, not no_friction, json_out)
     crit = axle_criteria(lres, rres)
     note = skipped_note(lres, rres)
+    verdict = axle_verdict(axle, lres, rres, crit)
     if json_out:
         print_json(
             {
@@ -159,16 +192,20 @@ def analyze_axle(
                 "right": rres.model_dump(mode="json"),
                 "relative": None if crit is None else crit.as_relative(),
                 **({"relative_note": note} if note else {}),
+                "verdict": verdict.model_dump(mode="json"),
             }
         )
         return
     typer.echo(_summary(lres))
     typer.echo(_summary(rres))
     if crit is None:
-        typer.echo(f"Axle: {note}")
-        return
-    typer.echo(
-        f"Axle: Phi_min differs {crit.phi_min_pct:.0f} % (limit 30), RFAmax {crit.rfa_max_pct:.0f}"
-        f" % (30), rigidity {crit.rigidity_pct:.0f} % (35)  ->  "
-        f"{'PASS' if crit.passed else 'FAIL'}"
-    )
+        typer.echo(f"Left/right: {note}")
+    else:
+        typer.echo(
+            f"Left/right (EGEA): Phi_min differs {crit.phi_min_pct:.0f} % (limit 30), RFAmax "
+            f"{crit.rfa_max_pct:.0f} % (30), rigidity {crit.rigidity_pct:.0f} % (35): "
+            f"{'within' if crit.passed else 'BEYOND'} the limits"
+        )
+    typer.echo(f"{verdict.severity.upper()}: {verdict.headline}")
+    for i, action in enumerate(verdict.actions, 1):
+        typer.echo(f"  {i}. {action}")

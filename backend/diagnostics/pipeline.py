@@ -13,6 +13,7 @@ from backend.diagnostics.identification import identify_model
 from backend.diagnostics.phase import analyze_prepared, theta1_estimates
 from backend.diagnostics.prepared import PreparedRecording, ProgressFn, prepare
 from backend.diagnostics.result import AnalysisResult, FrictionResult, ModelRef, Notice
+from backend.diagnostics.verdict import judged
 from models.calibration import REFINE_HALFWIDTH_HZ
 from models.phase import DEFAULT_BAND_HZ, find_phi_min
 from models.recording import Recording
@@ -27,9 +28,11 @@ def needs_completion(result: AnalysisResult) -> bool:
     return result.test_kind == "phase"
 
 
-def pending_friction(job_id: int | None = None) -> FrictionResult:
-    """The friction part of a result whose separation is queued."""
-    return FrictionResult(status="pending", job_id=job_id)
+def awaiting_friction(fast: AnalysisResult, job_id: int | None = None) -> AnalysisResult:
+    """A fast result whose friction separation is queued: its verdict says it is pending."""
+    return judged(
+        fast.model_copy(update={"friction": FrictionResult(status="pending", job_id=job_id)})
+    )
 
 
 def complete_analysis(
@@ -53,7 +56,7 @@ def complete_analysis(
             message=f"{vehicle.name} is a MacPherson corner model: friction separation needs a "
             "quarter-car model",
         )
-        return fast.model_copy(update={"friction": unavailable if friction else None})
+        return judged(fast.model_copy(update={"friction": unavailable if friction else None}))
     update: dict[str, object] = {}
     model = vehicle
     if model is None:
@@ -81,7 +84,7 @@ def complete_analysis(
                 *fast.warnings,
                 Notice(code="friction_masks_damper", message=fr.warning),
             ]
-    return fast.model_copy(update=update)
+    return judged(fast.model_copy(update=update))
 
 
 def analyze_recording(

@@ -11,6 +11,9 @@ from backend.diagnostics.grading import Grade
 from backend.diagnostics.recording_io import RecordingIssue
 
 TestKind = Literal["phase", "joint_play"]
+Severity = Literal["ok", "advisory", "retest", "fail"]
+# Severities from the least to the most serious: the worst finding headlines a verdict.
+SEVERITY_ORDER: tuple[Severity, ...] = ("ok", "advisory", "retest", "fail")
 
 
 class _Model(BaseModel):
@@ -129,6 +132,32 @@ class LateralResult(_Model):
     references: list[LateralReference] | None = None
 
 
+class DataCheck(_Model):
+    """One data-quality check of a recording: its measured value against its limit."""
+
+    code: str
+    passed: bool
+    value: float | None
+    limit: float | None
+    message: str
+
+
+class DataQuality(_Model):
+    """Whether the recording supports a diagnosis: unusable results have no grade."""
+
+    status: Literal["ok", "doubtful", "unusable"] = "ok"
+    checks: list[DataCheck] = Field(default_factory=list)
+
+
+class Verdict(_Model):
+    """The technician's decision for one wheel: what was found and what to do."""
+
+    code: str = Field(description="stable code of the finding, e.g. damper_worn")
+    severity: Severity = Field(description="ok < advisory < retest < fail")
+    headline: str = Field(description="the sentence every page and report shows")
+    action: str | None = Field(description="what to do next, or null when nothing is needed")
+
+
 class AnalysisResult(_Model):
     """One wheel's diagnosis.
 
@@ -170,6 +199,12 @@ class AnalysisResult(_Model):
     friction: FrictionResult | None
     lateral: LateralResult | None = None
     warnings: list[Notice]
+    data_quality: DataQuality = Field(default_factory=DataQuality)
+    verdict: Verdict | None = Field(
+        None,
+        description="the decision (backend.diagnostics.verdict); null only in results stored "
+        "before verdicts existed, which the views judge when they read them",
+    )
     curve: Curves | None
     static_load_n: float
     plate_mass_kg: float

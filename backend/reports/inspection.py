@@ -22,7 +22,8 @@ from reportlab.platypus import (
 
 from backend.diagnostics.axle import axle_criteria, skipped_note
 from backend.diagnostics.lateral import condition_words
-from backend.diagnostics.result import AnalysisResult, FrictionResult
+from backend.diagnostics.result import AnalysisResult, FrictionResult, Severity
+from backend.diagnostics.verdict import AxleVerdict, VehicleVerdict
 from backend.reports.figures import lateral_plot_png, phase_plot_png
 
 GRADE_COLOURS = {
@@ -31,7 +32,13 @@ GRADE_COLOURS = {
     "strong": colors.HexColor("#1e8449"),
     "very_good": colors.HexColor("#145a32"),
 }
-AXLES = (("Front axle", "FL", "FR"), ("Rear axle", "RL", "RR"))
+SEVERITY_COLOURS: dict[Severity, colors.Color] = {
+    "ok": colors.HexColor("#1e8449"),
+    "advisory": colors.HexColor("#b9770e"),
+    "retest": colors.HexColor("#2e5c8a"),
+    "fail": colors.HexColor("#c0392b"),
+}
+AXLES = (("Front axle", "front", "FL", "FR"), ("Rear axle", "rear", "RL", "RR"))
 JOINT_PLAY_NO_GRADE = "joint-play test (lateral mode): no phase-angle grade"
 
 
@@ -59,6 +66,8 @@ class ReportData:
     code_version: str
     tyre_pressures_bar: dict[str, float] = field(default_factory=dict)
     wheels: list[WheelEntry] = field(default_factory=list)
+    axle_verdicts: list[AxleVerdict] = field(default_factory=list)
+    vehicle_verdict: VehicleVerdict | None = None
 
 
 def friction_sentence(fr: FrictionResult | None) -> str:
@@ -88,10 +97,21 @@ def _wheel_table(entries: list[WheelEntry], styles: dict[str, ParagraphStyle]) -
     def row(label: str, values: list[object]) -> None:
         rows.append([label, *values])
 
+    row(
+        "Verdict",
+        [
+            Paragraph(
+                f'<font color="{_severity_hex(e.result)}"><b>'
+                f"{e.result.verdict.headline if e.result.verdict else ''}</b></font>",
+                styles["cell"],
+            )
+            for e in entries
+        ],
+    )
     row("Phi_min (corrected)", [f"{e.result.phi_min_deg:.1f} deg" for e in entries])
     row("at frequency", [f"{e.result.f_at_phi_min_hz:.1f} Hz" for e in entries])
     row(
-        "Grade",
+        "Grade of the measured Phi_min",
         [
             Paragraph(
                 f'<font color="{GRADE_COLOURS[e.result.grade].hexval()}"><b>'
@@ -138,8 +158,32 @@ def _wheel_table(entries: list[WheelEntry], styles: dict[str, ParagraphStyle]) -
     return _grid(
         rows,
         len(entries),
-        [("FONTSIZE", (1, 1), (-1, 1), 14), ("FONTNAME", (1, 1), (-1, 1), "Helvetica-Bold")],
+        [("FONTSIZE", (1, 2), (-1, 2), 14), ("FONTNAME", (1, 2), (-1, 2), "Helvetica-Bold")],
     )
+
+
+def _severity_hex(res: AnalysisResult) -> str:
+    severity = res.verdict.severity if res.verdict else "advisory"
+    return SEVERITY_COLOURS[severity].hexval()
+
+
+def _verdict_block(
+    verdict: VehicleVerdict | None, styles: dict[str, ParagraphStyle]
+) -> list[object]:
+    """The visit's verdict and what to do, first and in large type."""
+    if verdict is None:
+        return []
+    colour = SEVERITY_COLOURS[verdict.severity].hexval()
+    out: list[object] = [
+        Paragraph(f'<font color="{colour}"><b>{verdict.headline}</b></font>', styles["verdict"])
+    ]
+    if verdict.actions:
+        out.append(Paragraph("<b>What to do</b>", styles["body"]))
+        out += [
+            Paragraph(f"{i}. {a[0].upper()}{a[1:]}", styles["action"])
+            for i, a in enumerate(verdict.actions, 1)
+        ]
+    return [*out, Spacer(1, 3 * mm)]
 
 
 def _grid(rows: list[list[object]], wheels: int, extra: list[tuple]) -> Table:
@@ -244,6 +288,10 @@ def render_inspection_report(data: ReportData) -> bytes:
         "body": base["BodyText"],
         "cell": ParagraphStyle("cell", parent=base["BodyText"], fontSize=8, leading=10),
         "small": ParagraphStyle("small", parent=base["BodyText"], fontSize=7.5, leading=9),
+        "verdict": ParagraphStyle(
+            "verdict", parent=base["BodyText"], fontSize=15, leading=19, fontName="Helvetica-Bold"
+        ),
+        "action": ParagraphStyle("action", parent=base["BodyText"], fontSize=11, leading=14),
         "big": ParagraphStyle(
             "big", parent=base["BodyText"], fontSize=14, leading=17, fontName="Helvetica-Bold"
         ),
@@ -284,9 +332,10 @@ def render_inspection_report(data: ReportData) -> bytes:
             ]
         )
     )
-    story += [t, Spacer(1, 4 * mm)]
+    story += [t, Spacer(1, 4 * mm), *_verdict_block(data.vehicle_verdict, styles)]
     by_wheel = {w.wheel: w for w in data.wheels}
-    for name, left, right in AXLES:
+    axle_verdicts = {a.axle: a for a in data.axle_verdicts}
+    for name, axle, left, right in AXLES:
         entries = [by_wheel[w] for w in (left, right) if w in by_wheel]
         if not entries:
             continue
@@ -294,6 +343,12 @@ def render_inspection_report(data: ReportData) -> bytes:
         phase = [e for e in entries if e.result.test_kind == "phase"]
         joint_play = [e for e in entries if e.result.test_kind == "joint_play"]
         block: list[object] = [Paragraph(name, styles["h2"])]
+        if axle in axle_verdicts:
+            av = axle_verdicts[axle]
+            colour = SEVERITY_COLOURS[av.severity].hexval()
+            block.append(
+                Paragraph(f'<font color="{colour}"><b>{av.headline}</b></font>', styles["body"])
+            )
         if phase:
             block.append(_wheel_table(phase, styles))
         if joint_play:
@@ -309,7 +364,7 @@ def render_inspection_report(data: ReportData) -> bytes:
                     f"{crit.phi_min_limit_pct:.0f} %), RFAmax {crit.rfa_max_pct:.0f} % (limit "
                     f"{crit.rfa_max_limit_pct:.0f} %), tyre rigidity {crit.rigidity_pct:.0f} % "
                     f"(limit {crit.rigidity_limit_pct:.0f} %): "
-                    f"<b>{'PASS' if crit.passed else 'FAIL'}</b>",
+                    f"<b>{'within' if crit.passed else 'beyond'} the limits</b>",
                     styles["body"],
                 )
             )

@@ -14,7 +14,7 @@ from sqlalchemy.orm import Session
 
 from backend import __version__
 from backend.diagnostics.phase import analyze_prepared
-from backend.diagnostics.pipeline import needs_completion, pending_friction
+from backend.diagnostics.pipeline import awaiting_friction, needs_completion
 from backend.diagnostics.prepared import prepare
 from backend.diagnostics.recording_io import RecordingError, RecordingIssue, read_recording
 from backend.diagnostics.result import Notice
@@ -33,6 +33,7 @@ from backend.storage.repositories import (
 )
 from backend.storage.types import utcnow
 from models.recording import Recording
+from models.vehicle import VehicleModelError, load_vehicle
 
 SESSION_JOIN_WINDOW = timedelta(minutes=30)
 # Compression beside the analyses of concurrent uploads (2 cores: more would only queue).
@@ -206,6 +207,21 @@ def ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
         return replayed
 
 
+def file_vehicle_model(rec: Recording) -> str | None:
+    """The `vehicle_model` the recording's metadata names (checked), or None.
+
+    A vehicle without an assigned model takes it (recording-format.md).
+    """
+    name = rec.meta.extra.get("vehicle_model")
+    if not name:
+        return None
+    try:
+        load_vehicle(name)
+    except VehicleModelError as exc:
+        raise UploadError(422, "unknown_vehicle_model", f"metadata vehicle_model: {exc}") from None
+    return name
+
+
 def _parse(up: Upload) -> tuple[Recording, list[RecordingIssue], str]:
     """Read and validate the file and check it against the form; the wheel it is of."""
     try:
@@ -270,8 +286,8 @@ def _read(
         return earlier
     stand = _stand_for_reading(session, caller, rec.meta.stand_id)
     plate_mass, delay = stand_defaults(stand)
-    model_name = None if known is None else known.vehicle_model_name
-    return _Known(known, stand, model_name, plate_mass, delay)
+    assigned = None if known is None else known.vehicle_model_name
+    return _Known(known, stand, assigned or file_vehicle_model(rec), plate_mass, delay)
 
 
 def _hold_vehicle(session: Session, caller: Caller, vin: str) -> bool:
@@ -314,6 +330,8 @@ def _ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
             return replayed
     # Under the vehicle's lock what was read still holds; else it is read again.
     vehicle = (known.vehicle if held else None) or _vehicle(session, caller, up.vin)
+    if vehicle.vehicle_model_name is None:
+        vehicle.vehicle_model_name = file_vehicle_model(rec)
     if vehicle.vehicle_model_name != known.model_name:
         # The vehicle's model changed meanwhile: analyse with the new one (rare).
         result = analyze_prepared(prep, vehicle_model_of(vehicle.vehicle_model_name))
@@ -348,7 +366,7 @@ def _ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
             {"measurement_id": m.id},
             stand_id=caller.stand_id,
         )
-        result = result.model_copy(update={"friction": pending_friction(job.id)})
+        result = awaiting_friction(result, job.id)
     doc = result.model_dump(mode="json")
     AnalysisRepository(session, caller.workshop_id).add_first(m, doc, __version__)
     session.commit()

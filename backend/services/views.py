@@ -1,15 +1,32 @@
-"""Read models of the API and the reports: test sessions with axles, vehicle history."""
+"""Read models of the API and the reports: test sessions with axles and verdicts, history.
+
+Every verdict comes from `backend.diagnostics.verdict`, judged again on read so that a
+stored result (even one from before verdicts) shows the current rules' decision. A void
+measurement is shown but judged nowhere; of a wheel's other measurements in a visit the
+newest is current and the earlier are superseded re-tests.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Literal
 
+from pydantic import BaseModel, ConfigDict, Field
 from sqlalchemy.orm import Session
 
-from backend.diagnostics.axle import axle_criteria, skipped_note
-from backend.diagnostics.result import AnalysisResult
-from backend.storage.models import Analysis, Measurement, Stand, TestSession, User, Wheel
+from backend.diagnostics.axle import AxleCriteria, axle_criteria, skipped_note
+from backend.diagnostics.grading import Grade
+from backend.diagnostics.result import AnalysisResult, Severity
+from backend.diagnostics.verdict import (
+    AXLE_WHEELS,
+    AxleName,
+    AxleVerdict,
+    VehicleVerdict,
+    axle_verdict,
+    judged,
+    vehicle_verdict,
+)
+from backend.storage.models import Analysis, Measurement, Stand, TestSession, User
 from backend.storage.repositories import (
     AnalysisRepository,
     MeasurementRepository,
@@ -17,170 +34,333 @@ from backend.storage.repositories import (
     VehicleRepository,
 )
 
-AXLES = (("front", Wheel.FL, Wheel.FR), ("rear", Wheel.RL, Wheel.RR))
+MeasurementStatus = Literal["current", "superseded", "void"]
 
 
-def _current(analyses: Sequence[Analysis]) -> dict[int, Analysis]:
+class _View(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class MeasurementView(_View):
+    """A measurement with its current result and its place in the visit."""
+
+    id: int
+    test_session_id: int
+    wheel: str
+    simulated: bool
+    filename: str
+    sha256: str
+    sample_rate_hz: float
+    duration_s: float
+    created_at: str
+    code_version: str | None
+    result: AnalysisResult | None
+    status: MeasurementStatus = Field(
+        description="current: the wheel's result in this visit; superseded: an earlier "
+        "recording of a wheel tested again; void: declared wrong by an admin (judged nowhere)"
+    )
+    superseded_by: int | None = Field(description="the re-test that replaced it, if any")
+    note: str | None
+    void_reason: str | None
+    voided_at: str | None
+
+
+class VehicleSummary(_View):
+    """The vehicle of a visit."""
+
+    id: int
+    vin: str
+    registration: str | None
+    make: str | None
+    model: str | None
+    year: int | None
+    vehicle_model_name: str | None
+
+
+class AxleView(_View):
+    """One axle of a visit: its current wheels, the EGEA left/right criteria, its verdict."""
+
+    axle: AxleName
+    left_measurement_id: int | None
+    right_measurement_id: int | None
+    relative: AxleCriteria | None
+    relative_note: str | None
+
+
+class SessionView(_View):
+    """A visit: the vehicle, every measurement, the axles and the verdicts."""
+
+    id: int
+    vehicle_id: int
+    vehicle: VehicleSummary
+    started_at: str
+    odometer_km: int | None
+    technician: str | None
+    stand: str | None
+    tyre_pressures_bar: dict[str, float]
+    simulated: bool
+    measurements: list[MeasurementView]
+    axles: list[AxleView]
+    axle_verdicts: list[AxleVerdict]
+    vehicle_verdict: VehicleVerdict | None
+
+    def current(self) -> dict[str, MeasurementView]:
+        """The current measurement of each wheel."""
+        return {m.wheel: m for m in self.measurements if m.status == "current"}
+
+
+class HistoryPoint(_View):
+    """One current measurement of a vehicle's history."""
+
+    measurement_id: int
+    test_session_id: int
+    tested_at: str
+    wheel: str
+    test_kind: str
+    phi_min_deg: float | None
+    grade: Grade | None
+    egea_pass: bool | None
+    simulated: bool
+    friction_warning: str | None
+    joint_play_condition: str | None
+    joint_play_warning: str | None
+    verdict_code: str
+    verdict_severity: Severity
+    verdict_headline: str
+
+
+class LastVisit(_View):
+    """A vehicle's last visit as listings show it: the verdict per axle and overall."""
+
+    test_session_id: int
+    tested_at: str
+    axle_verdicts: list[AxleVerdict]
+    vehicle_verdict: VehicleVerdict | None
+    simulated: bool
+
+
+def _iso(value: object) -> str | None:
+    return None if value is None else value.isoformat()  # type: ignore[attr-defined]
+
+
+def _result(analysis: Analysis | None) -> AnalysisResult | None:
+    return None if analysis is None else judged(AnalysisResult.model_validate(analysis.result))
+
+
+def measurement_views(
+    ms: Sequence[Measurement], current: dict[int, Analysis]
+) -> list[MeasurementView]:
+    """The measurements of visits, each with its status (current, superseded, void)."""
+    newest: dict[tuple[int, str], int] = {}
+    for m in sorted(ms, key=lambda m: (m.created_at, m.id)):
+        if m.voided_at is None:
+            newest[(m.test_session_id, m.wheel.value)] = m.id
+    out = []
+    for m in ms:
+        latest = newest.get((m.test_session_id, m.wheel.value))
+        status: MeasurementStatus = (
+            "void" if m.voided_at is not None else "current" if latest == m.id else "superseded"
+        )
+        analysis = current.get(m.id)
+        out.append(
+            MeasurementView(
+                id=m.id,
+                test_session_id=m.test_session_id,
+                wheel=m.wheel.value,
+                simulated=m.simulated,
+                filename=m.filename,
+                sha256=m.sha256,
+                sample_rate_hz=m.sample_rate_hz,
+                duration_s=m.duration_s,
+                created_at=m.created_at.isoformat(),
+                code_version=None if analysis is None else analysis.code_version,
+                result=_result(analysis),
+                status=status,
+                superseded_by=latest if status == "superseded" else None,
+                note=m.note,
+                void_reason=m.void_reason,
+                voided_at=_iso(m.voided_at),
+            )
+        )
+    return out
+
+
+def _current_analyses(session: Session, workshop_id: int, ms: Sequence[Measurement]) -> dict:
+    analyses = AnalysisRepository(session, workshop_id).for_measurements([m.id for m in ms])
     return {a.measurement_id: a for a in analyses if a.is_current}
 
 
-def measurement_summary(m: Measurement, analysis: Analysis | None) -> dict[str, Any]:
-    """A measurement with its current result, as sessions and listings show it."""
-    return {
-        "id": m.id,
-        "test_session_id": m.test_session_id,
-        "wheel": m.wheel.value,
-        "simulated": m.simulated,
-        "filename": m.filename,
-        "sha256": m.sha256,
-        "sample_rate_hz": m.sample_rate_hz,
-        "duration_s": m.duration_s,
-        "created_at": m.created_at.isoformat(),
-        "code_version": None if analysis is None else analysis.code_version,
-        "result": None if analysis is None else analysis.result,
-    }
-
-
-def latest_per_wheel(items: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
-    """The newest measurement of each wheel (a wheel tested twice in a visit counts once)."""
-    out: dict[str, dict[str, Any]] = {}
-    for item in sorted(items, key=lambda x: x["id"]):
-        out[item["wheel"]] = item
-    return out
-
-
-def axles_of(items: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Per axle: its wheels' measurements and the EGEA relative criteria when both exist."""
-    wheels = latest_per_wheel(items)
-    out = []
-    for name, left, right in AXLES:
-        lm, rm = wheels.get(left.value), wheels.get(right.value)
+def axles_of(
+    items: Sequence[MeasurementView],
+) -> tuple[list[AxleView], list[AxleVerdict], VehicleVerdict | None]:
+    """Per tested axle: its current wheels, the EGEA criteria and the verdict; the vehicle's."""
+    wheels = {m.wheel: m for m in items if m.status == "current"}
+    axles: list[AxleView] = []
+    verdicts: list[AxleVerdict] = []
+    for name, (left, right) in AXLE_WHEELS.items():
+        lm, rm = wheels.get(left), wheels.get(right)
         if lm is None and rm is None:
             continue
-        relative = note = None
-        if lm is not None and rm is not None and lm["result"] and rm["result"]:
-            lres = AnalysisResult.model_validate(lm["result"])
-            rres = AnalysisResult.model_validate(rm["result"])
+        lres = None if lm is None else lm.result
+        rres = None if rm is None else rm.result
+        crit = note = None
+        if lres is not None and rres is not None:
             crit = axle_criteria(lres, rres)
-            relative = None if crit is None else crit.model_dump()
             note = skipped_note(lres, rres)
-        out.append(
-            {
-                "axle": name,
-                "left_measurement_id": None if lm is None else lm["id"],
-                "right_measurement_id": None if rm is None else rm["id"],
-                "relative": relative,
-                "relative_note": note,
-            }
+        axles.append(
+            AxleView(
+                axle=name,
+                left_measurement_id=None if lm is None else lm.id,
+                right_measurement_id=None if rm is None else rm.id,
+                relative=crit,
+                relative_note=note,
+            )
         )
-    return out
+        if lres is not None or rres is not None:
+            verdicts.append(axle_verdict(name, lres, rres, crit))
+    return axles, verdicts, vehicle_verdict(verdicts)
 
 
-def session_view(session: Session, workshop_id: int, test_session_id: int) -> dict[str, Any]:
-    """A test session with its vehicle, every wheel's current result and the axle criteria."""
+def session_view(session: Session, workshop_id: int, test_session_id: int) -> SessionView:
+    """A test session with its vehicle, every measurement, the axle criteria and verdicts."""
     ts = TestSessionRepository(session, workshop_id).get(test_session_id)
     vehicle = VehicleRepository(session, workshop_id).get(ts.vehicle_id)
     ms = MeasurementRepository(session, workshop_id).for_sessions([ts.id])
-    current = _current(
-        AnalysisRepository(session, workshop_id).for_measurements([m.id for m in ms])
-    )
-    items = [measurement_summary(m, current.get(m.id)) for m in ms]
+    items = measurement_views(ms, _current_analyses(session, workshop_id, ms))
+    axles, verdicts, overall = axles_of(items)
     technician = session.get(User, ts.technician_id) if ts.technician_id else None
     stand = session.get(Stand, ts.stand_id) if ts.stand_id else None
-    return {
-        "id": ts.id,
-        "vehicle_id": vehicle.id,
-        "vehicle": {
-            "id": vehicle.id,
-            "vin": vehicle.vin,
-            "registration": vehicle.registration,
-            "make": vehicle.make,
-            "model": vehicle.model,
-            "year": vehicle.year,
-            "vehicle_model_name": vehicle.vehicle_model_name,
-        },
-        "started_at": ts.started_at.isoformat(),
-        "odometer_km": ts.odometer_km,
-        "technician": None if technician is None else technician.email,
-        "stand": None if stand is None else stand.name,
-        "tyre_pressures_bar": ts.tyre_pressures or {},
-        "simulated": any(i["simulated"] for i in items),
-        "measurements": items,
-        "axles": axles_of(items),
-    }
+    return SessionView(
+        id=ts.id,
+        vehicle_id=vehicle.id,
+        vehicle=VehicleSummary(
+            id=vehicle.id,
+            vin=vehicle.vin,
+            registration=vehicle.registration,
+            make=vehicle.make,
+            model=vehicle.model,
+            year=vehicle.year,
+            vehicle_model_name=vehicle.vehicle_model_name,
+        ),
+        started_at=ts.started_at.isoformat(),
+        odometer_km=ts.odometer_km,
+        technician=None if technician is None else technician.email,
+        stand=None if stand is None else stand.name,
+        tyre_pressures_bar={k: float(p) for k, p in (ts.tyre_pressures or {}).items()},
+        simulated=any(i.simulated for i in items if i.status != "void"),
+        measurements=items,
+        axles=axles,
+        axle_verdicts=verdicts,
+        vehicle_verdict=overall,
+    )
 
 
-def vehicle_history(session: Session, workshop_id: int, vehicle_id: int) -> list[dict[str, Any]]:
-    """Phi_min per wheel over time: one point per measurement, oldest first."""
-    return vehicle_histories(session, workshop_id, [vehicle_id])[vehicle_id]
-
-
-def vehicle_histories(
+def _visits(
     session: Session, workshop_id: int, vehicle_ids: Sequence[int]
-) -> dict[int, list[dict[str, Any]]]:
-    """`vehicle_history` of each of the vehicles, in three queries for all of them."""
+) -> tuple[dict[int, TestSession], list[MeasurementView]]:
+    """The vehicles' visits and their measurements, in three queries for all of them."""
     sessions = TestSessionRepository(session, workshop_id).for_vehicles(vehicle_ids)
     by_id: dict[int, TestSession] = {s.id: s for s in sessions}
     ms = MeasurementRepository(session, workshop_id).for_sessions(list(by_id))
-    current = _current(
-        AnalysisRepository(session, workshop_id).for_measurements([m.id for m in ms])
-    )
-    histories: dict[int, list[dict[str, Any]]] = {v: [] for v in vehicle_ids}
-    for m in ms:
-        a = current.get(m.id)
-        if a is None:
+    return by_id, measurement_views(ms, _current_analyses(session, workshop_id, ms))
+
+
+def vehicle_history(session: Session, workshop_id: int, vehicle_id: int) -> list[HistoryPoint]:
+    """Phi_min per wheel over time: one point per current measurement, oldest first."""
+    by_id, items = _visits(session, workshop_id, [vehicle_id])
+    return _history(by_id, items)[vehicle_id] if by_id else []
+
+
+def _history(
+    by_id: dict[int, TestSession], items: Sequence[MeasurementView]
+) -> dict[int, list[HistoryPoint]]:
+    histories: dict[int, list[HistoryPoint]] = {s.vehicle_id: [] for s in by_id.values()}
+    for m in items:
+        r = m.result
+        if r is None or m.status != "current":
             continue
-        r = a.result
-        fr = r.get("friction") or {}
+        assert r.verdict is not None  # judged on read
         # A joint-play test (lateral mode) has no Phi_min: its point carries the condition.
-        lat = r.get("lateral") or {}
-        joint_play = r.get("test_kind", "phase") == "joint_play"
-        histories[by_id[m.test_session_id].vehicle_id].append(
-            {
-                "measurement_id": m.id,
-                "test_session_id": m.test_session_id,
-                "tested_at": by_id[m.test_session_id].started_at.isoformat(),
-                "wheel": m.wheel.value,
-                "test_kind": r.get("test_kind", "phase"),
-                "phi_min_deg": r["phi_min_deg"],
-                "grade": r["grade"],
-                "egea_pass": r["egea_pass"],
-                "simulated": m.simulated,
-                "friction_warning": fr.get("warning"),
-                "joint_play_condition": lat.get("condition") if joint_play else None,
-                "joint_play_warning": lat.get("warning") if joint_play else None,
-            }
+        lat = r.lateral if r.test_kind == "joint_play" else None
+        ts = by_id[m.test_session_id]
+        histories[ts.vehicle_id].append(
+            HistoryPoint(
+                measurement_id=m.id,
+                test_session_id=m.test_session_id,
+                tested_at=ts.started_at.isoformat(),
+                wheel=m.wheel,
+                test_kind=r.test_kind,
+                phi_min_deg=r.phi_min_deg,
+                grade=r.grade,
+                egea_pass=r.egea_pass,
+                simulated=m.simulated,
+                friction_warning=None if r.friction is None else r.friction.warning,
+                joint_play_condition=None if lat is None else lat.condition,
+                joint_play_warning=None if lat is None else lat.warning,
+                verdict_code=r.verdict.code,
+                verdict_severity=r.verdict.severity,
+                verdict_headline=r.verdict.headline,
+            )
         )
     for points in histories.values():
-        points.sort(key=lambda p: (p["tested_at"], p["measurement_id"]))
+        points.sort(key=lambda p: (p.tested_at, p.measurement_id))
     return histories
 
 
-def last_grades(
+def last_visits(
     session: Session, workshop_id: int, vehicle_ids: Sequence[int]
-) -> dict[int, dict[str, Any] | None]:
-    """The last test session's grade per axle (worst wheel) of each vehicle, for listings."""
-    return {
-        v: _last_grades(history)
-        for v, history in vehicle_histories(session, workshop_id, vehicle_ids).items()
-    }
+) -> dict[int, LastVisit | None]:
+    """Each vehicle's last visit with a result, with its axle and vehicle verdicts."""
+    by_id, items = _visits(session, workshop_id, vehicle_ids)
+    out: dict[int, LastVisit | None] = dict.fromkeys(vehicle_ids)
+    per_visit: dict[int, list[MeasurementView]] = {}
+    for m in items:
+        per_visit.setdefault(m.test_session_id, []).append(m)
+    for ts in sorted(by_id.values(), key=lambda s: (s.started_at, s.id)):
+        of_visit = per_visit.get(ts.id, [])
+        _, verdicts, overall = axles_of(of_visit)
+        if overall is None:
+            continue  # nothing judged in this visit (all void or not analysed)
+        out[ts.vehicle_id] = LastVisit(
+            test_session_id=ts.id,
+            tested_at=ts.started_at.isoformat(),
+            axle_verdicts=verdicts,
+            vehicle_verdict=overall,
+            simulated=any(m.simulated for m in of_visit if m.status == "current"),
+        )
+    return out
 
 
-def _last_grades(history: list[dict[str, Any]]) -> dict[str, Any] | None:
-    if not history:
-        return None
-    last = history[-1]["test_session_id"]
-    rank = {"fail": 0, "acceptable": 1, "strong": 2, "very_good": 3}
-    axles: dict[str, str] = {}
-    for p in history:
-        if p["test_session_id"] != last or p["grade"] is None:
-            continue  # a joint-play test has no phase-angle grade
-        axle = "front" if p["wheel"] in ("FL", "FR") else "rear"
-        if axle not in axles or rank[p["grade"]] < rank[axles[axle]]:
-            axles[axle] = p["grade"]
-    return {
-        "test_session_id": last,
-        "tested_at": history[-1]["tested_at"],
-        "axles": axles,
-        "simulated": any(p["simulated"] for p in history if p["test_session_id"] == last),
-    }
+class AnalysisInfo(_View):
+    """One analysis of a measurement (older ones are kept when it is analysed again)."""
+
+    id: int
+    code_version: str
+    created_at: str
+    is_current: bool
+
+
+class MeasurementDetail(MeasurementView):
+    """A measurement with its current result and the list of its analyses."""
+
+    analyses: list[AnalysisInfo]
+
+
+def measurement_detail(session: Session, workshop_id: int, m: Measurement) -> MeasurementDetail:
+    """One measurement as its page shows it: status among its visit's, result, analyses."""
+    history = AnalysisRepository(session, workshop_id).for_measurements([m.id])
+    siblings = MeasurementRepository(session, workshop_id).for_sessions([m.test_session_id])
+    current = {a.measurement_id: a for a in history if a.is_current}
+    view = next(v for v in measurement_views(siblings, current) if v.id == m.id)
+    return MeasurementDetail(
+        **dict(view),
+        analyses=[
+            AnalysisInfo(
+                id=a.id,
+                code_version=a.code_version,
+                created_at=a.created_at.isoformat(),
+                is_current=a.is_current,
+            )
+            for a in history
+        ],
+    )

@@ -37,6 +37,10 @@ STAND_NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$"
 # Longest progress message of a job, characters.
 JOB_MESSAGE_LENGTH = 500
 WORKER_ID_LENGTH = 300  # host name (up to 253) and process id
+VOID_REASON_LENGTH = 500
+NOTE_LENGTH = 2000
+WORKSHOP_ADDRESS_LENGTH = 300
+DEFAULT_TIME_ZONE = "Europe/Warsaw"
 
 
 class Role(StrEnum):
@@ -101,6 +105,11 @@ class Workshop(Base):
     id: Mapped[int] = mapped_column(primary_key=True)
     name: Mapped[str] = mapped_column(String(100), unique=True)
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    # What its reports print: the customer-facing name, address, logo and local time.
+    display_name: Mapped[str | None] = mapped_column(String(100))
+    address: Mapped[str | None] = mapped_column(String(WORKSHOP_ADDRESS_LENGTH))
+    time_zone: Mapped[str] = mapped_column(String(64), server_default=DEFAULT_TIME_ZONE)
+    logo_png: Mapped[bytes | None] = mapped_column(LargeBinary, deferred=True)
 
 
 class User(TenantOwned, Base):
@@ -212,6 +221,14 @@ class Measurement(TenantOwned, Base):
         ForeignKey("stands.id", ondelete="SET NULL")
     )
     uploaded_by_user_id: Mapped[int | None] = mapped_column(
+        ForeignKey("users.id", ondelete="SET NULL")
+    )
+    # The technician's note on the test.
+    note: Mapped[str | None] = mapped_column(String(NOTE_LENGTH))
+    # A void test (declared wrong by an admin) is kept and shown, but judged nowhere.
+    voided_at: Mapped[datetime | None]
+    void_reason: Mapped[str | None] = mapped_column(String(VOID_REASON_LENGTH))
+    voided_by_user_id: Mapped[int | None] = mapped_column(
         ForeignKey("users.id", ondelete="SET NULL")
     )
 

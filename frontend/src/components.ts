@@ -1,9 +1,9 @@
 // Small shared pieces: grade badges with icons, the simulated badge, messages, progress.
 
 import { ApiError, formatError, validationLines } from "./api/errors";
-import type { Grade } from "./api/types";
+import type { Grade, Severity } from "./api/types";
 import { h, svg, type Child } from "./dom";
-import { GRADE_LOOK, isGrade, type IconShape } from "./grades";
+import { GRADE_LOOK, SEVERITY_LOOK, isGrade, type IconShape } from "./grades";
 
 function iconPaths(shape: IconShape): SVGElement[] {
   switch (shape) {
@@ -53,20 +53,17 @@ function iconPaths(shape: IconShape): SVGElement[] {
   }
 }
 
-/** The grade's icon: a shape of its own (octagon, triangle, circle, star), never only a colour. */
-export function gradeIcon(grade: Grade, size = 24): SVGElement {
+function shapeIcon(shape: IconShape, size: number): SVGElement {
   return svg(
     "svg",
-    {
-      class: "grade-icon",
-      viewBox: "0 0 24 24",
-      width: String(size),
-      height: String(size),
-      "aria-hidden": "true",
-      focusable: "false",
-    },
-    iconPaths(GRADE_LOOK[grade].icon),
+    { class: "grade-icon", viewBox: "0 0 24 24", width: String(size), height: String(size), "aria-hidden": "true", focusable: "false" },
+    iconPaths(shape),
   );
+}
+
+/** The grade's icon: a shape of its own (octagon, triangle, circle, star), never only a colour. */
+export function gradeIcon(grade: Grade, size = 24): SVGElement {
+  return shapeIcon(GRADE_LOOK[grade].icon, size);
 }
 
 /** Colour + icon + words. `words` defaults to the service's grade words. */
@@ -82,6 +79,41 @@ export function gradeBadge(
     { class: ["badge", "grade-badge", look.cssClass, `badge-${size}`], "data-grade": grade },
     gradeIcon(grade, size === "l" ? 30 : size === "s" ? 16 : 22),
     h("span", { class: "badge-text" }, opts.words ?? look.words),
+  );
+}
+
+/** A verdict as the service worded it: severity icon and colour, the headline. */
+export function verdictBadge(
+  verdict: { severity: Severity; headline: string },
+  opts: { size?: "s" | "m" | "l"; testid?: string } = {},
+): HTMLElement {
+  const look = SEVERITY_LOOK[verdict.severity];
+  const size = opts.size ?? "m";
+  return h(
+    "span",
+    {
+      class: ["badge", "verdict-badge", look.cssClass, `badge-${size}`],
+      "data-severity": verdict.severity,
+      "data-testid": opts.testid ?? "verdict",
+    },
+    shapeIcon(look.icon, size === "l" ? 30 : size === "s" ? 16 : 22),
+    h("span", { class: "badge-text" }, verdict.headline),
+  );
+}
+
+/** A verdict with its numbered actions (vehicle and axle verdicts). */
+export function verdictPanel(
+  verdict: { severity: Severity; headline: string; actions: string[] },
+  testid: string,
+  size: "m" | "l" = "m",
+): HTMLElement {
+  return h(
+    "div",
+    { class: ["verdict-panel", SEVERITY_LOOK[verdict.severity].cssClass], "data-testid": testid },
+    verdictBadge(verdict, { size, testid: `${testid}-headline` }),
+    verdict.actions.length
+      ? h("ol", { class: "verdict-actions" }, verdict.actions.map((a) => h("li", null, `${a.charAt(0).toUpperCase()}${a.slice(1)}`)))
+      : null,
   );
 }
 

@@ -1,7 +1,7 @@
 // Grades of Phi_min (phase-angle scheme, 30/60/90 deg) and how each one looks: colour, words,
 // an icon shape and a pattern, so that no grade is told by its colour alone.
 
-import type { Grade } from "./api/types";
+import type { Grade, Severity } from "./api/types";
 
 export const GRADES: readonly Grade[] = ["fail", "acceptable", "strong", "very_good"];
 
@@ -150,3 +150,11 @@ export function jointPlayLook(condition: string | null): JointPlayLook {
     ? { words, symbol: "\u2714", cssClass: "joint-ok" }
     : { words, symbol: "\u26a0", cssClass: "joint-play" };
 }
+
+/** How a verdict's severity looks: its own icon and colour (the grade looks it borrows). */
+export const SEVERITY_LOOK: Record<Severity, { label: string; icon: IconShape; cssClass: string }> = {
+  ok: { label: "OK", icon: "circle-check", cssClass: "severity-ok" },
+  advisory: { label: "Advisory", icon: "triangle-bang", cssClass: "severity-advisory" },
+  retest: { label: "Re-test", icon: "triangle-bang", cssClass: "severity-retest" },
+  fail: { label: "Fail", icon: "octagon-cross", cssClass: "severity-fail" },
+};

@@ -6,12 +6,12 @@ import type { App } from "./app";
 import { ApiError, isAbort } from "./api/errors";
 import { isJointPlay } from "./api/types";
 import type { AnalysisResult, JointPlayResult, Job, Measurement, PhaseResult, ReplayToken, WheelId } from "./api/types";
-import { errorBox, facts, gradeBadge, infoBox, passBadge, progressBar, simulatedBadge } from "./components";
+import { errorBox, facts, gradeBadge, infoBox, passBadge, progressBar, simulatedBadge, verdictBadge } from "./components";
 import { h, replace } from "./dom";
 import { downloadButton } from "./download";
 import { deg, hz, num, pct, wheelName } from "./format";
 import { frictionText } from "./friction";
-import { GRADE_LOOK, jointPlayLook } from "./grades";
+import { GRADE_LOOK, SEVERITY_LOOK, jointPlayLook } from "./grades";
 import { pollJob } from "./jobs";
 
 export interface WheelCardOptions {
@@ -45,9 +45,11 @@ export function wheelCard(opts: WheelCardOptions): HTMLElement {
   const { result: r, wheel, measurement: m } = opts;
   const simulated = opts.simulated ?? r?.simulated ?? m?.simulated ?? false;
   const title = wheel ? `${wheelName(wheel)} (${wheel})` : "Wheel";
-  const look = !r ? "no-result" : isJointPlay(r) ? jointPlayLook(r.lateral.condition).cssClass : GRADE_LOOK[r.grade].cssClass;
+  // The card looks like its verdict (a passing grade with a worn damper behind it is a fail).
+  const kind = !r ? "no-result" : isJointPlay(r) ? jointPlayLook(r.lateral.condition).cssClass : GRADE_LOOK[r.grade].cssClass;
+  const look = r?.verdict ? [kind, SEVERITY_LOOK[r.verdict.severity].cssClass] : [kind];
   const card = h("article", {
-    class: ["wheel-card", look],
+    class: ["wheel-card", ...look],
     "data-wheel": wheel ?? "",
     "data-testid": `wheel-${wheel ?? "x"}`,
     "aria-label": title,
@@ -75,8 +77,16 @@ export function wheelCard(opts: WheelCardOptions): HTMLElement {
     );
     if (opts.onUpdated) actions.append(reanalyzeButton(opts, m, setStatus));
   }
+  const verdict = r.verdict
+    ? h(
+        "div",
+        { class: "wheel-verdict" },
+        verdictBadge(r.verdict, { size: "l" }),
+        r.verdict.action ? h("p", { class: "verdict-action", "data-testid": "verdict-action" }, `${r.verdict.action.charAt(0).toUpperCase()}${r.verdict.action.slice(1)}`) : null,
+      )
+    : null;
   if (isJointPlay(r)) {
-    card.append(head, ...jointPlayBody(r), actions, status);
+    card.append(head, verdict ?? "", ...jointPlayBody(r), actions, status);
     return card;
   }
   const big = h(
@@ -94,7 +104,17 @@ export function wheelCard(opts: WheelCardOptions): HTMLElement {
         r.phi_min_uncertainty_deg !== null ? ` \u00b7 \u00b1${num(r.phi_min_uncertainty_deg, 1)}\u00b0` : "",
       ),
     ),
-    h("div", { class: "phi-grade", "data-testid": "grade" }, gradeBadge(r.grade, { words: r.grade_words, size: "l" })),
+    h(
+      "div",
+      { class: "phi-grade" },
+      verdict ?? "",
+      h(
+        "div",
+        { class: "measured-grade muted small" },
+        "Grade of the measured \u03a6min: ",
+        h("span", { "data-testid": "grade" }, gradeBadge(r.grade, { words: r.grade_words, size: "s" })),
+      ),
+    ),
   );
   const friction = h("div", { class: "friction", "aria-live": "polite", "data-testid": "friction" });
   const warnings = r.warnings.filter((w) => w.message !== r.friction?.warning);

@@ -22,6 +22,9 @@ const point = (id: number, at: string): HistoryPoint => ({
   egea_pass: true,
   simulated: true,
   friction_warning: null,
+  verdict_code: "damper_ok",
+  verdict_severity: "ok",
+  verdict_headline: "Damper OK",
 });
 
 describe("discrepancy page helpers", () => {

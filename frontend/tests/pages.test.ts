@@ -60,12 +60,12 @@ describe("simulationRequest", () => {
 });
 
 describe("session helpers", () => {
-  const m = (id: number, wheel: Measurement["wheel"]): Measurement =>
-    ({ id, wheel, test_session_id: 1, simulated: false, result: null }) as unknown as Measurement;
+  const m = (id: number, wheel: Measurement["wheel"], status: Measurement["status"]): Measurement =>
+    ({ id, wheel, status, test_session_id: 1, simulated: false, result: null }) as unknown as Measurement;
 
-  it("keeps the newest measurement of a wheel tested twice", () => {
-    const latest = latestPerWheel([m(3, "RR"), m(1, "RL"), m(2, "RR")]);
-    expect(latest.get("RR")!.id).toBe(3);
+  it("shows the measurement the service marks current, not a superseded or void one", () => {
+    const latest = latestPerWheel([m(3, "RR", "void"), m(1, "RL", "current"), m(2, "RR", "current"), m(0, "RL", "superseded")]);
+    expect(latest.get("RR")!.id).toBe(2);
     expect(latest.get("RL")!.id).toBe(1);
     expect(latest.size).toBe(2);
   });

@@ -58,6 +58,12 @@ const jointPlay: JointPlayResult = {
   ],
   static_load_n: 2163.1,
   code_version: "0.1.0",
+  verdict: {
+    code: "joint_play_suspected",
+    severity: "fail",
+    headline: "Joint play suspected: damaged arm bushes (100 %)",
+    action: "inspect the FL arm bushes and replace the damaged ones",
+  },
   lateral: {
     mode: "lateral",
     w_y_curve: { f_hz: f, w_y: [0.11, 0.1, 0.1, 0.09, 0.09, 0.08] },
@@ -89,7 +95,14 @@ const measurement: Measurement = {
   created_at: "2026-12-12T10:00:00Z",
   code_version: "0.1.0",
   result: jointPlay,
+  status: "current",
+  superseded_by: null,
+  note: null,
+  void_reason: null,
+  voided_at: null,
 };
+
+const retested: Measurement = { ...measurement, id: 6, filename: "fl-first.csv", status: "superseded", superseded_by: 7 };
 
 const session: TestSession = {
   id: 3,
@@ -101,8 +114,23 @@ const session: TestSession = {
   stand: null,
   tyre_pressures_bar: {},
   simulated: true,
-  measurements: [measurement],
+  measurements: [retested, measurement],
   axles: [{ axle: "front", left_measurement_id: 7, right_measurement_id: null, relative: null, relative_note: null }],
+  axle_verdicts: [
+    {
+      axle: "front",
+      code: "joint_play_suspected",
+      severity: "fail",
+      headline: "Front axle fails: joint play suspected, damaged arm bushes (FL)",
+      actions: ["inspect the FL arm bushes and replace the damaged ones", "test FR too: the left/right comparison needs both wheels"],
+    },
+  ],
+  vehicle_verdict: {
+    code: "joint_play_suspected",
+    severity: "fail",
+    headline: "Front axle fails: joint play suspected, damaged arm bushes (FL)",
+    actions: ["inspect the FL arm bushes and replace the damaged ones", "test FR too: the left/right comparison needs both wheels"],
+  },
 };
 
 describe("session page with a joint-play wheel", () => {
@@ -134,6 +162,19 @@ describe("session page with a joint-play wheel", () => {
     expect(card.querySelector('[data-testid="grade"]')).toBeNull();
     expect(card.querySelector('[data-testid="friction"]')).toBeNull();
     expect(card.textContent).not.toMatch(/EGEA|EUSAMA|RFAmax|\u03a6min/);
+    // The service's verdict carries the card, and the visit's verdict heads the page.
+    expect(card.querySelector('[data-testid="verdict"]')!.textContent).toBe(jointPlay.verdict!.headline);
+    expect(card.classList.contains("severity-fail")).toBe(true);
+    const top = root.querySelector('[data-testid="vehicle-verdict"]')!;
+    expect(top.querySelector('[data-testid="vehicle-verdict-headline"]')!.textContent).toBe(session.vehicle_verdict!.headline);
+    expect([...top.querySelectorAll("li")].map((li) => li.textContent)).toEqual([
+      "Inspect the FL arm bushes and replace the damaged ones",
+      "Test FR too: the left/right comparison needs both wheels",
+    ]);
+    expect(root.querySelector('[data-testid="axle-verdict-front"]')).not.toBeNull();
+    // The first recording of FL was replaced by a re-test: listed, never hidden.
+    const earlier = root.querySelector('[data-testid="earlier-FL"]')!;
+    expect(earlier.querySelector('[data-status="superseded"]')!.textContent).toContain("fl-first.csv");
 
     // The W_y chart with the four references; no phase chart for the axle.
     const lateral = root.querySelector('[data-testid="lateral-FL"]')!;

@@ -41,3 +41,10 @@ def platform_csv(condition: str, mode: str = "lateral", wheel: str = "FL", seed:
         PlatformTest(mode),  # type: ignore[arg-type]
     )
     return to_csv(rec).encode()
+
+
+def without_vehicle_model(csv: bytes) -> bytes:
+    """The recording without its `vehicle_model` metadata line (a car the service must identify)."""
+    return b"".join(
+        line for line in csv.splitlines(keepends=True) if not line.startswith(b"# vehicle_model:")
+    )

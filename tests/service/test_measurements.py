@@ -14,7 +14,7 @@ from sqlalchemy import func, select
 
 from backend.storage.models import Analysis, Measurement, TestSession, Vehicle
 from tests.service.conftest import LiveServer, Tenant, random_vin, wait_for
-from tests.service.recordings import empty_plate_csv, recording_csv
+from tests.service.recordings import empty_plate_csv, recording_csv, without_vehicle_model
 
 pytestmark = pytest.mark.xdist_group("measurements")
 
@@ -48,7 +48,8 @@ def test_stand_upload_is_analysed_and_completed_in_the_background(
     client: httpx.Client, tenant: Tenant
 ) -> None:
     vin = random_vin()
-    r = _upload(client, tenant.stand, recording_csv(), vin, wheel="RL", odometer_km=81234)
+    csv = without_vehicle_model(recording_csv())
+    r = _upload(client, tenant.stand, csv, vin, wheel="RL", odometer_km=81234)
     assert r.status_code == 201, r.text
     body = r.json()
     res = body["result"]

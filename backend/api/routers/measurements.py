@@ -8,16 +8,24 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, File, Form, Header, Request, Response, UploadFile
 from fastapi.responses import JSONResponse
 
-from backend.api.deps import CurrentPrincipal, SessionDep, repository, require_user
+from backend.api.deps import (
+    AdminPrincipal,
+    CurrentPrincipal,
+    SessionDep,
+    UserPrincipal,
+    repository,
+    require_user,
+)
 from backend.api.errors import ApiError
-from backend.api.schemas import ERROR_RESPONSES, JobOut
+from backend.api.schemas import ERROR_RESPONSES, JobOut, MeasurementNote, MeasurementVoid
 from backend.api.tokens import issue_replay_token
 from backend.jobs import enqueue
 from backend.services.analysis_jobs import REANALYSIS
+from backend.services.test_records import set_note, void_measurement
 from backend.services.uploads import Caller, Upload, UploadError, ingest
-from backend.services.views import measurement_summary
+from backend.services.views import MeasurementDetail, measurement_detail
 from backend.storage.models import Wheel
-from backend.storage.repositories import AnalysisRepository, MeasurementRepository
+from backend.storage.repositories import MeasurementRepository
 
 router = APIRouter(prefix="/api/v1/measurements", tags=["measurements"], responses=ERROR_RESPONSES)
 
@@ -70,24 +78,29 @@ def upload_measurement(
 @router.get("/{measurement_id}")
 def get_measurement(
     measurement_id: int, measurements: Measurements, principal: CurrentPrincipal
-) -> dict:
-    """A measurement with its current result and curves, and its earlier analyses."""
-    m = measurements.get(measurement_id)
+) -> MeasurementDetail:
+    """A measurement with its current result and curves, its status and its analyses."""
     # Visible to the caller (a stand sees its own uploads), so its analyses are too.
-    analyses = AnalysisRepository(measurements.session, principal.workshop_id)
-    history = analyses.for_measurements([m.id])
-    current = next((a for a in history if a.is_current), None)
-    out = measurement_summary(m, current)
-    out["analyses"] = [
-        {
-            "id": a.id,
-            "code_version": a.code_version,
-            "created_at": a.created_at.isoformat(),
-            "is_current": a.is_current,
-        }
-        for a in history
-    ]
-    return out
+    m = measurements.get(measurement_id)
+    return measurement_detail(measurements.session, principal.workshop_id, m)
+
+
+@router.put("/{measurement_id}/note")
+def put_note(
+    measurement_id: int, body: MeasurementNote, principal: UserPrincipal, session: SessionDep
+) -> MeasurementDetail:
+    """The technician's note on a test (an empty note removes it)."""
+    return set_note(session, principal.workshop_id, measurement_id, body.note)
+
+
+@router.post("/{measurement_id}/void")
+def post_void(
+    measurement_id: int, body: MeasurementVoid, principal: AdminPrincipal, session: SessionDep
+) -> MeasurementDetail:
+    """Declare a wrong test void (admin): kept and shown, excluded from every verdict."""
+    return void_measurement(
+        session, principal.workshop_id, measurement_id, body.reason, principal.user_id
+    )
 
 
 @router.get(

@@ -7,7 +7,7 @@ from fastapi import APIRouter, Depends, Response
 from backend.api.deps import SessionDep, UserPrincipal, require_user
 from backend.api.schemas import ERROR_RESPONSES
 from backend.services.reports import session_report_pdf
-from backend.services.views import session_view
+from backend.services.views import SessionView, session_view
 
 router = APIRouter(
     prefix="/api/v1/test-sessions",
@@ -18,8 +18,10 @@ router = APIRouter(
 
 
 @router.get("/{test_session_id}")
-def get_test_session(test_session_id: int, principal: UserPrincipal, session: SessionDep) -> dict:
-    """A visit: the vehicle, every wheel's current result and the per-axle criteria."""
+def get_test_session(
+    test_session_id: int, principal: UserPrincipal, session: SessionDep
+) -> SessionView:
+    """A visit: every measurement (current, superseded, void), the axles and the verdicts."""
     return session_view(session, principal.workshop_id, test_session_id)
 
 

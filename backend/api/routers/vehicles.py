@@ -20,7 +20,7 @@ from backend.api.schemas import (
     VehicleOut,
     VehicleUpdate,
 )
-from backend.services.views import last_grades, vehicle_history
+from backend.services.views import last_visits, vehicle_history
 from backend.storage.export import write_vehicle_archive
 from backend.storage.repositories import TestSessionRepository
 from models.vehicle import VehicleModelError, load_vehicle
@@ -57,7 +57,7 @@ def list_vehicles(
 ) -> Page[VehicleListItem]:
     """Vehicles whose VIN or registration contains q, a page at a time."""
     items, total = vehicles.search(q.strip() if q else None, limit, offset)
-    last = last_grades(vehicles.session, vehicles.workshop_id, [v.id for v in items])
+    last = last_visits(vehicles.session, vehicles.workshop_id, [v.id for v in items])
     return Page(
         items=[
             VehicleListItem(**VehicleOut.model_validate(v).model_dump(), last_test=last[v.id])

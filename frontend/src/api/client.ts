@@ -103,6 +103,10 @@ export class ApiClient {
     return this.json<T>("PATCH", path, opts);
   }
 
+  put<T>(path: string, opts: RequestOptions = {}): Promise<T> {
+    return this.json<T>("PUT", path, opts);
+  }
+
   async json<T>(method: string, path: string, opts: RequestOptions = {}): Promise<T> {
     const res = await this.send(method, path, opts);
     const text = await res.text();

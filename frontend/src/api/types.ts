@@ -29,10 +29,38 @@ export interface Vehicle {
   updated_at: string;
 }
 
+export type Severity = "ok" | "advisory" | "retest" | "fail";
+
+/** One wheel's decision (the service's verdict rules): the same words on every page. */
+export interface Verdict {
+  code: string;
+  severity: Severity;
+  headline: string;
+  action: string | null;
+}
+
+/** An axle's decision: both wheels' findings and the left/right criteria together. */
+export interface AxleVerdict {
+  axle: AxleName;
+  code: string;
+  severity: Severity;
+  headline: string;
+  actions: string[];
+}
+
+/** The visit's decision: the worst axle's, with every action, the most serious first. */
+export interface VehicleVerdict {
+  code: string;
+  severity: Severity;
+  headline: string;
+  actions: string[];
+}
+
 export interface LastTest {
   test_session_id: number;
   tested_at: string;
-  axles: Partial<Record<AxleName, Grade>>;
+  axle_verdicts: AxleVerdict[];
+  vehicle_verdict: VehicleVerdict | null;
   simulated: boolean;
 }
 
@@ -54,6 +82,9 @@ export interface HistoryPoint {
   friction_warning: string | null;
   joint_play_condition?: string | null;
   joint_play_warning?: string | null;
+  verdict_code: string;
+  verdict_severity: Severity;
+  verdict_headline: string;
 }
 
 export interface VehicleDetail extends Vehicle {
@@ -129,6 +160,8 @@ interface ResultBase {
   static_load_n: number;
   code_version: string;
   lateral?: LateralResult | null;
+  /** Null only in a result stored before verdicts; the service judges what it returns. */
+  verdict: Verdict | null;
 }
 
 /** A phase-angle test (vertical or mixed platform mode): the whole phase-angle diagnosis. */
@@ -207,6 +240,12 @@ export interface Measurement {
   created_at: string;
   code_version: string | null;
   result: AnalysisResult | null;
+  /** current: the wheel's result in the visit; superseded: replaced by a re-test; void: declared wrong. */
+  status: "current" | "superseded" | "void";
+  superseded_by: number | null;
+  note: string | null;
+  void_reason: string | null;
+  voided_at: string | null;
 }
 
 export interface AxleRelative {
@@ -241,6 +280,8 @@ export interface TestSession {
   simulated: boolean;
   measurements: Measurement[];
   axles: SessionAxle[];
+  axle_verdicts: AxleVerdict[];
+  vehicle_verdict: VehicleVerdict | null;
 }
 
 export interface Job {

@@ -3,7 +3,7 @@
 import type { PageContext } from "../app";
 import { isJointPlay, type AxleName, type AxleRelative, type Measurement, type TestSession, type WheelId } from "../api/types";
 import { figure, lateralChart, phiChart, type ChartHandle, type WheelCurve } from "../charts";
-import { errorBox, facts, loading, pageHeader, passBadge, simulatedBadge } from "../components";
+import { errorBox, facts, loading, pageHeader, passBadge, simulatedBadge, verdictPanel } from "../components";
 import { h, replace } from "../dom";
 import { downloadButton } from "../download";
 import { DASH, axleName, dateTime, num, pct, vehicleTitle, wheelName } from "../format";
@@ -12,11 +12,36 @@ import { wheelCard } from "../result";
 
 const AXLE_WHEELS: Record<AxleName, [WheelId, WheelId]> = { front: ["FL", "FR"], rear: ["RL", "RR"] };
 
-/** The newest measurement of each wheel (a wheel retested in a visit counts once). */
+/** The current measurement of each wheel (the service marks re-tested and void ones). */
 export function latestPerWheel(ms: readonly Measurement[]): Map<WheelId, Measurement> {
   const out = new Map<WheelId, Measurement>();
-  for (const m of [...ms].sort((a, b) => a.id - b.id)) out.set(m.wheel, m);
+  for (const m of ms) if (m.status === "current") out.set(m.wheel, m);
   return out;
+}
+
+/** The wheel's other recordings in this visit: superseded re-tests and void tests. */
+function earlierTests(ms: readonly Measurement[], wheel: WheelId): HTMLElement | null {
+  const others = ms.filter((m) => m.wheel === wheel && m.status !== "current");
+  if (!others.length) return null;
+  return h(
+    "div",
+    { class: "earlier-tests", "data-testid": `earlier-${wheel}` },
+    h("h4", null, "Other recordings of this wheel"),
+    h(
+      "ul",
+      null,
+      others.map((m) =>
+        h(
+          "li",
+          { "data-status": m.status, "data-measurement-id": String(m.id) },
+          h("strong", null, m.status === "void" ? "Void" : "Superseded by a re-test"),
+          `: ${m.filename}, ${dateTime(m.created_at)}`,
+          m.result?.verdict ? ` \u2013 ${m.result.verdict.headline}` : "",
+          m.void_reason ? h("div", { class: "muted small" }, `Reason: ${m.void_reason}`) : null,
+        ),
+      ),
+    ),
+  );
 }
 
 export function relativeRows(rel: AxleRelative): { label: string; value: number; limit: number; ok: boolean }[] {
@@ -25,6 +50,42 @@ export function relativeRows(rel: AxleRelative): { label: string; value: number;
     { label: "RFAmax left/right difference", value: rel.rfa_max_pct, limit: rel.rfa_max_limit_pct },
     { label: "Tyre rigidity left/right difference", value: rel.rigidity_pct, limit: rel.rigidity_limit_pct },
   ].map((r) => ({ ...r, ok: r.value <= r.limit }));
+}
+
+/** A test's note and, for admins, a way to declare it void (kept, judged nowhere). */
+function testRecord(ctx: PageContext, m: Measurement, reload: () => void): HTMLElement {
+  const status = h("div", { class: "card-status", "aria-live": "polite" });
+  const note = h("textarea", { rows: "2", maxlength: "2000", "aria-label": `Note on the ${m.wheel} test` }) as HTMLTextAreaElement;
+  note.value = m.note ?? "";
+  const save = h("button", { type: "button", class: "btn btn-small" }, "Save note");
+  save.addEventListener("click", async () => {
+    try {
+      await ctx.app.api.put<Measurement>(`/api/v1/measurements/${m.id}/note`, { json: { note: note.value }, signal: ctx.signal });
+      replace(status, h("span", { class: "muted" }, "Note saved."));
+    } catch (err) {
+      replace(status, errorBox(err));
+    }
+  });
+  const voidButton = h("button", { type: "button", class: "btn btn-small btn-danger" }, "Void this test\u2026");
+  voidButton.addEventListener("click", async () => {
+    const reason = window.prompt(`Why is the ${m.wheel} test wrong? It stays stored, marked void, and counts in no verdict.`);
+    if (!reason) return;
+    try {
+      await ctx.app.api.post<Measurement>(`/api/v1/measurements/${m.id}/void`, { json: { reason }, signal: ctx.signal });
+      reload();
+    } catch (err) {
+      replace(status, errorBox(err));
+    }
+  });
+  return h(
+    "details",
+    { class: "test-record", "data-testid": `record-${m.wheel}` },
+    h("summary", null, m.note ? "Note" : "Add a note"),
+    m.note ? h("p", { class: "test-note" }, m.note) : null,
+    note,
+    h("div", { class: "card-actions" }, save, voidButton),
+    status,
+  );
 }
 
 function relativeTable(rel: AxleRelative | null, note: string | null): HTMLElement {
@@ -39,8 +100,8 @@ function relativeTable(rel: AxleRelative | null, note: string | null): HTMLEleme
     h(
       "div",
       { class: "relative-head" },
-      h("h4", null, "Axle criteria (left against right)"),
-      passBadge(rel.passed, "Axle"),
+      h("h4", null, "Left/right balance (EGEA)"),
+      h("span", { class: ["badge", rel.passed ? "badge-pass" : "badge-fail"], "data-testid": "balance" }, rel.passed ? "within the limits" : "beyond the limits"),
     ),
     h(
       "table",
@@ -76,8 +137,23 @@ export async function renderSession(ctx: PageContext): Promise<void> {
   ctx.root.append(body);
   const charts: ChartHandle[] = [];
   ctx.signal.addEventListener("abort", () => charts.forEach((c) => c.destroy()));
+  const load = () => ctx.app.api.get<TestSession>(`/api/v1/test-sessions/${id}`, { signal: ctx.signal });
+  render(ctx, body, charts, await load(), load);
+}
 
-  const ts = await ctx.app.api.get<TestSession>(`/api/v1/test-sessions/${id}`, { signal: ctx.signal });
+function render(
+  ctx: PageContext,
+  body: HTMLElement,
+  charts: ChartHandle[],
+  ts: TestSession,
+  load: () => Promise<TestSession>,
+): void {
+  const id = ts.id;
+  charts.splice(0).forEach((c) => c.destroy());
+  // A finished friction job or a voided test changes the verdicts: read the visit again.
+  const reload = () => {
+    load().then((fresh) => render(ctx, body, charts, fresh, load), (err) => setStatus(null, err));
+  };
   const status = h("div", { class: "page-status", "aria-live": "polite" });
   const setStatus = (msg: string | null, err?: unknown) => {
     replace(status, err ? errorBox(err) : msg ? h("span", { class: "muted" }, msg) : null);
@@ -135,14 +211,14 @@ export async function renderSession(ctx: PageContext): Promise<void> {
         result: m.result,
         measurement: m,
         simulated: m.simulated,
-        onUpdated: (fresh) => {
-          latest.set(w, fresh);
-          const i = ts.measurements.findIndex((x) => x.id === fresh.id);
-          if (i >= 0) ts.measurements[i] = fresh;
-          renderAxleAgain(section, axle);
-        },
+        onUpdated: () => reload(),
       });
     });
+    const records = [lw, rw].map((w) => {
+      const m = latest.get(w);
+      return h("div", { class: "wheel-records" }, m ? testRecord(ctx, m, reload) : null, earlierTests(ts.measurements, w));
+    });
+    const axleVerdict = ts.axle_verdicts.find((a) => a.axle === axle);
     const tested = [lw, rw]
       .map((w) => latest.get(w))
       .filter((m): m is Measurement => !!m && !!m.result)
@@ -179,7 +255,9 @@ export async function renderSession(ctx: PageContext): Promise<void> {
     replace(
       section,
       h("h2", { id: `axle-${axle}` }, axleName(axle)),
+      axleVerdict ? verdictPanel(axleVerdict, `axle-verdict-${axle}`) : null,
       h("div", { class: "wheel-grid" }, cards),
+      h("div", { class: "wheel-grid" }, records),
       curves.length ? fig : null,
       relativeTable(rel, ts.axles.find((a) => a.axle === axle)?.relative_note ?? null),
       ...lateral.map((l) => l.node),
@@ -188,20 +266,18 @@ export async function renderSession(ctx: PageContext): Promise<void> {
     for (const l of lateral) charts.push(lateralChart(l.chart.box, l.lat));
   }
 
-  function renderAxleAgain(section: HTMLElement, axle: AxleName): void {
-    // Only this axle's chart is rebuilt; the others keep theirs.
-    const own = charts.filter((c) => section.contains(c.el));
-    own.forEach((c) => {
-      c.destroy();
-      charts.splice(charts.indexOf(c), 1);
-    });
-    renderAxle(section, axle);
-  }
-
   replace(
     body,
     header,
     status,
+    ts.vehicle_verdict
+      ? h(
+          "section",
+          { class: "card vehicle-verdict", "aria-label": "Verdict" },
+          h("h2", null, "Verdict"),
+          verdictPanel(ts.vehicle_verdict, "vehicle-verdict", "l"),
+        )
+      : null,
     h("section", { class: "card session-info", "aria-label": "Session details" }, info),
     axleSections.length ? axleSections : h("p", { class: "empty" }, "No measurements in this session."),
   );

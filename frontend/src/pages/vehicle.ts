@@ -3,7 +3,7 @@
 import type { PageContext } from "../app";
 import type { HistoryPoint, Vehicle, VehicleDetail, VehicleModelInfo } from "../api/types";
 import { figure, trendChart, type ChartHandle } from "../charts";
-import { errorBox, gradeBadge, loading, pageHeader, passBadge, simulatedBadge } from "../components";
+import { errorBox, loading, pageHeader, simulatedBadge, verdictBadge } from "../components";
 import { h, replace, uid } from "../dom";
 import { dateTime, deg, shortDateTime, vehicleTitle, wheelName } from "../format";
 import { jointPlayLook } from "../grades";
@@ -129,7 +129,7 @@ function historyTable(history: HistoryPoint[]): HTMLElement {
         h(
           "tr",
           null,
-          ["Tested", "Wheel", "\u03a6min", "Grade", "EGEA", ""].map((t) => h("th", { scope: "col" }, t)),
+          ["Tested", "Wheel", "\u03a6min", "Verdict", ""].map((t) => h("th", { scope: "col" }, t)),
         ),
       ),
       rows.map((p) =>
@@ -142,28 +142,25 @@ function historyTable(history: HistoryPoint[]): HTMLElement {
             null,
             h("td", null, h("a", { href: `/sessions/${p.test_session_id}` }, h("time", { datetime: p.tested_at }, shortDateTime(p.tested_at)))),
             h("td", null, h("abbr", { title: wheelName(p.wheel) }, p.wheel)),
-            ...(p.phi_min_deg === null || p.grade === null || p.egea_pass === null
-              ? // A joint-play test (lateral mode): its condition where Phi_min and grade would be.
-                [h("td", { colspan: "3", "data-testid": "joint-play-point" }, `Joint-play test: ${jointPlayLook(p.joint_play_condition ?? null).words}`)]
-              : [
-                  h("td", { class: "num strong" }, deg(p.phi_min_deg)),
-                  h("td", null, gradeBadge(p.grade, { size: "s" })),
-                  h("td", null, passBadge(p.egea_pass)),
-                ]),
+            p.phi_min_deg === null
+              ? // A joint-play test (lateral mode): its condition where Phi_min would be.
+                h("td", { "data-testid": "joint-play-point" }, `Joint-play test: ${jointPlayLook(p.joint_play_condition ?? null).words}`)
+              : h("td", { class: "num strong" }, deg(p.phi_min_deg)),
+            h("td", null, verdictBadge({ severity: p.verdict_severity, headline: p.verdict_headline }, { size: "s", testid: "history-verdict" })),
             h("td", null, p.simulated ? simulatedBadge() : null),
           ),
           p.joint_play_warning
             ? h(
                 "tr",
                 { class: "history-note" },
-                h("td", { colspan: "6" }, h("span", { "aria-hidden": "true" }, "\u26a0 "), `${p.joint_play_warning}.`),
+                h("td", { colspan: "5" }, h("span", { "aria-hidden": "true" }, "\u26a0 "), `${p.joint_play_warning}.`),
               )
             : null,
           p.friction_warning
             ? h(
                 "tr",
                 { class: "history-note" },
-                h("td", { colspan: "6" }, h("span", { "aria-hidden": "true" }, "\u26a0 "), `Friction: ${p.friction_warning}.`),
+                h("td", { colspan: "5" }, h("span", { "aria-hidden": "true" }, "\u26a0 "), `Friction: ${p.friction_warning}.`),
               )
             : null,
         ),

@@ -1,9 +1,9 @@
-// Vehicles: search by VIN or registration, the last test's grade per axle.
+// Vehicles: search by VIN or registration, the last test's verdict per axle.
 
 import type { PageContext } from "../app";
 import { isAbort } from "../api/errors";
 import type { Page, VehicleListItem } from "../api/types";
-import { errorBox, gradeBadge, loading, pageHeader, simulatedBadge } from "../components";
+import { errorBox, loading, pageHeader, simulatedBadge, verdictBadge } from "../components";
 import { h, replace, uid } from "../dom";
 import { DASH, shortDateTime } from "../format";
 
@@ -109,7 +109,7 @@ export function renderVehicles(ctx: PageContext): void {
         h(
           "table",
           { class: "table vehicles-table" },
-          h("caption", { class: "sr-only" }, "Vehicles and their last test's grade per axle"),
+          h("caption", { class: "sr-only" }, "Vehicles and their last test's verdict per axle"),
           h(
             "thead",
             null,
@@ -151,8 +151,10 @@ export function renderVehicles(ctx: PageContext): void {
                       ]
                     : h("span", { class: "muted" }, "never tested"),
                 ),
-                h("td", null, lt?.axles.front ? gradeBadge(lt.axles.front, { size: "s" }) : DASH),
-                h("td", null, lt?.axles.rear ? gradeBadge(lt.axles.rear, { size: "s" }) : DASH),
+                (["front", "rear"] as const).map((axle) => {
+                  const av = lt?.axle_verdicts.find((a) => a.axle === axle);
+                  return h("td", { "data-axle": axle }, av ? verdictBadge(av, { size: "s", testid: `list-verdict-${axle}` }) : DASH);
+                }),
               );
             }),
           ),
