@@ -10,6 +10,7 @@ matplotlib.use("Agg")  # no display: figures are rendered to PNG bytes only
 
 import matplotlib.pyplot as plt
 
+from backend.diagnostics.lateral import condition_words
 from backend.diagnostics.result import AnalysisResult
 
 # Grade bands of Phi_min; hatches as well as colours so the plot reads without colour.
@@ -24,10 +25,11 @@ WHEEL_STYLES = {"FL": "#1f4e99", "RL": "#1f4e99", "FR": "#b35900", "RR": "#b3590
 
 def phase_plot_png(wheels: list[tuple[str, AnalysisResult]], title: str) -> bytes:
     """PNG of Phi(f) for the wheels of one axle, corrected (solid) and uncorrected (dashed)."""
-    fig, ax = plt.subplots(figsize=(7.2, 3.4), dpi=150)
+    fig, ax = plt.subplots(figsize=(4.4, 3.1), dpi=200)
     for lo, hi, colour, hatch, label in GRADE_BANDS:
         ax.axhspan(lo, hi, facecolor=colour, hatch=hatch, edgecolor="#ffffff", lw=0, zorder=0)
-        ax.text(24.6, min(hi, 150) - 3, label, ha="right", va="top", fontsize=7, color="#333")
+        # At the low-frequency edge: the curves run high there, clear of the band labels.
+        ax.text(2.3, lo + 2, label, ha="left", va="bottom", fontsize=6.5, color="#333", zorder=6)
     for wheel, res in wheels:
         c = res.curve
         colour = WHEEL_STYLES.get(wheel, "#333333")
@@ -44,12 +46,14 @@ def phase_plot_png(wheels: list[tuple[str, AnalysisResult]], title: str) -> byte
     ax.set_xlim(2.0, 25.0)
     ax.set_ylim(0.0, 180.0)
     ax.set_yticks([0, 30, 60, 90, 120, 150, 180])
-    ax.set_xlabel("excitation frequency f [Hz]")
-    ax.set_ylabel("phase angle Phi [deg]")
-    ax.set_title(title, fontsize=10)
+    ax.set_xlabel("excitation frequency f [Hz]", fontsize=7)
+    ax.set_ylabel("phase angle Φ [°]", fontsize=7)
+    ax.tick_params(labelsize=6.5)
+    ax.set_title(title, fontsize=8)
     ax.grid(True, color="#888", lw=0.3, alpha=0.6)
-    ax.legend(fontsize=7, loc="lower right", ncol=2)
-    fig.tight_layout()
+    # Below the axes: a legend inside would cover a curve or a band label.
+    fig.legend(fontsize=6, loc="lower center", ncol=4, frameon=False)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     plt.close(fig)
@@ -72,16 +76,17 @@ def lateral_plot_png(wheel: str, res: AnalysisResult) -> bytes:
     f = lat.w_y_curve.f_hz
     for ref in lat.references or []:
         colour, style = CONDITION_STYLES.get(ref.condition, ("#555555", "-"))
-        label = f"{ref.condition.replace('_', ' ')} (reference, p={ref.probability:.2f})"
+        label = f"{condition_words(ref.condition)} (reference, {ref.probability:.0%})"
         ax.plot(ref.f_hz, ref.w_y, color=colour, ls=style, lw=1.0, label=label)
     ax.plot(f, lat.w_y_curve.w_y, color="#1f4e99", lw=1.8, marker=".", ms=3, label="measured")
     ax.set_xlim(2.0, 25.0)
     ax.set_xlabel("excitation frequency f [Hz]")
-    ax.set_ylabel("W_y = mean |F_y| / F_z0 [-]")
+    ax.set_ylabel("W_y = mean |F_y| / F_z0 [–]")
     ax.set_title(f"{wheel}: lateral stiffness index W_y(f)", fontsize=10)
     ax.grid(True, color="#888", lw=0.3, alpha=0.6)
-    ax.legend(fontsize=7, loc="best")
-    fig.tight_layout()
+    # Beside the axes: inside, the legend would cover a curve.
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
+    fig.tight_layout(rect=(0, 0, 0.66, 1))
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     plt.close(fig)

@@ -1,22 +1,47 @@
-"""The PDF inspection report: its text carries the values of the diagnosis."""
+"""The PDF inspection report: its text carries the diagnosis, one page holds a visit, and
+no text runs out of its box (measured with reportlab's own font metrics)."""
 
 from __future__ import annotations
 
 import io
+import shutil
+import subprocess
 from datetime import UTC, datetime
+from functools import cache
+from pathlib import Path
 
+import pytest
 from pypdf import PdfReader
+from reportlab.pdfbase.pdfmetrics import stringWidth
 
+from backend.diagnostics.axle import axle_criteria
 from backend.diagnostics.phase import analyze_prepared
 from backend.diagnostics.prepared import prepare
-from backend.diagnostics.result import FrictionResult
-from backend.reports.inspection import ReportData, WheelEntry, render_inspection_report
+from backend.diagnostics.result import AnalysisResult, FrictionResult
+from backend.diagnostics.verdict import axle_verdict, judged, vehicle_verdict
+from backend.reports import inspection
+from backend.reports.inspection import (
+    PreviousVisit,
+    ReportData,
+    WheelEntry,
+    WorkshopInfo,
+    render_inspection_report,
+    report_filename,
+)
 from models.quarter_car import QuarterCar
 from models.simulate import SensorOptions, simulate_standard_test
 from models.vehicle import load_vehicle
 
+WORKSHOP = WorkshopInfo(
+    name="Serwis Zawieszeń Łódź",
+    address="ul. Piotrkowska 12\n90-001 Łódź",
+    time_zone="Europe/Warsaw",
+)
+TESTED_AT = datetime(2026, 12, 12, 10, 15, tzinfo=UTC)  # 11:15 in Warsaw (CET, UTC+1)
 
-def _result(scale: float, seed: int, wheel: str):
+
+@cache
+def _result(scale: float, seed: int, wheel: str) -> AnalysisResult:
     v = load_vehicle("opel-agila-rear")
     rec, _ = simulate_standard_test(
         QuarterCar.from_vehicle(v, scale), SensorOptions(seed=seed, wheel=wheel)
@@ -24,121 +49,198 @@ def _result(scale: float, seed: int, wheel: str):
     return analyze_prepared(prepare(rec), v)
 
 
-def test_report_text_carries_the_values() -> None:
+def _visit(wheels: dict[str, AnalysisResult], **extra: object) -> ReportData:
+    axles = []
+    for axle, (lw, rw) in (("front", ("FL", "FR")), ("rear", ("RL", "RR"))):
+        left, right = wheels.get(lw), wheels.get(rw)
+        if left or right:
+            crit = axle_criteria(left, right) if left and right else None
+            axles.append(axle_verdict(axle, left, right, crit))  # type: ignore[arg-type]
+    fields: dict[str, object] = {
+        "workshop": WORKSHOP,
+        "vin": "W0L0XCF0814000001",
+        "registration": "EL 1234K",
+        "make": "Opel",
+        "model": "Agila",
+        "odometer_km": 123456,
+        "tested_at": TESTED_AT,
+        "stand_id": "TUZ-1E-0042",
+        "technician": "Paweł Żółć",
+        "code_version": "9.9.9",
+        "tyre_pressures_bar": {"RL": 2.2, "RR": 2.1},
+        "wheels": [WheelEntry(w, r) for w, r in sorted(wheels.items())],
+        "axle_verdicts": axles,
+        "vehicle_verdict": vehicle_verdict(axles),
+    }
+    return ReportData(**{**fields, **extra})  # type: ignore[arg-type]
+
+
+def _text(pdf: bytes) -> str:
+    return " ".join(" ".join(p.extract_text() for p in PdfReader(io.BytesIO(pdf)).pages).split())
+
+
+def test_report_text_carries_the_verdict_and_the_values() -> None:
     left = _result(1.0, 1, "RL")
-    right = _result(0.12, 2, "RR").model_copy(update={"friction": FrictionResult(status="pending")})
-    data = ReportData(
-        workshop="Garage Nord",
-        vin="W0L0XCF0814000001",
-        registration="AB-123-CD",
-        make="Opel",
-        model="Agila",
-        odometer_km=123456,
-        tested_at=datetime(2026, 12, 12, 10, 15, tzinfo=UTC),
-        stand_id="TUZ-1E-0042",
-        technician="Ana Tech",
-        code_version="9.9.9",
-        tyre_pressures_bar={"RL": 2.2, "RR": 2.1},
-        wheels=[WheelEntry("RL", left), WheelEntry("RR", right)],
+    right = judged(
+        _result(0.12, 2, "RR").model_copy(update={"friction": FrictionResult(status="pending")})
     )
-    pdf = render_inspection_report(data)
-    assert pdf.startswith(b"%PDF")
-    text = "\n".join(p.extract_text() for p in PdfReader(io.BytesIO(pdf)).pages)
+    previous = PreviousVisit(
+        tested_at=datetime(2026, 6, 1, 9, 0, tzinfo=UTC),
+        phi_min_deg={"RL": 61.2, "RR": 44.0},
+        headline="Rear axle OK: dampers OK (RL 61.2°, RR 44.0°)",
+    )
+    data = _visit({"RL": left, "RR": right}, previous=previous)
+    text = _text(render_inspection_report(data))
+    vv = data.vehicle_verdict
+    assert vv is not None and vv.severity == "fail"
     for expected in (
-        "Garage Nord",
+        vv.headline,
+        *(a[0].upper() + a[1:] for a in vv.actions),
+        "Serwis Zawieszeń Łódź",
+        "ul. Piotrkowska 12",
+        "2026-12-12 11:15 (Europe/Warsaw)",
         "W0L0XCF0814000001",
-        "AB-123-CD",
+        "EL 1234K",
         "Opel Agila",
-        "123456 km",
-        "2026-12-12 10:15",
+        "123 456 km",
         "TUZ-1E-0042",
-        "Ana Tech",
+        "Paweł Żółć",
         "RL 2.2 bar",
-        "9.9.9",
+        "ShockLab 9.9.9",
+        "1 / 1",
         "Signature",
         "SIMULATED TEST",
-        f"{left.phi_min_deg:.1f} deg",
-        f"{right.phi_min_deg:.1f} deg",
-        f"{left.phi_min_uncorrected_deg:.1f} deg",
-        f"{left.f_at_phi_min_hz:.1f} Hz",
+        f"{left.phi_min_deg:.1f}°",
+        f"{right.phi_min_deg:.1f}°",
         f"{left.eusama_adhesion_pct:.0f} %",
         f"{left.tyre_rigidity_n_per_mm:.0f} N/mm",
         f"{left.theta1_estimate.nonlinear:.3f}",
-        "Strong (good)" if left.grade == "strong" else left.grade_words,
-        "Fail: damping insufficient",
+        "θ1 (non-linear)",
+        "Φmin",
         "still being computed",
-        "Left/right differences",
+        "Left/right (EGEA)",
+        "Previous visit 2026-06-01",
+        "RL 61.2°",
         "Rear axle",
     ):
         assert expected in text, expected
-    assert "FAIL" in text  # the axle with a worn right damper fails the relative criterion
+    for ascii_spelling in ("Phi_min", " deg", "theta1", "n/a"):
+        assert ascii_spelling not in text
 
 
-def _ax_visit(vin: str, wheels: list[WheelEntry]) -> ReportData:
+def _runs(pdf: bytes) -> list[tuple[int, float, float, str, str, float]]:
+    """Every text run: (page, x, y, text, font, size) in points, from the PDF itself."""
+    out = []
+    for number, page in enumerate(PdfReader(io.BytesIO(pdf)).pages):
+
+        def visit(text, cm, tm, font, size, number=number):  # type: ignore[no-untyped-def]
+            if not text.strip() or font is None:
+                return
+            name = str(font["/BaseFont"]).split("+")[-1]
+            scale = (tm[0] ** 2 + tm[1] ** 2) ** 0.5 * (cm[0] ** 2 + cm[1] ** 2) ** 0.5
+            x = cm[0] * tm[4] + cm[2] * tm[5] + cm[4]
+            y = cm[1] * tm[4] + cm[3] * tm[5] + cm[5]
+            out.append((number, x, y, text.strip("\n"), name, size * scale))
+
+        page.extract_text(visitor_text=visit)
+    return out
+
+
+def test_a_visit_of_both_axles_fits_one_page_and_no_text_leaves_its_box() -> None:
+    wheels = {
+        "FL": _result(1.0, 11, "FL"),
+        "FR": _result(0.55, 12, "FR"),
+        "RL": _result(0.2, 13, "RL"),
+        "RR": _result(0.21, 14, "RR"),
+    }
+    pdf = render_inspection_report(_visit(wheels))
+    assert len(PdfReader(io.BytesIO(pdf)).pages) == 1
+    runs = _runs(pdf)
+    assert runs
+    right_edge = inspection.PAGE_W - inspection.MARGIN
+    table_left = inspection.MARGIN
+    columns = [
+        (table_left, table_left + inspection.LABEL_W),
+        *[
+            (
+                table_left + inspection.LABEL_W + i * inspection.WHEEL_W,
+                table_left + inspection.LABEL_W + (i + 1) * inspection.WHEEL_W,
+            )
+            for i in range(2)
+        ],
+    ]
+    # The wheel tables' rows, found by their labels in the label column.
+    labels = ("Verdict", "Φmin", "Friction", "EGEA Φmin ≥ 35°", "Tyre rigidity")
+    rows_y = [y for _, x, y, text, _, _ in runs if text in labels and x < columns[0][1]]
+    assert len(rows_y) == 2 * len(labels)  # both axles' tables
+    checked = 0
+    for _, x, y, text, font, size in runs:
+        width = stringWidth(text, font, size)
+        assert x >= inspection.MARGIN - 0.5, text
+        assert x + width <= right_edge + 0.5, (text, x + width, right_edge)
+        if not any(abs(y - ry) < 14 for ry in rows_y):
+            continue
+        for lo, hi in columns:
+            if lo <= x < hi:  # a run starting in a table column ends inside it
+                assert x + width <= hi + 0.5, (text, x + width, hi)
+                checked += 1
+    assert checked > 20
+
+
+def test_report_file_name_has_the_registration_or_vin_and_the_local_date() -> None:
+    late = datetime(2026, 12, 31, 23, 30, tzinfo=UTC)  # already 1 January in Warsaw
+    assert report_filename("EL 1234K", "W0L0X", late, "Europe/Warsaw") == (
+        "inspection-EL1234K-2027-01-01.pdf"
+    )
+    assert report_filename(None, "W0L0XCF0814000001", late, "UTC") == (
+        "inspection-W0L0XCF0814000001-2026-12-31.pdf"
+    )
+
+
+@pytest.mark.skipif(shutil.which("pdftoppm") is None, reason="needs poppler's pdftoppm")
+def test_the_page_renders(tmp_path: Path) -> None:
+    pdf = tmp_path / "r.pdf"
+    pdf.write_bytes(render_inspection_report(_visit({"RL": _result(1.0, 1, "RL")})))
+    subprocess.run(["pdftoppm", "-png", "-r", "60", str(pdf), str(tmp_path / "p")], check=True)
+    assert [p.name for p in tmp_path.glob("p*.png")] == ["p-1.png"]
+
+
+def _ax_visit(wheels: list[WheelEntry]) -> ReportData:
     """A visit of a Citroen AX on a multi-purpose platform."""
+    axles = [axle_verdict("front", wheels[0].result, None, None)]
     return ReportData(
-        workshop="Garage Nord",
-        vin=vin,
+        workshop=WORKSHOP,
+        vin="VF7ZAKFZ0J0000001",
         registration=None,
         make="Citroen",
         model="AX",
         odometer_km=None,
-        tested_at=datetime(2026, 12, 12, 11, 0, tzinfo=UTC),
+        tested_at=TESTED_AT,
         stand_id="MPP-1",
         technician=None,
         code_version="9.9.9",
         wheels=wheels,
+        axle_verdicts=axles,
+        vehicle_verdict=vehicle_verdict(axles),
     )
 
 
-def test_report_shows_the_joint_play_finding_of_a_platform_test() -> None:
-    from backend.diagnostics.recording_io import read_recording
-    from models.macpherson import MacPhersonCorner
-    from models.platform import simulate_platform_test
-    from models.recording import to_csv
-    from models.vehicle import load_macpherson
-
-    v = load_macpherson("citroen-ax-front")
-    rec, _ = simulate_platform_test(
-        MacPhersonCorner.from_vehicle(v, "bush_damage"), SensorOptions(seed=3, wheel="FL")
-    )
-    rec, _ = read_recording(to_csv(rec).encode())
-    res = analyze_prepared(prepare(rec), v)
-    assert res.lateral is not None and res.lateral.condition == "bush_damage"
-    data = _ax_visit("VF7ZAKFZ0J0000001", [WheelEntry("FL", res)])
-    text = "\n".join(
-        p.extract_text() for p in PdfReader(io.BytesIO(render_inspection_report(data))).pages
-    )
-    text = " ".join(text.split())  # lines wrap anywhere in the PDF
-    assert "Joint play (FL)" in text
-    assert "bush damage" in text and f"{res.lateral.w_y_mean:.3f}" in text
-    assert "joint play suspected" in text.lower()
-
-
-def test_report_of_a_joint_play_test_names_the_condition_and_gives_no_grade() -> None:
+def test_report_of_a_joint_play_test_names_the_condition_in_words() -> None:
     from models.macpherson import MacPhersonCorner
     from models.platform import PlatformTest, simulate_platform_test
     from models.vehicle import load_macpherson
 
     v = load_macpherson("citroen-ax-front")
-
-    def corner_result(condition: str, mode: str, wheel: str, seed: int):
-        rec, _ = simulate_platform_test(
-            MacPhersonCorner.from_vehicle(v, condition),
-            SensorOptions(seed=seed, wheel=wheel),
-            PlatformTest(mode),  # type: ignore[arg-type]
-        )
-        return analyze_prepared(prepare(rec), v)
-
-    joint_play = corner_result("ball_joint_backlash", "lateral", "FL", 12)
-    phase = corner_result("good", "mixed", "FR", 2)
-    assert joint_play.test_kind == "joint_play" and phase.test_kind == "phase"
-    data = _ax_visit("VF7ZAKFZ0J0000002", [WheelEntry("FL", joint_play), WheelEntry("FR", phase)])
-    pages = PdfReader(io.BytesIO(render_inspection_report(data))).pages
-    text = " ".join(" ".join(p.extract_text() for p in pages).split())
-    assert "Joint-play test (lateral mode): no phase-angle grade" in text
-    assert "Play at the ball joint (100% confidence)" in text
-    assert "joint play suspected" in text and "Joint play (FL)" in text
-    assert "Left/right criteria not applied: FL was tested in the lateral mode" in text
-    # The phase test of the other wheel keeps its whole table.
-    assert f"{phase.phi_min_deg:.1f} deg" in text and phase.grade_words in text
+    rec, _ = simulate_platform_test(
+        MacPhersonCorner.from_vehicle(v, "ball_joint_backlash"),
+        SensorOptions(seed=12, wheel="FL"),
+        PlatformTest("lateral"),
+    )
+    res = analyze_prepared(prepare(rec), v)
+    assert res.test_kind == "joint_play" and res.lateral is not None
+    text = _text(render_inspection_report(_ax_visit([WheelEntry("FL", res)])))
+    assert "Play at the ball joint" in text
+    assert text.count("Joint play (FL)") == 1
+    assert f"{res.lateral.w_y_mean:.3f}" in text
+    for internal in ("ball_joint_backlash", "sigma", "Grades:"):
+        assert internal not in text, internal

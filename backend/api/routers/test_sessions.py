@@ -6,7 +6,7 @@ from fastapi import APIRouter, Depends, Response
 
 from backend.api.deps import SessionDep, UserPrincipal, require_user
 from backend.api.schemas import ERROR_RESPONSES
-from backend.services.reports import session_report_pdf
+from backend.services.reports import session_report
 from backend.services.views import SessionView, session_view
 
 router = APIRouter(
@@ -32,9 +32,9 @@ def get_test_session(
 )
 def get_report(test_session_id: int, principal: UserPrincipal, session: SessionDep) -> Response:
     """The inspection report of the visit as a PDF."""
-    pdf = session_report_pdf(session, principal.workshop_id, test_session_id)
+    report = session_report(session, principal.workshop_id, test_session_id)
     return Response(
-        pdf,
+        report.pdf,
         media_type="application/pdf",
-        headers={"Content-Disposition": f'inline; filename="inspection-{test_session_id}.pdf"'},
+        headers={"Content-Disposition": f'inline; filename="{report.filename}"'},
     )
