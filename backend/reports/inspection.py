@@ -313,6 +313,13 @@ def _phase_rows(entries: list[WheelEntry], styles: dict[str, ParagraphStyle]) ->
     return rows
 
 
+def _finding(res: AnalysisResult) -> str:
+    """A wheel's finding in an axle with a joint-play wheel: condition or Phi_min."""
+    if res.test_kind == "joint_play":
+        return _esc(joint_play_verdict(res))
+    return f"Φmin {_deg(res.phi_min_deg)} {_esc(res.grade_words or '')}"
+
+
 def _theta(res: AnalysisResult) -> str:
     t = res.theta1_estimate
     if t is None or t.nonlinear is None:
@@ -353,15 +360,7 @@ def _axle_table(entries: list[WheelEntry], styles: dict[str, ParagraphStyle]) ->
         rows.append(
             [
                 Paragraph("Finding", styles["cell"]),
-                *[
-                    Paragraph(
-                        _esc(joint_play_verdict(e.result))
-                        if e.result.test_kind == "joint_play"
-                        else f"Φmin {_deg(e.result.phi_min_deg)} {_esc(e.result.grade_words or '')}",
-                        styles["cell"],
-                    )
-                    for e in entries
-                ],
+                *[Paragraph(_finding(e.result), styles["cell"]) for e in entries],
             ]
         )
     t = Table(rows, colWidths=[LABEL_W] + [WHEEL_W] * len(entries))
