@@ -27,6 +27,7 @@ from backend.api.routers import (
     users,
     vehicle_models,
     vehicles,
+    workshop,
 )
 from backend.api.static import mount_dashboard
 from backend.jobs.process import WorkerProcess
@@ -52,6 +53,7 @@ ROUTERS = (
     simulations,
     replay,
     discrepancy_runs,
+    workshop,
 )
 
 

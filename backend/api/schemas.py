@@ -20,6 +20,7 @@ from backend.storage.models import (
     NOTE_LENGTH,
     STAND_NAME_PATTERN,
     VOID_REASON_LENGTH,
+    WORKSHOP_ADDRESS_LENGTH,
     JobStatus,
     Role,
 )
@@ -259,3 +260,24 @@ class MeasurementVoid(BaseModel):
     reason: Annotated[
         str, StringConstraints(strip_whitespace=True, min_length=3, max_length=VOID_REASON_LENGTH)
     ]
+
+
+class WorkshopOut(BaseModel):
+    """A workshop's report settings: what its customer reports print."""
+
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    name: str
+    display_name: str | None = Field(description="the name on reports (default: name)")
+    address: str | None
+    time_zone: str = Field(description="IANA time zone of the reports' times")
+    has_logo: bool
+
+
+class WorkshopUpdate(BaseModel):
+    """Changes to the report settings; an empty name or address is removed."""
+
+    display_name: str | None = Field(None, max_length=100)
+    address: str | None = Field(None, max_length=WORKSHOP_ADDRESS_LENGTH)
+    time_zone: str | None = Field(None, min_length=1, max_length=64)

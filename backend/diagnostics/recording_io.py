@@ -56,6 +56,7 @@ DEFAULT_MAX_DECOMPRESSED_BYTES = 256 * 1024 * 1024
 # A metadata block longer than this is not a recording (and would cost a slow loop).
 MAX_META_LINES = 1000
 MAX_DURATION_S = 120.0
+MIN_DURATION_S = 1.0  # far below any stand test (10-20 s); less is a fragment of one
 MAX_SAMPLES = 600_000
 MIN_SAMPLE_RATE_HZ = 500.0  # below: rejected (format spec)
 NOMINAL_SAMPLE_RATE_HZ = 1000.0  # below: warning (EGEA minimum for phase measurement)
@@ -1031,6 +1032,16 @@ def _validate_signals(
             "(dropped or repeated samples?)",
         )
     duration = float(t[-1] - t[0])
+    if duration < MIN_DURATION_S:
+        # Before the amplitude: a few samples have none worth reporting.
+        raise RecordingError(
+            "too_short",
+            f"the recording lasts {duration:.2f} s ({n} samples): a stand test runs for about "
+            f"10-20 s, from 25 Hz down through the resonances; at least {MIN_DURATION_S:g} s "
+            "is needed",
+            column="time_s",
+            found=f"{duration:.2f} s",
+        )
     if duration > MAX_DURATION_S:
         raise RecordingError(
             "too_long",
@@ -1062,7 +1073,7 @@ def _validate_signals(
             f"{exc_name}); the test requires {AMPLITUDE_NOMINAL_M * 1e3:g} mm "
             f"+/- {AMPLITUDE_TOLERANCE_M * 1e3:g} mm",
             column=exc_name,
-            found=f"{amplitude * 1e3:.3f} mm",
+            found=f"{amplitude * 1e3:.2f} mm",
         )
     _check_sweep(t, ch[exc_name], amplitude, exc_name)
     _check_clipping(ch["plate_force_N"], where)

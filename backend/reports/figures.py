@@ -28,8 +28,11 @@ def phase_plot_png(wheels: list[tuple[str, AnalysisResult]], title: str) -> byte
     fig, ax = plt.subplots(figsize=(4.4, 3.1), dpi=200)
     for lo, hi, colour, hatch, label in GRADE_BANDS:
         ax.axhspan(lo, hi, facecolor=colour, hatch=hatch, edgecolor="#ffffff", lw=0, zorder=0)
-        # At the low-frequency edge: the curves run high there, clear of the band labels.
-        ax.text(2.3, lo + 2, label, ha="left", va="bottom", fontsize=6.5, color="#333", zorder=6)
+        # Below the body resonance (not diagnostic), on a light box: readable over a curve.
+        ax.text(
+            2.3, lo + 2, label, ha="left", va="bottom", fontsize=6.5, color="#333", zorder=6,
+            bbox={"facecolor": "white", "alpha": 0.75, "linewidth": 0, "pad": 1},
+        )  # fmt: skip
     for wheel, res in wheels:
         c = res.curve
         colour = WHEEL_STYLES.get(wheel, "#333333")

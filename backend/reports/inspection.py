@@ -136,7 +136,7 @@ def _styles() -> dict[str, ParagraphStyle]:
         "body": base,
         "cell": style("cell", fontSize=7.5, leading=9),
         "small": style("small", fontSize=7, leading=8.5, textColor=colors.HexColor("#444444")),
-        "title": style("title", fontName=FONT_BOLD, fontSize=15, leading=18, alignment=2),
+        "title": style("title", fontName=FONT_BOLD, fontSize=13, leading=16, alignment=2),
         "when": style("when", fontSize=9, leading=11, alignment=2),
         "shop": style("shop", fontName=FONT_BOLD, fontSize=11, leading=13),
         "verdict": style("verdict", fontName=FONT_BOLD, fontSize=14, leading=17.5),
@@ -197,11 +197,13 @@ def _header(data: ReportData, styles: dict[str, ParagraphStyle]) -> Table:
             Paragraph(_esc(line), styles["body"]) for line in data.workshop.address.splitlines()
         ]
     logo: object = ""
+    logo_w = 0.0
     if data.workshop.logo_png:
         reader = ImageReader(io.BytesIO(data.workshop.logo_png))
         w, h = reader.getSize()
         scale = min(LOGO_MAX[0] / w, LOGO_MAX[1] / h)
         logo = Image(io.BytesIO(data.workshop.logo_png), width=w * scale, height=h * scale)
+        logo_w = w * scale + 3 * mm
     when = local_time(data.tested_at, data.workshop.time_zone)
     right = [
         Paragraph("Suspension inspection", styles["title"]),
@@ -209,13 +211,14 @@ def _header(data: ReportData, styles: dict[str, ParagraphStyle]) -> Table:
     ]
     t = Table(
         [[logo, shop, right]],
-        colWidths=[LOGO_MAX[0] + 2 * mm, CONTENT_W * 0.42, None],
+        colWidths=[logo_w, CONTENT_W * 0.42, CONTENT_W * 0.58 - logo_w],
     )
     t.setStyle(
         TableStyle(
             [
                 ("VALIGN", (0, 0), (-1, -1), "TOP"),
-                ("LEFTPADDING", (0, 0), (0, 0), 0),
+                ("LEFTPADDING", (0, 0), (-1, -1), 0),
+                ("RIGHTPADDING", (0, 0), (-1, -1), 0),
                 ("LINEBELOW", (0, 0), (-1, 0), 0.6, colors.HexColor("#888888")),
             ]
         )

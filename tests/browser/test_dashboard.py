@@ -51,9 +51,11 @@ def test_sign_in_search_and_vehicle_page(open_page: Any, service: Service) -> No
     row = page.locator(f"tr[data-vehicle-id='{service.seed['vehicle_id']}']")
     row.wait_for()
     assert VIN in row.inner_text()
-    # The last test's grade per axle: rear only, the worse wheel (RR, setting 5).
-    rear = service.seed["measurements"]["RR"]["result"]
-    assert row.locator("td").nth(4).inner_text().strip() == rear["grade_words"]
+    # The last test's verdict per axle, in the words of the session page: rear only.
+    with service.client(service.token()) as c:
+        view = c.get(f"/api/v1/test-sessions/{service.seed['session_id']}").json()
+    [rear] = view["axle_verdicts"]
+    assert row.get_by_test_id("list-verdict-rear").inner_text().strip() == rear["headline"]
     assert row.locator("td").nth(3).inner_text().strip() == "\u2013"
     assert row.get_by_text("Simulated").count() == 1
     screenshot(page, "02-vehicles")
@@ -93,13 +95,25 @@ def test_test_session_reads_phi_min_and_grade_and_downloads(
     # A deep link, loaded afresh: the service answers it with the dashboard.
     page.goto(f"/sessions/{sid}")
     page.reload()
+    with service.client(service.token()) as c:
+        view = c.get(f"/api/v1/test-sessions/{sid}").json()
+    verdicts = {m["wheel"]: m["result"]["verdict"] for m in view["measurements"]}
+    top = page.get_by_test_id("vehicle-verdict")
+    top.wait_for()
+    assert (
+        top.get_by_test_id("vehicle-verdict-headline").inner_text().strip()
+        == (view["vehicle_verdict"]["headline"])
+    )
+    actions = [a[0].upper() + a[1:] for a in view["vehicle_verdict"]["actions"]]
+    assert [li.strip() for li in top.locator("li").all_inner_texts()] == actions
     for wheel in ("RL", "RR"):
         expected = service.seed["measurements"][wheel]["result"]
         card = page.get_by_test_id(f"wheel-{wheel}")
         card.get_by_test_id("phi-min").wait_for()
         assert card.get_by_test_id("phi-min").inner_text() == _deg(expected["phi_min_deg"])
+        # The big number carries the wheel's verdict; the measured grade stays beside it.
+        assert card.get_by_test_id("verdict").inner_text().strip() == verdicts[wheel]["headline"]
         assert card.get_by_test_id("grade").inner_text().strip() == expected["grade_words"]
-        assert card.locator("svg.grade-icon").count() == 1
         friction = card.get_by_test_id("friction").inner_text()
         assert "being computed" not in friction
         assert expected["friction"]["status"] == "done"
@@ -108,14 +122,17 @@ def test_test_session_reads_phi_min_and_grade_and_downloads(
         assert "Simulated" in card.inner_text()
         assert "\u03b81 (non-linear model)" in card.inner_text()
     assert page.locator("[data-axle=rear] .chart canvas").count() >= 1
-    assert page.get_by_text("Axle criteria (left against right)").count() == 1
+    assert page.get_by_text("Left/right balance (EGEA)").count() == 1
     screenshot(page, "04-session")
 
     with page.expect_download() as dl:
         page.get_by_role("button", name="Download PDF report").click()
     pdf = tmp_path / "report.pdf"
     dl.value.save_as(pdf)
-    assert dl.value.suggested_filename == f"inspection-{sid}.pdf"
+    assert re.fullmatch(
+        rf"inspection-{re.sub('[^A-Za-z0-9-]', '', REGISTRATION)}-\d{{4}}-\d{{2}}-\d{{2}}\.pdf",
+        dl.value.suggested_filename,
+    )
     assert pdf.read_bytes().startswith(b"%PDF")
 
     with page.expect_download() as dl:
@@ -264,6 +281,30 @@ def test_upload_good_and_bad_files(open_page: Any, service: Service) -> None:
     page.get_by_role("link", name=re.compile("Open test session")).first.click()
     page.wait_for_url(re.compile(r"/sessions/\d+$"))
     page.get_by_test_id("wheel-RL").get_by_test_id("phi-min").wait_for()
+
+
+def test_a_binary_file_named_csv_is_rejected_without_widening_the_page(
+    open_page: Any, service: Service
+) -> None:
+    page = open_page()
+    sign_in(page)
+    page.set_viewport_size({"width": 1280, "height": 800})
+    page.goto("/upload")
+    page.get_by_label("VIN for all files").fill(UPLOAD_VIN)
+    noise = bytes(range(256)) * 40  # not text: every byte value, no line structure
+    page.locator("input[type=file]").set_input_files(
+        files=[{"name": "photo.csv", "mimeType": "text/csv", "buffer": noise}]
+    )
+    row = page.locator("li[data-file='photo.csv']")
+    row.wait_for()
+    page.get_by_role("button", name=re.compile("^Upload")).click()
+    err = row.get_by_test_id("recording-error")
+    err.wait_for()
+    assert "not UTF-8 text" in err.inner_text()
+    assert err.locator(".excerpt").count() == 0  # no bytes printed as text
+    assert page.evaluate("document.documentElement.scrollWidth") <= 1280
+    box = row.bounding_box()
+    assert box is not None and box["x"] + box["width"] <= 1280
 
 
 def test_friction_shows_progress_and_fills_in_when_its_job_ends(

@@ -162,3 +162,49 @@ def test_a_stored_joint_play_test_keeps_its_diagnosis(
     lat = answer["result"]["lateral"]
     assert lat["model"] == "citroen-ax-front" and lat["condition"] is not None
     assert answer["result"]["verdict"]["code"] in ("joint_play_suspected", "joint_play_ok")
+
+
+def test_an_admin_sets_the_letterhead_that_the_pdf_prints(
+    client: httpx.Client, tenant: Tenant
+) -> None:
+    import io
+
+    from PIL import Image
+    from pypdf import PdfReader
+
+    change = {"display_name": "Serwis Łódź", "address": "ul. Długa 1\n90-001 Łódź"}
+    denied = client.patch("/api/v1/workshop", json=change, headers=tenant.technician)
+    assert denied.status_code == 403
+    bad = client.patch("/api/v1/workshop", json={"time_zone": "Mars/Olympus"}, headers=tenant.admin)
+    assert bad.status_code == 422 and bad.json()["error"]["code"] == "unknown_time_zone"
+    ok = client.patch(
+        "/api/v1/workshop", json={**change, "time_zone": "Europe/Warsaw"}, headers=tenant.admin
+    )
+    assert ok.status_code == 200 and ok.json()["time_zone"] == "Europe/Warsaw"
+    png = io.BytesIO()
+    Image.new("RGB", (120, 40), "#1f4e79").save(png, format="PNG")
+    logo = client.put(
+        "/api/v1/workshop/logo",
+        files={"file": ("logo.png", png.getvalue(), "image/png")},
+        headers=tenant.admin,
+    )
+    assert logo.status_code == 200 and logo.json()["has_logo"]
+    not_png = client.put(
+        "/api/v1/workshop/logo",
+        files={"file": ("logo.png", b"GIF89a not a png", "image/png")},
+        headers=tenant.admin,
+    )
+    assert not_png.status_code == 422 and not_png.json()["error"]["code"] == "logo_not_png"
+
+    vin = random_vin()
+    answer = _upload(client, tenant, recording_csv(scale=WORN, seed=10), vin)
+    r = client.get(
+        f"/api/v1/test-sessions/{answer['test_session_id']}/report.pdf", headers=tenant.technician
+    )
+    assert r.status_code == 200
+    assert f'filename="inspection-{vin}-' in r.headers["content-disposition"]
+    reader = PdfReader(io.BytesIO(r.content))
+    text = " ".join(" ".join(p.extract_text() for p in reader.pages).split())
+    assert "Serwis Łódź" in text and "ul. Długa 1" in text and "(Europe/Warsaw)" in text
+    assert "Damper worn" in text and "1 / 1" in text
+    assert any("/XObject" in p["/Resources"] for p in reader.pages)  # the logo and the plot

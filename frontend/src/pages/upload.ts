@@ -305,7 +305,8 @@ export async function uploadError(err: unknown, file?: File): Promise<HTMLElemen
   if (!detail) return errorBox(err, "Not stored");
   const parts = recordingLines(detail);
   let lines: ReturnType<typeof excerpt> = [];
-  if (file && detail.line !== null) {
+  // A file that is not text has no lines to show: its bytes would print as garbage.
+  if (file && detail.line !== null && detail.code !== "not_text") {
     try {
       const head = new Uint8Array(await file.slice(0, EXCERPT_READ_BYTES).arrayBuffer());
       if (!(head[0] === 0x1f && head[1] === 0x8b)) lines = excerpt(new TextDecoder().decode(head), detail.line);
