@@ -23,7 +23,9 @@ def test_docs_are_the_spec(name: str) -> None:
 
 def test_readme_links_resolve_inside_the_repository() -> None:
     readme = (ROOT / "README.md").read_text()
-    targets = re.findall(r"\]\(([^)#]+)\)", readme) + re.findall(r"`((?:docs|models)/[^`]+)`", readme)
+    targets = re.findall(r"\]\(([^)#]+)\)", readme) + re.findall(
+        r"`((?:docs|models)/[^`]+)`", readme
+    )
     assert "docs/recording-format.md" in targets and "docs/domain.md" in targets
     for target in targets:
         if "://" in target or "*" in target:

@@ -69,6 +69,16 @@ def _like(text: str) -> str:
     return f"%{escaped}%"
 
 
+def _plate_key(text: str) -> str:
+    """A registration as it is compared: upper case, without spaces and hyphens."""
+    return "".join(ch for ch in text.upper() if ch not in " -")
+
+
+def _plate_column() -> Any:
+    """`_plate_key` of the registration column, in SQL (SQLite and PostgreSQL alike)."""
+    return func.replace(func.replace(func.upper(Vehicle.registration), " ", ""), "-", "")
+
+
 class WorkshopRepository:
     """Workshops themselves: the one table above the tenants (used by the admin CLI)."""
 
@@ -135,10 +145,12 @@ class Scoped(Generic[M]):
             raise NotFoundError(self.resource, object_id)
         return obj
 
-    def _page(self, stmt: Select[tuple[M]], limit: int, offset: int) -> tuple[Sequence[M], int]:
+    def _page(
+        self, stmt: Select[tuple[M]], limit: int, offset: int, *order: Any
+    ) -> tuple[Sequence[M], int]:
         total = self.session.scalar(select(func.count()).select_from(stmt.subquery())) or 0
-        items = self.session.scalars(stmt.order_by(self.model.id).limit(limit).offset(offset))
-        return items.all(), total
+        ordered = stmt.order_by(*order, self.model.id)
+        return self.session.scalars(ordered.limit(limit).offset(offset)).all(), total
 
 
 class UserRepository(Scoped[User]):
@@ -274,17 +286,30 @@ class VehicleRepository(Scoped[Vehicle]):
     resource = "vehicle"
 
     def search(self, q: str | None, limit: int, offset: int) -> tuple[Sequence[Vehicle], int]:
-        """A page of vehicles whose VIN or registration contains q, and the total count."""
+        """A page of vehicles matching q, the most recently tested first, and the total count.
+
+        q matches the VIN, the registration with or without its spaces and hyphens
+        ("SL 202 AG" finds "SL-202-AG"), the make, the model and the vehicle model's name.
+        """
         stmt = self._select()
         if q:
             pattern = _like(q)
+            plate = _like(_plate_key(q) or q)
             stmt = stmt.where(
                 or_(
                     Vehicle.vin.ilike(pattern, escape="\\"),
-                    Vehicle.registration.ilike(pattern, escape="\\"),
+                    _plate_column().like(plate, escape="\\"),
+                    Vehicle.make.ilike(pattern, escape="\\"),
+                    Vehicle.model.ilike(pattern, escape="\\"),
+                    Vehicle.vehicle_model_name.ilike(pattern, escape="\\"),
                 )
             )
-        return self._page(stmt, limit, offset)
+        last_test = (
+            select(func.max(TestSession.started_at))
+            .where(TestSession.vehicle_id == Vehicle.id)
+            .scalar_subquery()
+        )
+        return self._page(stmt, limit, offset, last_test.desc().nulls_last())
 
     def by_vin(self, vin: str) -> Vehicle | None:
         """The vehicle with that VIN in this workshop, if registered."""

@@ -1,7 +1,7 @@
 // The application shell: layout, navigation, the page lifecycle and the sign-in prompts.
 
 import { ApiClient } from "./api/client";
-import { isAbort } from "./api/errors";
+import { ApiError, isAbort } from "./api/errors";
 import { AuthGate, SignInCancelled, TokenStore, type AuthReason } from "./auth";
 import { errorBox } from "./components";
 import { h, replace } from "./dom";
@@ -195,6 +195,11 @@ export class App {
       await page.render(ctx);
     } catch (err) {
       if (isAbort(err) || controller.signal.aborted || err instanceof SignInCancelled) return;
+      // The page's own "Loading..." would spin on beside the error.
+      container.querySelectorAll(".loading").forEach((el) => el.remove());
+      if (err instanceof ApiError && err.status === 404) {
+        container.appendChild(h("h1", { tabindex: "-1", class: "page-title" }, "Not found"));
+      }
       container.appendChild(errorBox(err));
     }
     if (seq !== this.renderSeq) return;

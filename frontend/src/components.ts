@@ -139,14 +139,18 @@ export function passBadge(passed: boolean, label = ""): HTMLElement {
 /** A failed request as the server said it (role=alert so it is read out). */
 export function errorBox(err: unknown, title?: string): HTMLElement {
   const lines = err instanceof ApiError ? validationLines(err) : [];
+  // The code and status stay machine-readable (support, tests) but out of the sentence.
+  const coded = err instanceof ApiError && err.code && err.status;
   return h(
     "div",
-    { class: "msg msg-error", role: "alert" },
+    {
+      class: "msg msg-error",
+      role: "alert",
+      "data-code": coded ? err.code : undefined,
+      "data-status": coded ? String(err.status) : undefined,
+    },
     title ? h("strong", null, `${title}: `) : null,
     formatError(err),
-    err instanceof ApiError && err.code && err.status
-      ? h("span", { class: "msg-code" }, ` (${err.code}, HTTP ${err.status})`)
-      : null,
     lines.length > 1 ? h("ul", null, lines.map((l) => h("li", null, l))) : null,
   );
 }

@@ -63,11 +63,12 @@ describe("components", () => {
     expect(gradeBadge("nonsense").textContent).toBe("no grade");
   });
 
-  it("shows the server's message and code in an alert", () => {
+  it("shows the server's message in an alert, its code only as data", () => {
     const box = errorBox(new ApiError(409, "duplicate_vin", "a vehicle with this VIN exists"), "Not saved");
     expect(box.getAttribute("role")).toBe("alert");
-    expect(box.textContent).toContain("Not saved: A vehicle with this VIN exists.");
-    expect(box.textContent).toContain("duplicate_vin, HTTP 409");
+    expect(box.textContent).toBe("Not saved: A vehicle with this VIN exists.");
+    expect(box.dataset.code).toBe("duplicate_vin");
+    expect(box.dataset.status).toBe("409");
   });
 
   it("shows a bad recording's line, column, found text and the lines around it", async () => {

@@ -53,7 +53,8 @@ def test_stand_upload_is_analysed_and_completed_in_the_background(
     assert r.status_code == 201, r.text
     body = r.json()
     res = body["result"]
-    assert set(body) == {"id", "test_session_id", "vehicle_id", "result"}
+    assert set(body) == {"id", "test_session_id", "vehicle_id", "result", "already_stored"}
+    assert body["already_stored"] is False
     assert 60 < res["phi_min_deg"] < 100 and res["grade"] in ("strong", "very_good")
     assert res["simulated"] and res["wheel"] == "RL"
     assert res["friction"]["status"] == "pending"
@@ -87,6 +88,7 @@ def test_retries_store_nothing_twice(
     again = _upload(client, tenant.technician, data, vin, key="k-1")
     assert again.status_code == 200
     assert again.json()["id"] == first.json()["id"]
+    assert again.json()["already_stored"] and not first.json()["already_stored"]
     # The same content for the same vehicle and wheel, without a key, is also a retry.
     same = _upload(client, tenant.technician, data, vin)
     assert same.status_code == 200 and same.json()["id"] == first.json()["id"]

@@ -163,3 +163,40 @@ def test_openapi_has_stable_operation_ids(client: httpx.Client) -> None:
     assert client.get("/docs").status_code == 200
     # Errors are documented with the service's own shape, FastAPI's is not left over.
     assert "HTTPValidationError" not in spec["components"]["schemas"]
+
+
+def test_search_ignores_spaces_and_hyphens_and_finds_make_model_and_vehicle_model(
+    client: httpx.Client, tenant: Tenant
+) -> None:
+    agila = _create(
+        client, tenant, registration="SL-202-AG", make="Opel", model="Agila",
+        vehicle_model_name="opel-agila-rear",
+    )  # fmt: skip
+
+    def found(q: str) -> list[int]:
+        r = client.get("/api/v1/vehicles", params={"q": q}, headers=tenant.technician)
+        assert r.status_code == 200, r.text
+        return [v["id"] for v in r.json()["items"]]
+
+    for q in ("SL 202 AG", "sl202ag", "SL-202", "agila", "OPEL-AGILA"):
+        assert agila["id"] in found(q), q
+    assert agila["id"] not in found("SL 203")
+
+
+def test_the_most_recently_tested_vehicle_comes_first(
+    client: httpx.Client, server: LiveServer, tenant: Tenant
+) -> None:
+    tested = _create(client, tenant, registration="ORD-1")
+    untested = _create(client, tenant, registration="ORD-2")
+    with server.database.session() as session:
+        TestSessionRepository(session, tenant.workshop_id).add(
+            tested["id"], datetime(2026, 12, 1, 9, 0, tzinfo=UTC)
+        )
+        session.commit()
+    ids = [
+        v["id"]
+        for v in client.get(
+            "/api/v1/vehicles", params={"q": "ORD-"}, headers=tenant.technician
+        ).json()["items"]
+    ]
+    assert ids == [tested["id"], untested["id"]]

@@ -72,7 +72,8 @@ def upload_measurement(
         outcome = ingest(session, caller, up)
     except UploadError as exc:
         raise ApiError(exc.status, exc.code, exc.message, **exc.extra) from None
-    return JSONResponse(outcome.body, status_code=201 if outcome.created else 200)
+    body = {**outcome.body, "already_stored": not outcome.created}
+    return JSONResponse(body, status_code=201 if outcome.created else 200)
 
 
 @router.get("/{measurement_id}")

@@ -303,6 +303,8 @@ export interface UploadAnswer {
   test_session_id: number;
   vehicle_id: number;
   result: AnalysisResult;
+  /** A repeated upload (same file, or the same Idempotency-Key): the first answer, nothing new stored. */
+  already_stored: boolean;
 }
 
 export const EFFECTS = [

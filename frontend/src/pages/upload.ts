@@ -4,7 +4,7 @@
 import type { PageContext } from "../app";
 import { ApiError, isAbort, recordingLines } from "../api/errors";
 import { isJointPlay, type UploadAnswer } from "../api/types";
-import { errorBox, gradeBadge, pageHeader, progressBar, simulatedBadge } from "../components";
+import { errorBox, gradeBadge, pageHeader, progressBar, simulatedBadge, verdictBadge } from "../components";
 import { h, replace, uid } from "../dom";
 import { WHEELS, bytes, deg, vinProblem, wheelName } from "../format";
 import { jointPlayLook } from "../grades";
@@ -246,7 +246,7 @@ export function renderUpload(ctx: PageContext): void {
         h(
           "div",
           { class: "row-result" },
-          h("span", { class: "ok" }, "\u2714 Stored. "),
+          h("span", { class: "ok", "data-testid": "stored" }, answer.already_stored ? "\u2714 Already stored: the first upload's result. " : "\u2714 Stored. "),
           ...(isJointPlay(res)
             ? [
                 h(
@@ -257,7 +257,7 @@ export function renderUpload(ctx: PageContext): void {
               ]
             : [
                 h("span", { class: "row-phi" }, `${wheelName(res.wheel)}: \u03a6min ${deg(res.phi_min_deg)}`),
-                gradeBadge(res.grade, { words: res.grade_words, size: "s" }),
+                res.verdict ? verdictBadge(res.verdict, { size: "s" }) : gradeBadge(res.grade, { words: res.grade_words, size: "s" }),
               ]),
           res.simulated ? simulatedBadge() : null,
           h("a", { href: `/sessions/${answer.test_session_id}` }, "Open the test session"),
