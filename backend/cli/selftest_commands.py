@@ -17,6 +17,35 @@ if TYPE_CHECKING:  # the numerics are imported by the command itself, not at CLI
 def register(app: typer.Typer) -> None:
     """Add the stand self-test command to the CLI."""
     app.command("stand-calibrate")(stand_calibrate)
+    app.command("simulate-empty-plate")(simulate_empty_plate)
+
+
+def simulate_empty_plate(
+    out: Annotated[Path, typer.Option("--out", help="output file, .csv or .json (.gz allowed)")],
+    plate_mass_kg: Annotated[
+        float, typer.Option("--plate-mass-kg", help="the simulated plate's moving mass, kg")
+    ] = 14.5,
+    force_delay_s: Annotated[
+        float, typer.Option("--force-delay-s", help="how much later the force is sampled, s")
+    ] = 0.0,
+    seed: Annotated[int | None, typer.Option("--seed", help="noise seed")] = None,
+) -> None:
+    """Simulate the empty-plate run that `stand-calibrate` reads (no wheel on the plate)."""
+    from models.recording import write_recording
+    from models.simulate import SensorOptions, empty_plate_recording
+
+    if not 0 < plate_mass_kg <= 100:
+        fail(f"--plate-mass-kg must be between 0 and 100 kg, got {plate_mass_kg}")
+    if not abs(force_delay_s) <= 0.01:
+        fail(f"--force-delay-s must be within +/- 0.01 s, got {force_delay_s}")
+    rec = empty_plate_recording(
+        plate_mass_kg, SensorOptions(seed=seed, force_delay_s=force_delay_s)
+    )
+    try:
+        write_recording(rec, str(out))
+    except OSError as exc:
+        fail(f"{out}: {exc.strerror or exc}")
+    typer.echo(f"empty-plate run, plate mass {plate_mass_kg:g} kg -> {out}", err=True)
 
 
 def stand_calibrate(

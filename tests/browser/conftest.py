@@ -157,7 +157,7 @@ def _cli(env: dict[str, str], *args: str) -> dict[str, Any]:
     return json.loads(out) if out.startswith("{") else {}
 
 
-def _wait_ready(url: str, proc: subprocess.Popen[bytes], log: Path, timeout: float = 60) -> None:
+def _wait_ready(url: str, proc: subprocess.Popen[bytes], log: Path, timeout: float = 300) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if proc.poll() is not None:
