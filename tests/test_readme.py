@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-VENV = Path(sys.executable).resolve().parents[1]
+VENV = Path(sys.executable).parents[1]  # the venv itself, not its interpreter's target
 
 
 def runnable_examples() -> list[str]:

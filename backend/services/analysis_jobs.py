@@ -23,8 +23,12 @@ from models.vehicle import VehicleModel, load_vehicle
 COMPLETE_ANALYSIS = "complete_analysis"
 REANALYSIS = "reanalysis"
 
-# Rough shares of a job's time, for the progress bar: identification, then friction.
-_STEPS = {"identifying": 0.1, "separating": 0.5}
+# Rough shares of a job's time, for the progress bar: identification, then friction; and
+# the stage in the technician's words (the optimiser's own lines stay out of the page).
+_STEPS = {
+    "identifying": (0.1, "Identifying a model of the car from the recording"),
+    "separating": (0.5, "Separating suspension friction from damping"),
+}
 
 
 def stand_defaults(stand: Stand | None) -> tuple[float | None, float | None]:
@@ -40,14 +44,14 @@ def vehicle_model_of(name: str | None) -> VehicleModel | None:
 
 
 def _progress(ctx: JobContext) -> Any:
-    state = {"fraction": 0.05}
+    state: dict[str, Any] = {"fraction": 0.05, "stage": "Analysing the recording"}
 
     def report(message: str) -> None:
-        for word, fraction in _STEPS.items():
+        for word, (fraction, stage) in _STEPS.items():
             if message.startswith(word):
-                state["fraction"] = fraction
+                state["fraction"], state["stage"] = fraction, stage
         state["fraction"] = min(state["fraction"] + 0.01, 0.95)
-        ctx.progress(state["fraction"], message)
+        ctx.progress(state["fraction"], state["stage"])
 
     return report
 

@@ -155,7 +155,7 @@ export class App {
       this.userBox,
       s
         ? [
-            h("span", { class: "user-email", title: "Signed in" }, s.email),
+            h("span", { class: "user-email", title: `Signed in as ${s.email}` }, s.email),
             h("button", { type: "button", class: "btn btn-quiet", onclick: () => this.signOut() }, "Sign out"),
           ]
         : null,

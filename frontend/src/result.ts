@@ -293,7 +293,7 @@ export function replayButton(
     try {
       const link = await app.api.post<ReplayToken>(`/api/v1/measurements/${m.id}/replay-token`);
       setStatus(null);
-      openReplay(link.url, title);
+      openReplay(link.url, title, b);
     } catch (err) {
       if (err instanceof ApiError && (err.status === 404 || err.status === 405)) {
         setStatus("3D view not available for this measurement.");
@@ -306,7 +306,7 @@ export function replayButton(
   return b;
 }
 
-function openReplay(url: string, title: string): void {
+function openReplay(url: string, title: string, opener: HTMLElement): void {
   replayDialog?.remove();
   const frame = h("iframe", {
     class: "replay-frame",
@@ -333,6 +333,7 @@ function openReplay(url: string, title: string): void {
   dialog.addEventListener("close", () => {
     dialog.remove();
     if (replayDialog === dialog) replayDialog = null;
+    opener.focus(); // Escape or Close: back where the technician was
   });
   document.body.appendChild(dialog);
   replayDialog = dialog;

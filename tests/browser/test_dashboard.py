@@ -326,6 +326,8 @@ def test_friction_shows_progress_and_fills_in_when_its_job_ends(
     friction = page.get_by_test_id("wheel-RL").get_by_test_id("friction")
     friction.get_by_text("being computed").wait_for()
     assert friction.locator("progress").count() == 1
+    verdict = page.get_by_test_id("wheel-RL").get_by_test_id("verdict")
+    assert "friction still being computed" in verdict.inner_text()  # no premature verdict
     screenshot(page, "08-friction-pending")
     service.start_worker()
     try:
@@ -339,6 +341,11 @@ def test_friction_shows_progress_and_fills_in_when_its_job_ends(
     assert "being computed" not in sentence
     if done["warning"]:
         assert done["warning"] in sentence
+    # The verdicts follow the finished friction separation, page and API alike.
+    with service.client(token) as c:
+        final = c.get(f"/api/v1/measurements/{up['id']}").json()["result"]["verdict"]
+    expect(verdict).to_have_text(final["headline"])
+    assert final["code"] != "friction_pending"
 
 
 def test_simulation_and_storing_it(open_page: Any, service: Service) -> None:
@@ -478,6 +485,42 @@ def test_replay_opens_the_viser_scene(open_page: Any, service: Service) -> None:
     assert largest > 600 * 400, "no viser canvas in the replay frame"
     time.sleep(4)  # the scene fades in: a few seconds of the replay for the screenshot
     screenshot(page, "12-replay", full_page=False)
+    # Escape closes it, and the keyboard is back on the button that opened it.
+    page.keyboard.press("Escape")
+    frame_el.wait_for(state="detached")
+    focused = page.evaluate("document.activeElement && document.activeElement.textContent")
+    assert focused == "3D view"
+    assert card.get_by_role("button", name="3D view").evaluate("b => b === document.activeElement")
+
+
+def test_the_signed_in_email_leaves_the_navigation_room_at_1280_px(
+    open_page: Any, service: Service
+) -> None:
+    page = open_page()
+    page.set_viewport_size({"width": 1280, "height": 800})
+    sign_in(page)
+    page.goto("/vehicles")
+    email = page.locator(".user-email")
+    email.wait_for()
+    e = email.bounding_box()
+    assert e is not None
+    for link in page.locator(".nav-link").all():
+        b = link.bounding_box()
+        assert b is not None
+        apart = b["x"] + b["width"] <= e["x"] or e["x"] + e["width"] <= b["x"]
+        stacked = b["y"] + b["height"] <= e["y"] or e["y"] + e["height"] <= b["y"]
+        assert apart or stacked, (link.inner_text(), b, e)
+
+
+def test_a_missing_test_session_says_not_found_and_stops_loading(
+    open_page: Any, service: Service
+) -> None:
+    page = open_page()
+    sign_in(page)
+    page.goto("/sessions/999999")
+    page.get_by_role("heading", name="Not found").wait_for()
+    assert page.locator(".loading").count() == 0
+    assert "HTTP 404" not in page.get_by_role("alert").inner_text()
 
 
 def test_platform_test_shows_joint_play_with_the_w_y_chart(

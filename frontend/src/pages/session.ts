@@ -19,6 +19,16 @@ export function latestPerWheel(ms: readonly Measurement[]): Map<WheelId, Measure
   return out;
 }
 
+/** The vehicle models this visit's current results used ("identified" for a fitted one). */
+function analysedWith(ts: TestSession): string | null {
+  const names = new Set<string>();
+  for (const m of ts.measurements) {
+    const model = m.status === "current" ? m.result?.model : undefined;
+    if (model?.name) names.add(model.identified ? "identified from the recording" : model.name);
+  }
+  return names.size ? [...names].join(", ") : null;
+}
+
 /** The wheel's other recordings in this visit: superseded re-tests and void tests. */
 function earlierTests(ms: readonly Measurement[], wheel: WheelId): HTMLElement | null {
   const others = ms.filter((m) => m.wheel === wheel && m.status !== "current");
@@ -177,7 +187,8 @@ function render(
       ["Odometer", ts.odometer_km !== null ? `${ts.odometer_km.toLocaleString()} km` : DASH],
       ["Technician", ts.technician ?? DASH],
       ["Stand", ts.stand ?? DASH],
-      ["Vehicle model", v.vehicle_model_name ?? h("span", { class: "muted" }, "none assigned")],
+      // The model the results were analysed with (the vehicle's model may have changed since).
+      ["Vehicle model", analysedWith(ts) ?? h("span", { class: "muted" }, "none assigned")],
       ...Object.entries(ts.tyre_pressures_bar).map(
         ([w, p]) => [`Tyre pressure ${w}`, `${num(p, 1)} bar`] as [string, string],
       ),
@@ -237,7 +248,7 @@ function render(
         const verdict =
           lat.condition === null
             ? "No vehicle model to compare with: the curve and its level only."
-            : `Most likely: ${jointPlayLook(lat.condition).words} (confidence ${num(lat.confidence ?? 0, 2)}). ` +
+            : `Most likely: ${jointPlayLook(lat.condition).words} (confidence ${pct((lat.confidence ?? 0) * 100, 0)}). ` +
               (lat.warning ? "Joint play suspected." : "No joint play detected.");
         const chart = figure(
           `W_y(f) of ${c.wheel}: measured (solid) and the simulated reference of each condition (dashed).`,
