@@ -159,7 +159,7 @@ def test_wheels_of_one_visit_form_one_session_with_axle_criteria(
     pdf = client.get(f"/api/v1/test-sessions/{sid}/report.pdf", headers=tenant.technician)
     assert pdf.status_code == 200 and pdf.headers["content-type"] == "application/pdf"
     text = "\n".join(p.extract_text() for p in PdfReader(io.BytesIO(pdf.content)).pages)
-    assert vin in text and f"{left.json()['result']['phi_min_deg']:.1f} deg" in text
+    assert vin in text and f"{left.json()['result']['phi_min_deg']:.1f}°" in text
     assert "SIMULATED TEST" in text
 
 
