@@ -111,6 +111,11 @@ class Workshop(Base):
     time_zone: Mapped[str] = mapped_column(String(64), server_default=DEFAULT_TIME_ZONE)
     logo_png: Mapped[bytes | None] = mapped_column(LargeBinary, deferred=True)
 
+    @property
+    def has_logo(self) -> bool:
+        """Whether the reports print a logo."""
+        return self.logo_png is not None
+
 
 class User(TenantOwned, Base):
     """A person who signs in with email and password."""

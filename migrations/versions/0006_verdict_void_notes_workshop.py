@@ -37,9 +37,7 @@ def upgrade() -> None:
         batch.add_column(sa.Column("display_name", sa.String(100), nullable=True))
         batch.add_column(sa.Column("address", sa.String(300), nullable=True))
         batch.add_column(
-            sa.Column(
-                "time_zone", sa.String(64), nullable=False, server_default="Europe/Warsaw"
-            )
+            sa.Column("time_zone", sa.String(64), nullable=False, server_default="Europe/Warsaw")
         )
         batch.add_column(sa.Column("logo_png", sa.LargeBinary(), nullable=True))
 

@@ -22,14 +22,7 @@ router = APIRouter(
 
 
 def _out(w: Workshop) -> WorkshopOut:
-    return WorkshopOut(
-        id=w.id,
-        name=w.name,
-        display_name=w.display_name,
-        address=w.address,
-        time_zone=w.time_zone,
-        has_logo=w.logo_png is not None,
-    )
+    return WorkshopOut.model_validate(w)
 
 
 @router.get("")
