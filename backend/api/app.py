@@ -31,6 +31,7 @@ from backend.api.routers import (
     users,
     vehicle_models,
     vehicles,
+    workshop,
 )
 from backend.api.static import mount_dashboard
 from backend.api.storage_health import StorageHealth
@@ -61,6 +62,7 @@ ROUTERS = (
     simulations,
     replay,
     discrepancy_runs,
+    workshop,
 )
 
 

@@ -23,6 +23,7 @@ from backend.diagnostics.result import (
     Theta1Estimate,
 )
 from backend.diagnostics.signals import AnalysisError
+from backend.diagnostics.verdict import judged
 from models.calibration import REFINE_HALFWIDTH_HZ
 from models.phase import DEFAULT_BAND_HZ, PhaseMinimum, find_phi_min
 from models.vehicle import MacPhersonVehicle, Vehicle, VehicleModel
@@ -168,7 +169,7 @@ def analyze_prepared(
         # No phase minimum where the tyre leaves the plate; the wheel fails all the same.
         grade, theta, phi_min, phi_min_m = "fail", None, None, None
         egea_out = egea.model_copy(update={"phi_min_deg": None, "f_hz": None, "passed": False})
-    return AnalysisResult(
+    result = AnalysisResult(
         wheel=rec.meta.wheel,
         simulated=rec.meta.simulated,
         phi_min_deg=None if phi_min is None else phi_min.phi_min_deg,
@@ -205,6 +206,7 @@ def analyze_prepared(
         duration_s=rec.duration_s,
         code_version=__version__,
     )
+    return judged(result)
 
 
 def _curve_findings(
@@ -244,19 +246,21 @@ def _joint_play_result(
             "a lateral-mode recording needs the lateral_force_N channel: the joint-play test "
             "divides the lateral force by the static load",
         )
-    return AnalysisResult(
-        test_kind="joint_play",
-        **dict.fromkeys(PHASE_FIELDS),  # the phase-angle diagnosis does not apply: null
-        wheel=rec.meta.wheel,
-        simulated=rec.meta.simulated,
-        model=ModelRef(name=None if vehicle is None else vehicle.name, identified=False),
-        lateral=lateral,
-        warnings=notices,
-        static_load_n=sig.static_load_n,
-        plate_mass_kg=sig.plate_mass_kg,
-        static_load_source=sig.static_source,  # type: ignore[arg-type]
-        force_delay_s=sig.force_delay_s,
-        sample_rate_hz=sig.sample_rate_hz,
-        duration_s=rec.duration_s,
-        code_version=__version__,
+    return judged(
+        AnalysisResult(
+            test_kind="joint_play",
+            **dict.fromkeys(PHASE_FIELDS),  # the phase-angle diagnosis does not apply: null
+            wheel=rec.meta.wheel,
+            simulated=rec.meta.simulated,
+            model=ModelRef(name=None if vehicle is None else vehicle.name, identified=False),
+            lateral=lateral,
+            warnings=notices,
+            static_load_n=sig.static_load_n,
+            plate_mass_kg=sig.plate_mass_kg,
+            static_load_source=sig.static_source,  # type: ignore[arg-type]
+            force_delay_s=sig.force_delay_s,
+            sample_rate_hz=sig.sample_rate_hz,
+            duration_s=rec.duration_s,
+            code_version=__version__,
+        )
     )

@@ -11,6 +11,9 @@ from backend.diagnostics.grading import Grade
 from backend.diagnostics.recording_io import RecordingIssue
 
 TestKind = Literal["phase", "joint_play"]
+Severity = Literal["ok", "advisory", "retest", "fail"]
+# Severities from the least to the most serious: the worst finding headlines a verdict.
+SEVERITY_ORDER: tuple[Severity, ...] = ("ok", "advisory", "retest", "fail")
 
 
 class _Model(BaseModel):
@@ -187,6 +190,15 @@ class LateralResult(_Model):
     references: list[LateralReference] | None = None
 
 
+class Verdict(_Model):
+    """The technician's decision for one wheel: what was found and what to do."""
+
+    code: str = Field(description="stable code of the finding, e.g. damper_worn")
+    severity: Severity = Field(description="ok < advisory < retest < fail")
+    headline: str = Field(description="the sentence every page and report shows")
+    action: str | None = Field(description="what to do next, or null when nothing is needed")
+
+
 class AnalysisResult(_Model):
     """One wheel's diagnosis.
 
@@ -231,6 +243,11 @@ class AnalysisResult(_Model):
     data_quality: DataQuality = Field(
         default_factory=lambda: UNCHECKED.model_copy(deep=True),
         description="the recording's data-quality checks; unusable means no grade",
+    )
+    verdict: Verdict | None = Field(
+        None,
+        description="the decision (backend.diagnostics.verdict); null only in results stored "
+        "before verdicts existed, which the views judge when they read them",
     )
     curve: Curves | None
     static_load_n: float

@@ -1,7 +1,7 @@
 // The application shell: layout, navigation, the page lifecycle and the sign-in prompts.
 
 import { ApiClient } from "./api/client";
-import { isAbort } from "./api/errors";
+import { ApiError, isAbort } from "./api/errors";
 import { AuthGate, SignInCancelled, TokenStore, type AuthReason } from "./auth";
 import { errorBox } from "./components";
 import { h, replace } from "./dom";
@@ -155,7 +155,7 @@ export class App {
       this.userBox,
       s
         ? [
-            h("span", { class: "user-email", title: "Signed in" }, s.email),
+            h("span", { class: "user-email", title: `Signed in as ${s.email}` }, s.email),
             h("button", { type: "button", class: "btn btn-quiet", onclick: () => this.signOut() }, "Sign out"),
           ]
         : null,
@@ -195,6 +195,11 @@ export class App {
       await page.render(ctx);
     } catch (err) {
       if (isAbort(err) || controller.signal.aborted || err instanceof SignInCancelled) return;
+      // The page's own "Loading..." would spin on beside the error.
+      container.querySelectorAll(".loading").forEach((el) => el.remove());
+      if (err instanceof ApiError && err.status === 404) {
+        container.appendChild(h("h1", { tabindex: "-1", class: "page-title" }, "Not found"));
+      }
       container.appendChild(errorBox(err));
     }
     if (seq !== this.renderSeq) return;

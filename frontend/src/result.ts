@@ -6,12 +6,12 @@ import type { App } from "./app";
 import { ApiError, isAbort } from "./api/errors";
 import { isJointPlay } from "./api/types";
 import type { AnalysisResult, DataQuality, JointPlayResult, Job, Measurement, PhaseResult, ReplayToken, WheelId } from "./api/types";
-import { errorBox, facts, gradeBadge, infoBox, passBadge, progressBar, simulatedBadge } from "./components";
+import { errorBox, facts, gradeBadge, infoBox, passBadge, progressBar, simulatedBadge, verdictBadge } from "./components";
 import { h, replace } from "./dom";
 import { downloadButton } from "./download";
 import { deg, hz, num, pct, wheelName } from "./format";
 import { frictionText } from "./friction";
-import { GRADE_LOOK, jointPlayLook, retestWords } from "./grades";
+import { GRADE_LOOK, SEVERITY_LOOK, jointPlayLook, retestWords } from "./grades";
 import { pollJob } from "./jobs";
 
 export interface WheelCardOptions {
@@ -46,9 +46,11 @@ export function wheelCard(opts: WheelCardOptions): HTMLElement {
   const { result: r, wheel, measurement: m } = opts;
   const simulated = opts.simulated ?? r?.simulated ?? m?.simulated ?? false;
   const title = wheel ? `${wheelName(wheel)} (${wheel})` : "Wheel";
-  const look = !r ? "no-result" : isJointPlay(r) ? jointPlayLook(r.lateral.condition).cssClass : r.grade === null ? "no-result" : GRADE_LOOK[r.grade].cssClass;
+  // The card looks like its verdict (a passing grade with a worn damper behind it is a fail).
+  const kind = !r ? "no-result" : isJointPlay(r) ? jointPlayLook(r.lateral.condition).cssClass : r.grade === null ? "no-result" : GRADE_LOOK[r.grade].cssClass;
+  const look = r?.verdict ? [kind, SEVERITY_LOOK[r.verdict.severity].cssClass] : [kind];
   const card = h("article", {
-    class: ["wheel-card", look],
+    class: ["wheel-card", ...look],
     "data-wheel": wheel ?? "",
     "data-testid": `wheel-${wheel ?? "x"}`,
     "aria-label": title,
@@ -76,8 +78,16 @@ export function wheelCard(opts: WheelCardOptions): HTMLElement {
     );
     if (opts.onUpdated) actions.append(reanalyzeButton(opts, m, setStatus));
   }
+  const verdict = r.verdict
+    ? h(
+        "div",
+        { class: "wheel-verdict" },
+        verdictBadge(r.verdict, { size: "l" }),
+        r.verdict.action ? h("p", { class: "verdict-action", "data-testid": "verdict-action" }, `${r.verdict.action.charAt(0).toUpperCase()}${r.verdict.action.slice(1)}`) : null,
+      )
+    : null;
   if (isJointPlay(r)) {
-    card.append(head, ...jointPlayBody(r), actions, status);
+    card.append(head, verdict ?? "", ...jointPlayBody(r), actions, status);
     return card;
   }
   const big = h(
@@ -97,10 +107,20 @@ export function wheelCard(opts: WheelCardOptions): HTMLElement {
     ),
     h(
       "div",
-      { class: "phi-grade", "data-testid": "grade" },
-      r.grade === null
-        ? h("span", { class: "badge badge-none badge-l" }, "No grade: the data are unusable")
-        : gradeBadge(r.grade, { words: r.grade_words ?? undefined, size: "l" }),
+      { class: "phi-grade" },
+      verdict ?? "",
+      h(
+        "div",
+        { class: "measured-grade muted small" },
+        "Grade of the measured \u03a6min: ",
+        h(
+          "span",
+          { "data-testid": "grade" },
+          r.grade === null
+            ? h("span", { class: "badge badge-none badge-s" }, "No grade: the data are unusable")
+            : gradeBadge(r.grade, { words: r.grade_words ?? undefined, size: "s" }),
+        ),
+      ),
     ),
   );
   const quality = dataQualityBox(r.data_quality);
@@ -303,7 +323,7 @@ export function replayButton(
     try {
       const link = await app.api.post<ReplayToken>(`/api/v1/measurements/${m.id}/replay-token`);
       setStatus(null);
-      openReplay(link.url, title);
+      openReplay(link.url, title, b);
     } catch (err) {
       if (err instanceof ApiError && (err.status === 404 || err.status === 405)) {
         setStatus("3D view not available for this measurement.");
@@ -316,7 +336,7 @@ export function replayButton(
   return b;
 }
 
-function openReplay(url: string, title: string): void {
+function openReplay(url: string, title: string, opener: HTMLElement): void {
   replayDialog?.remove();
   const frame = h("iframe", {
     class: "replay-frame",
@@ -343,6 +363,7 @@ function openReplay(url: string, title: string): void {
   dialog.addEventListener("close", () => {
     dialog.remove();
     if (replayDialog === dialog) replayDialog = null;
+    opener.focus(); // Escape or Close: back where the technician was
   });
   document.body.appendChild(dialog);
   replayDialog = dialog;

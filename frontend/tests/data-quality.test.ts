@@ -48,6 +48,12 @@ const unusable: PhaseResult = {
       { code: "displacement_inverted", passed: false, value: 0.99, limit: 0.75, message: "re-test: the displacement signal is inverted" },
     ],
   },
+  verdict: {
+    code: "retest_data_quality",
+    severity: "retest",
+    headline: "Re-test: the recording is unusable (the displacement signal is inverted)",
+    action: "re-test RL: the displacement signal is inverted",
+  },
   static_load_n: 1913,
   code_version: "0.1.0",
 };

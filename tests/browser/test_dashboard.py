@@ -51,9 +51,11 @@ def test_sign_in_search_and_vehicle_page(open_page: Any, service: Service) -> No
     row = page.locator(f"tr[data-vehicle-id='{service.seed['vehicle_id']}']")
     row.wait_for()
     assert VIN in row.inner_text()
-    # The last test's grade per axle: rear only, the worse wheel (RR, setting 5).
-    rear = service.seed["measurements"]["RR"]["result"]
-    assert row.locator("td").nth(4).inner_text().strip() == rear["grade_words"]
+    # The last test's verdict per axle, in the words of the session page: rear only.
+    with service.client(service.token()) as c:
+        view = c.get(f"/api/v1/test-sessions/{service.seed['session_id']}").json()
+    [rear] = view["axle_verdicts"]
+    assert row.get_by_test_id("list-verdict-rear").inner_text().strip() == rear["headline"]
     assert row.locator("td").nth(3).inner_text().strip() == "\u2013"
     assert row.get_by_text("Simulated").count() == 1
     screenshot(page, "02-vehicles")
@@ -93,13 +95,25 @@ def test_test_session_reads_phi_min_and_grade_and_downloads(
     # A deep link, loaded afresh: the service answers it with the dashboard.
     page.goto(f"/sessions/{sid}")
     page.reload()
+    with service.client(service.token()) as c:
+        view = c.get(f"/api/v1/test-sessions/{sid}").json()
+    verdicts = {m["wheel"]: m["result"]["verdict"] for m in view["measurements"]}
+    top = page.get_by_test_id("vehicle-verdict")
+    top.wait_for()
+    assert (
+        top.get_by_test_id("vehicle-verdict-headline").inner_text().strip()
+        == (view["vehicle_verdict"]["headline"])
+    )
+    actions = [a[0].upper() + a[1:] for a in view["vehicle_verdict"]["actions"]]
+    assert [li.strip() for li in top.locator("li").all_inner_texts()] == actions
     for wheel in ("RL", "RR"):
         expected = service.seed["measurements"][wheel]["result"]
         card = page.get_by_test_id(f"wheel-{wheel}")
         card.get_by_test_id("phi-min").wait_for()
         assert card.get_by_test_id("phi-min").inner_text() == _deg(expected["phi_min_deg"])
+        # The big number carries the wheel's verdict; the measured grade stays beside it.
+        assert card.get_by_test_id("verdict").inner_text().strip() == verdicts[wheel]["headline"]
         assert card.get_by_test_id("grade").inner_text().strip() == expected["grade_words"]
-        assert card.locator("svg.grade-icon").count() == 1
         friction = card.get_by_test_id("friction").inner_text()
         assert "being computed" not in friction
         assert expected["friction"]["status"] == "done"
@@ -108,14 +122,17 @@ def test_test_session_reads_phi_min_and_grade_and_downloads(
         assert "Simulated" in card.inner_text()
         assert "\u03b81 (non-linear model)" in card.inner_text()
     assert page.locator("[data-axle=rear] .chart canvas").count() >= 1
-    assert page.get_by_text("Axle criteria (left against right)").count() == 1
+    assert page.get_by_text("Left/right balance (EGEA)").count() == 1
     screenshot(page, "04-session")
 
     with page.expect_download() as dl:
         page.get_by_role("button", name="Download PDF report").click()
     pdf = tmp_path / "report.pdf"
     dl.value.save_as(pdf)
-    assert dl.value.suggested_filename == f"inspection-{sid}.pdf"
+    assert re.fullmatch(
+        rf"inspection-{re.sub('[^A-Za-z0-9-]', '', REGISTRATION)}-\d{{4}}-\d{{2}}-\d{{2}}\.pdf",
+        dl.value.suggested_filename,
+    )
     assert pdf.read_bytes().startswith(b"%PDF")
 
     with page.expect_download() as dl:
@@ -266,6 +283,30 @@ def test_upload_good_and_bad_files(open_page: Any, service: Service) -> None:
     page.get_by_test_id("wheel-RL").get_by_test_id("phi-min").wait_for()
 
 
+def test_a_binary_file_named_csv_is_rejected_without_widening_the_page(
+    open_page: Any, service: Service
+) -> None:
+    page = open_page()
+    sign_in(page)
+    page.set_viewport_size({"width": 1280, "height": 800})
+    page.goto("/upload")
+    page.get_by_label("VIN for all files").fill(UPLOAD_VIN)
+    noise = bytes(range(256)) * 40  # not text: every byte value, no line structure
+    page.locator("input[type=file]").set_input_files(
+        files=[{"name": "photo.csv", "mimeType": "text/csv", "buffer": noise}]
+    )
+    row = page.locator("li[data-file='photo.csv']")
+    row.wait_for()
+    page.get_by_role("button", name=re.compile("^Upload")).click()
+    err = row.get_by_test_id("recording-error")
+    err.wait_for()
+    assert "not UTF-8 text" in err.inner_text()
+    assert err.locator(".excerpt").count() == 0  # no bytes printed as text
+    assert page.evaluate("document.documentElement.scrollWidth") <= 1280
+    box = row.bounding_box()
+    assert box is not None and box["x"] + box["width"] <= 1280
+
+
 def test_friction_shows_progress_and_fills_in_when_its_job_ends(
     open_page: Any, service: Service
 ) -> None:
@@ -285,6 +326,8 @@ def test_friction_shows_progress_and_fills_in_when_its_job_ends(
     friction = page.get_by_test_id("wheel-RL").get_by_test_id("friction")
     friction.get_by_text("being computed").wait_for()
     assert friction.locator("progress").count() == 1
+    verdict = page.get_by_test_id("wheel-RL").get_by_test_id("verdict")
+    assert "friction still being computed" in verdict.inner_text()  # no premature verdict
     screenshot(page, "08-friction-pending")
     service.start_worker()
     try:
@@ -298,6 +341,11 @@ def test_friction_shows_progress_and_fills_in_when_its_job_ends(
     assert "being computed" not in sentence
     if done["warning"]:
         assert done["warning"] in sentence
+    # The verdicts follow the finished friction separation, page and API alike.
+    with service.client(token) as c:
+        final = c.get(f"/api/v1/measurements/{up['id']}").json()["result"]["verdict"]
+    expect(verdict).to_have_text(final["headline"])
+    assert final["code"] != "friction_pending"
 
 
 def test_simulation_and_storing_it(open_page: Any, service: Service) -> None:
@@ -437,6 +485,42 @@ def test_replay_opens_the_viser_scene(open_page: Any, service: Service) -> None:
     assert largest > 600 * 400, "no viser canvas in the replay frame"
     time.sleep(4)  # the scene fades in: a few seconds of the replay for the screenshot
     screenshot(page, "12-replay", full_page=False)
+    # Escape closes it, and the keyboard is back on the button that opened it.
+    page.keyboard.press("Escape")
+    frame_el.wait_for(state="detached")
+    focused = page.evaluate("document.activeElement && document.activeElement.textContent")
+    assert focused == "3D view"
+    assert card.get_by_role("button", name="3D view").evaluate("b => b === document.activeElement")
+
+
+def test_the_signed_in_email_leaves_the_navigation_room_at_1280_px(
+    open_page: Any, service: Service
+) -> None:
+    page = open_page()
+    page.set_viewport_size({"width": 1280, "height": 800})
+    sign_in(page)
+    page.goto("/vehicles")
+    email = page.locator(".user-email")
+    email.wait_for()
+    e = email.bounding_box()
+    assert e is not None
+    for link in page.locator(".nav-link").all():
+        b = link.bounding_box()
+        assert b is not None
+        apart = b["x"] + b["width"] <= e["x"] or e["x"] + e["width"] <= b["x"]
+        stacked = b["y"] + b["height"] <= e["y"] or e["y"] + e["height"] <= b["y"]
+        assert apart or stacked, (link.inner_text(), b, e)
+
+
+def test_a_missing_test_session_says_not_found_and_stops_loading(
+    open_page: Any, service: Service
+) -> None:
+    page = open_page()
+    sign_in(page)
+    page.goto("/sessions/999999")
+    page.get_by_role("heading", name="Not found").wait_for()
+    assert page.locator(".loading").count() == 0
+    assert "HTTP 404" not in page.get_by_role("alert").inner_text()
 
 
 def test_platform_test_shows_joint_play_with_the_w_y_chart(

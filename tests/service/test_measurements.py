@@ -15,7 +15,7 @@ from sqlalchemy import func, select
 
 from backend.storage.models import Analysis, Measurement, TestSession, Vehicle
 from tests.service.conftest import LiveServer, Tenant, random_vin, wait_for
-from tests.service.recordings import empty_plate_csv, recording_csv
+from tests.service.recordings import empty_plate_csv, recording_csv, without_vehicle_model
 
 pytestmark = pytest.mark.xdist_group("measurements")
 
@@ -49,11 +49,13 @@ def test_stand_upload_is_analysed_and_completed_in_the_background(
     client: httpx.Client, tenant: Tenant
 ) -> None:
     vin = random_vin()
-    r = _upload(client, tenant.stand, recording_csv(), vin, wheel="RL", odometer_km=81234)
+    csv = without_vehicle_model(recording_csv())
+    r = _upload(client, tenant.stand, csv, vin, wheel="RL", odometer_km=81234)
     assert r.status_code == 201, r.text
     body = r.json()
     res = body["result"]
-    assert set(body) == {"id", "test_session_id", "vehicle_id", "result"}
+    assert set(body) == {"id", "test_session_id", "vehicle_id", "result", "already_stored"}
+    assert body["already_stored"] is False
     assert 60 < res["phi_min_deg"] < 100 and res["grade"] in ("strong", "very_good")
     assert res["simulated"] and res["wheel"] == "RL"
     assert res["friction"]["status"] == "pending"
@@ -87,6 +89,7 @@ def test_retries_store_nothing_twice(
     again = _upload(client, tenant.technician, data, vin, key="k-1")
     assert again.status_code == 200
     assert again.json()["id"] == first.json()["id"]
+    assert again.json()["already_stored"] and not first.json()["already_stored"]
     # The same content for the same vehicle and wheel, without a key, is also a retry.
     same = _upload(client, tenant.technician, data, vin)
     assert same.status_code == 200 and same.json()["id"] == first.json()["id"]
@@ -157,7 +160,7 @@ def test_wheels_of_one_visit_form_one_session_with_axle_criteria(
     pdf = client.get(f"/api/v1/test-sessions/{sid}/report.pdf", headers=tenant.technician)
     assert pdf.status_code == 200 and pdf.headers["content-type"] == "application/pdf"
     text = "\n".join(p.extract_text() for p in PdfReader(io.BytesIO(pdf.content)).pages)
-    assert vin in text and f"{left.json()['result']['phi_min_deg']:.1f} deg" in text
+    assert vin in text and f"{left.json()['result']['phi_min_deg']:.1f}°" in text
     assert "SIMULATED TEST" in text
 
 

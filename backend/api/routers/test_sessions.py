@@ -7,8 +7,8 @@ from fastapi import APIRouter, Depends, Response
 from backend.api.deps import SessionDep, UserPrincipal, require_user
 from backend.api.headers import content_disposition
 from backend.api.schemas import ERROR_RESPONSES, DbId
-from backend.services.reports import session_report_pdf
-from backend.services.views import session_view
+from backend.services.reports import session_report
+from backend.services.views import SessionView, session_view
 
 router = APIRouter(
     prefix="/api/v1/test-sessions",
@@ -19,8 +19,10 @@ router = APIRouter(
 
 
 @router.get("/{test_session_id}")
-def get_test_session(test_session_id: DbId, principal: UserPrincipal, session: SessionDep) -> dict:
-    """A visit: the vehicle, every wheel's current result and the per-axle criteria."""
+def get_test_session(
+    test_session_id: DbId, principal: UserPrincipal, session: SessionDep
+) -> SessionView:
+    """A visit: every measurement (current, superseded, void), the axles and the verdicts."""
     return session_view(session, principal.workshop_id, test_session_id)
 
 
@@ -31,13 +33,9 @@ def get_test_session(test_session_id: DbId, principal: UserPrincipal, session: S
 )
 def get_report(test_session_id: DbId, principal: UserPrincipal, session: SessionDep) -> Response:
     """The inspection report of the visit as a PDF."""
-    pdf = session_report_pdf(session, principal.workshop_id, test_session_id)
+    report = session_report(session, principal.workshop_id, test_session_id)
     return Response(
-        pdf,
+        report.pdf,
         media_type="application/pdf",
-        headers={
-            "Content-Disposition": content_disposition(
-                "inline", f"inspection-{test_session_id}.pdf"
-            )
-        },
+        headers={"Content-Disposition": content_disposition("inline", report.filename)},
     )

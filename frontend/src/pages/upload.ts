@@ -4,7 +4,7 @@
 import type { PageContext } from "../app";
 import { ApiError, isAbort, recordingLines } from "../api/errors";
 import { isJointPlay, type UploadAnswer } from "../api/types";
-import { errorBox, gradeBadge, pageHeader, progressBar, simulatedBadge } from "../components";
+import { errorBox, gradeBadge, pageHeader, progressBar, simulatedBadge, verdictBadge } from "../components";
 import { h, replace, uid } from "../dom";
 import { WHEELS, bytes, deg, vinProblem, wheelName } from "../format";
 import { jointPlayLook } from "../grades";
@@ -246,7 +246,7 @@ export function renderUpload(ctx: PageContext): void {
         h(
           "div",
           { class: "row-result" },
-          h("span", { class: "ok" }, "\u2714 Stored. "),
+          h("span", { class: "ok", "data-testid": "stored" }, answer.already_stored ? "\u2714 Already stored: the first upload's result. " : "\u2714 Stored. "),
           ...(isJointPlay(res)
             ? [
                 h(
@@ -257,7 +257,7 @@ export function renderUpload(ctx: PageContext): void {
               ]
             : [
                 h("span", { class: "row-phi" }, `${wheelName(res.wheel)}: \u03a6min ${deg(res.phi_min_deg)}`),
-                gradeBadge(res.grade, { words: res.grade_words ?? undefined, size: "s" }),
+                res.verdict ? verdictBadge(res.verdict, { size: "s" }) : gradeBadge(res.grade, { words: res.grade_words ?? undefined, size: "s" }),
               ]),
           res.simulated ? simulatedBadge() : null,
           h("a", { href: `/sessions/${answer.test_session_id}` }, "Open the test session"),
@@ -305,7 +305,8 @@ export async function uploadError(err: unknown, file?: File): Promise<HTMLElemen
   if (!detail) return errorBox(err, "Not stored");
   const parts = recordingLines(detail);
   let lines: ReturnType<typeof excerpt> = [];
-  if (file && detail.line !== null) {
+  // A file that is not text has no lines to show: its bytes would print as garbage.
+  if (file && detail.line !== null && detail.code !== "not_text") {
     try {
       const head = new Uint8Array(await file.slice(0, EXCERPT_READ_BYTES).arrayBuffer());
       if (!(head[0] === 0x1f && head[1] === 0x8b)) lines = excerpt(new TextDecoder().decode(head), detail.line);
