@@ -7,7 +7,7 @@ NPM_STAMP := frontend/node_modules/.installed
 HOST ?= 127.0.0.1
 PORT ?= 8000
 
-.PHONY: run test lint bench setup frontend frontend-test browsers clean
+.PHONY: run test lint bench setup frontend frontend-test browsers api-types api-types-check clean
 
 setup: $(STAMP)
 
@@ -27,6 +27,17 @@ frontend: $(NPM_STAMP)
 frontend-test: $(NPM_STAMP)
 	cd frontend && npm test
 
+# The dashboard's API types (frontend/src/api/schema.d.ts), generated from the OpenAPI document.
+api-types: $(STAMP) $(NPM_STAMP)
+	bash scripts/api-types.sh
+
+# Fails when the committed API types differ from what the running schema generates.
+api-types-check: $(STAMP) $(NPM_STAMP)
+	@tmp=$$(mktemp -d) && trap 'rm -rf "$$tmp"' EXIT && \
+	bash scripts/api-types.sh "$$tmp/schema.d.ts" && \
+	{ diff -u frontend/src/api/schema.d.ts "$$tmp/schema.d.ts" || \
+	{ echo "frontend/src/api/schema.d.ts is stale: run make api-types" >&2; exit 1; }; }
+
 # Debian's Chromium for the browser tests (installed when missing; needs root or sudo).
 browsers:
 	bash scripts/ensure-chromium.sh
@@ -41,7 +52,7 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check .
 	$(BIN)/lint-imports
 
-test: lint frontend-test browsers
+test: lint api-types-check frontend-test browsers
 	$(BIN)/python -m pytest -n 2 --dist loadgroup -q
 
 bench: $(STAMP)

@@ -16,6 +16,7 @@ from backend.api.limits import BodySizeLimit
 from backend.api.routers import (
     auth,
     discrepancy_runs,
+    grading,
     health,
     jobs,
     measurements,
@@ -43,6 +44,7 @@ ROUTERS = (
     auth,
     vehicles,
     vehicle_models,
+    grading,
     jobs,
     users,
     stand_keys,

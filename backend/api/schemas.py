@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Annotated, Any, Generic, TypeVar
+from typing import Annotated, Any, Generic, Literal, TypeVar
 
 from pydantic import (
     BaseModel,
@@ -14,8 +14,9 @@ from pydantic import (
     field_validator,
 )
 
+from backend.services.view_models import HistoryPoint, IsoDateTime, JobOut, LastTest, SessionRef
 from backend.storage.credentials import PASSWORD_MIN_LENGTH
-from backend.storage.models import STAND_NAME_PATTERN, JobStatus, Role
+from backend.storage.models import STAND_NAME_PATTERN, Job, Role
 
 T = TypeVar("T")
 
@@ -138,19 +139,17 @@ class VehicleOut(BaseModel):
 class VehicleListItem(VehicleOut):
     """A vehicle in a listing, with its last test's grade per axle."""
 
-    last_test: dict[str, Any] | None = Field(
-        description="test_session_id, tested_at, axles: {front|rear: worst wheel's grade}"
-    )
+    last_test: LastTest | None = Field(description="null for a vehicle never tested")
 
 
 class VehicleDetail(VehicleOut):
     """A vehicle with its visits and its Phi_min history per wheel."""
 
-    test_sessions: list[dict[str, Any]]
-    history: list[dict[str, Any]] = Field(
-        description="one point per measurement: tested_at, wheel, test_kind, phi_min_deg, "
-        "grade, ...; a joint-play test (lateral mode) has null phi_min_deg, grade and "
-        "egea_pass and gives joint_play_condition and joint_play_warning instead"
+    test_sessions: list[SessionRef]
+    history: list[HistoryPoint] = Field(
+        description="one point per measurement, oldest first; a joint-play test (lateral "
+        "mode) has null phi_min_deg, grade and egea_pass and gives joint_play_condition and "
+        "joint_play_warning instead"
     )
 
 
@@ -165,22 +164,9 @@ class VehicleModelOut(BaseModel):
     source: str
 
 
-class JobOut(BaseModel):
-    """A background job and how far it is."""
-
-    model_config = ConfigDict(from_attributes=True)
-
-    id: int
-    kind: str
-    status: JobStatus
-    progress: float
-    message: str | None
-    error: str | None
-    result: dict[str, Any] | None
-    attempts: int
-    created_at: datetime
-    started_at: datetime | None
-    finished_at: datetime | None
+def job_out(job: Job) -> JobOut:
+    """A stored job as the API shows it, its result typed by its kind."""
+    return JobOut.model_validate(job, from_attributes=True)
 
 
 Email = Annotated[
@@ -238,3 +224,77 @@ class StandKeyIssued(StandKeyOut):
     """A new stand key, with the key shown this once."""
 
     key: str
+
+
+class StandOut(BaseModel):
+    """A stand with its last self-test (null before one)."""
+
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    name: str
+    plate_mass_kg: float | None
+    force_delay_s: float | None
+    calibrated_at: IsoDateTime | None
+
+
+class StandCalibrationOut(BaseModel):
+    """A self-test's result: plate moving mass and force-channel delay with 1-sigma errors."""
+
+    plate_mass_kg: float
+    plate_mass_uncertainty_kg: float
+    force_delay_s: float
+    force_delay_uncertainty_s: float
+    static_mass_kg: float = Field(description="rest-period force / g")
+    acceleration_source: Literal["accelerometer", "derived"]
+    n_cycles: int
+    warnings: list[str]
+
+
+class StandSelfTest(BaseModel):
+    """A stand after its self-test, and the self-test's result."""
+
+    stand: StandOut
+    calibration: StandCalibrationOut
+
+
+class CalibrationPoint(BaseModel):
+    """One point of a calibration curve: Phi_min at a damping."""
+
+    theta1: float
+    damper_scale: float
+    in_table: bool = Field(description="one of the vehicle model's damper table settings")
+    phi_min_deg: float | None
+    f_at_phi_min_hz: float | None
+    band_edge: bool
+
+
+class CalibrationCurveOut(BaseModel):
+    """The calibration curve Phi_min(theta1) of a vehicle model, with its inversion points."""
+
+    vehicle: str
+    model: Literal["linear", "nonlinear"]
+    points: list[CalibrationPoint]
+    theta1_at_phi_min_deg: dict[str, float | None] = Field(
+        description="theta1 at each grade boundary of Phi_min (deg, as text): null off the curve"
+    )
+
+
+class ReplayLink(BaseModel):
+    """A short-lived signed URL of a measurement's 3D replay."""
+
+    url: str
+    expires_in: int = Field(description="seconds")
+
+
+class Liveness(BaseModel):
+    """The process answers."""
+
+    status: Literal["ok"]
+
+
+class Readiness(BaseModel):
+    """The database is reachable and at the code's migration."""
+
+    status: Literal["ready"]
+    revision: str

@@ -14,7 +14,8 @@ TestKind = Literal["phase", "joint_play"]
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    # Every field is in the JSON, defaults included: the schema of what is sent says so.
+    model_config = ConfigDict(extra="forbid", json_schema_serialization_defaults_required=True)
 
 
 class Notice(_Model):

@@ -11,6 +11,12 @@ from backend.diagnostics.prepared import PreparedRecording, prepare
 from backend.diagnostics.recording_io import read_recording
 from backend.diagnostics.result import AnalysisResult, Notice
 from backend.jobs import JobContext, job_kind
+from backend.services.view_models import (
+    COMPLETE_ANALYSIS,
+    REANALYSIS,
+    CompleteAnalysisOutcome,
+    ReanalysisOutcome,
+)
 from backend.storage.models import Stand
 from backend.storage.repositories import (
     AnalysisRepository,
@@ -19,9 +25,6 @@ from backend.storage.repositories import (
     VehicleRepository,
 )
 from models.vehicle import VehicleModel, load_vehicle
-
-COMPLETE_ANALYSIS = "complete_analysis"
-REANALYSIS = "reanalysis"
 
 # Rough shares of a job's time, for the progress bar: identification, then friction.
 _STEPS = {"identifying": 0.1, "separating": 0.5}
@@ -91,11 +94,11 @@ def run_complete_analysis(ctx: JobContext, payload: dict[str, Any]) -> dict[str,
         analysis.result = full.model_dump(mode="json")
         s.commit()
     fr = full.friction
-    return {
-        "measurement_id": measurement_id,
-        "friction_status": None if fr is None else fr.status,
-        "model": full.model.name,
-    }
+    return CompleteAnalysisOutcome(
+        measurement_id=measurement_id,
+        friction_status=None if fr is None else fr.status,
+        model=full.model.name,
+    ).model_dump(mode="json")
 
 
 @job_kind(REANALYSIS)
@@ -113,4 +116,6 @@ def run_reanalysis(ctx: JobContext, payload: dict[str, Any]) -> dict[str, Any]:
         )
         s.commit()
         analysis_id = analysis.id
-    return {"measurement_id": measurement_id, "analysis_id": analysis_id}
+    return ReanalysisOutcome(measurement_id=measurement_id, analysis_id=analysis_id).model_dump(
+        mode="json"
+    )

@@ -21,6 +21,7 @@ from backend.diagnostics.result import Notice
 from backend.diagnostics.signals import AnalysisError
 from backend.jobs import JobContext, job_kind
 from backend.services.analysis_jobs import stand_defaults
+from backend.services.view_models import DISCREPANCY_RUN, DiscrepancyRunOutcome
 from backend.storage.models import Stand
 from backend.storage.repositories import (
     DiscrepancyRunRepository,
@@ -31,7 +32,6 @@ from backend.storage.repositories import (
 from models.recording import Recording
 from models.vehicle import MacPhersonVehicle, Vehicle, VehicleModel, load_vehicle
 
-DISCREPANCY_RUN = "discrepancy_run"
 NO_MODELS_DIR = "no models directory configured (SHOCKLAB_MODELS_DIR): the model was not saved"
 
 
@@ -170,8 +170,6 @@ def run_discrepancy_job(ctx: JobContext, payload: dict[str, Any]) -> dict[str, A
         run = DiscrepancyRunRepository(s, ctx.workshop_id).get(run_id)
         run.result = result.model_dump(mode="json")
         s.commit()
-    return {
-        "run_id": run_id,
-        "named_effects": result.named_effects,
-        "saved_model": result.saved_model,
-    }
+    return DiscrepancyRunOutcome(
+        run_id=run_id, named_effects=result.named_effects, saved_model=result.saved_model
+    ).model_dump(mode="json")

@@ -7,7 +7,7 @@ requested mode (lateral: a joint-play test).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 from sqlalchemy.orm import Session
@@ -15,6 +15,12 @@ from sqlalchemy.orm import Session
 from backend.diagnostics.pipeline import analyze_recording
 from backend.diagnostics.recording_io import read_recording
 from backend.services.uploads import Caller, Upload, ingest
+from backend.services.view_models import (
+    CornerSimulation,
+    QuarterCarSimulation,
+    SimulationAnswer,
+    StoredRef,
+)
 from models.effects import Effect
 from models.macpherson import MacPhersonCorner
 from models.platform import PlatformTest, simulate_platform_test
@@ -75,7 +81,7 @@ class Simulated:
 
     vehicle: Vehicle
     wheel: str
-    description: dict[str, Any]
+    description: QuarterCarSimulation | CornerSimulation
 
 
 def simulate_request(req: SimulationRequest) -> tuple[bytes, Simulated]:
@@ -123,38 +129,34 @@ def _simulate_corner(
         SensorOptions(noise=req.noise, seed=req.seed, wheel=wheel, vehicle_vin=vin),
         PlatformTest.of(vehicle.platform, req.mode),
     )
-    description = {
-        "vehicle_model": vehicle.name,
-        "condition": condition,
-        "mode": rec.meta.mode,
-        "damper_scale": corner.damper_scale,
-    }
+    description = CornerSimulation(
+        vehicle_model=vehicle.name,
+        condition=condition,
+        mode=rec.meta.mode,
+        damper_scale=corner.damper_scale,
+    )
     return to_csv(rec).encode(), Simulated(vehicle, wheel, description)
 
 
-def describe(qc: QuarterCar) -> dict[str, Any]:
+def describe(qc: QuarterCar) -> QuarterCarSimulation:
     """What was simulated, for the answer."""
-    return {
-        "vehicle_model": qc.vehicle.name,
-        "damper_scale": qc.damper_scale,
-        "theta1": qc.theta1,
-        "theta1_source": qc.theta1_source,
-        "effects": sorted(e.value for e in qc.effects),
-        "ats1_n": qc.ats1_n if Effect.SLIDING_FRICTION in qc.effects else 0.0,
-    }
+    return QuarterCarSimulation(
+        vehicle_model=qc.vehicle.name,
+        damper_scale=qc.damper_scale,
+        theta1=qc.theta1,
+        theta1_source=qc.theta1_source,
+        effects=sorted(e.value for e in qc.effects),
+        ats1_n=qc.ats1_n if Effect.SLIDING_FRICTION in qc.effects else 0.0,
+    )
 
 
-def run_simulation(session: Session, caller: Caller, req: SimulationRequest) -> dict[str, Any]:
+def run_simulation(session: Session, caller: Caller, req: SimulationRequest) -> SimulationAnswer:
     """Simulate and analyse; stored tests go through the upload path, marked simulated."""
     data, sim = simulate_request(req)
     if req.store is None:
         rec, _ = read_recording(data)
         result = analyze_recording(rec, sim.vehicle, friction=True)
-        return {
-            "simulation": sim.description,
-            "stored": None,
-            "result": result.model_dump(mode="json"),
-        }
+        return SimulationAnswer(simulation=sim.description, stored=None, result=result)
     outcome = ingest(
         session,
         caller,
@@ -170,8 +172,10 @@ def run_simulation(session: Session, caller: Caller, req: SimulationRequest) -> 
         ),
     )
     body = outcome.body
-    return {
-        "simulation": sim.description,
-        "stored": {k: body[k] for k in ("id", "test_session_id", "vehicle_id")},
-        "result": body["result"],
-    }
+    return SimulationAnswer(
+        simulation=sim.description,
+        stored=StoredRef(
+            id=body.id, test_session_id=body.test_session_id, vehicle_id=body.vehicle_id
+        ),
+        result=body.result,
+    )

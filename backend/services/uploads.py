@@ -17,10 +17,11 @@ from backend.diagnostics.phase import analyze_prepared
 from backend.diagnostics.pipeline import needs_completion, pending_friction
 from backend.diagnostics.prepared import prepare
 from backend.diagnostics.recording_io import RecordingError, RecordingIssue, read_recording
-from backend.diagnostics.result import Notice
+from backend.diagnostics.result import AnalysisResult, Notice
 from backend.diagnostics.signals import AnalysisError
 from backend.jobs import enqueue
 from backend.services.analysis_jobs import COMPLETE_ANALYSIS, stand_defaults, vehicle_model_of
+from backend.services.view_models import UploadAnswer
 from backend.storage.errors import ConflictError
 from backend.storage.models import Measurement, Stand, TestSession, Vehicle, Wheel
 from backend.storage.repositories import (
@@ -96,20 +97,20 @@ class Caller:
 class Outcome:
     """The answer: the body, and whether it was created now (201) or replayed (200)."""
 
-    body: dict[str, Any]
+    body: UploadAnswer
     created: bool
 
 
-def answer(session: Session, workshop_id: int, m: Measurement) -> dict[str, Any]:
+def answer(session: Session, workshop_id: int, m: Measurement) -> UploadAnswer:
     """The upload answer for a stored measurement: ids and its current result."""
     ts = TestSessionRepository(session, workshop_id).get(m.test_session_id)
     result = AnalysisRepository(session, workshop_id).current(m.id).result
-    return {
-        "id": m.id,
-        "test_session_id": m.test_session_id,
-        "vehicle_id": ts.vehicle_id,
-        "result": result,
-    }
+    return UploadAnswer(
+        id=m.id,
+        test_session_id=m.test_session_id,
+        vehicle_id=ts.vehicle_id,
+        result=AnalysisResult.model_validate(result),
+    )
 
 
 def _replay(session: Session, caller: Caller, up: Upload) -> Outcome | None:
@@ -353,6 +354,6 @@ def _ingest(session: Session, caller: Caller, up: Upload) -> Outcome:
     AnalysisRepository(session, caller.workshop_id).add_first(m, doc, __version__)
     session.commit()
     return Outcome(
-        {"id": m.id, "test_session_id": ts.id, "vehicle_id": vehicle.id, "result": doc},
+        UploadAnswer(id=m.id, test_session_id=ts.id, vehicle_id=vehicle.id, result=result),
         created=True,
     )

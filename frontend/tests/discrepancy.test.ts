@@ -17,11 +17,14 @@ const point = (id: number, at: string): HistoryPoint => ({
   test_session_id: 1,
   tested_at: at,
   wheel: "RL",
+  test_kind: "phase",
   phi_min_deg: 40,
   grade: "strong",
   egea_pass: true,
   simulated: true,
   friction_warning: null,
+  joint_play_condition: null,
+  joint_play_warning: null,
 });
 
 describe("discrepancy page helpers", () => {
@@ -66,8 +69,10 @@ describe("discrepancy page helpers", () => {
       gap_after: 1.1,
       variance_after: 1.0,
       trials: [],
+      joint: null,
+      alternatives: [],
     };
-    expect(stepParams(step, { ats1_n: { value: 41.234, uncertainty: 3.5, unit: "N" } })).toEqual([
+    expect(stepParams(step, { ats1_n: { value: 41.234, uncertainty: 3.5, unit: "N", note: null } })).toEqual([
       "ats1_n = 41.234 \u00b1 3.500 N",
     ]);
     expect(effectLabel("sliding_friction")).toContain("friction");
@@ -88,7 +93,7 @@ describe("discrepancy page helpers", () => {
       trials: [],
     };
     const parameters = {
-      ball_joint_gap_mm: { value: 0.9645, uncertainty: 0.0263, unit: "mm" },
+      ball_joint_gap_mm: { value: 0.9645, uncertainty: 0.0263, unit: "mm", note: null },
       ball_joint_restitution: { value: 0.5998, uncertainty: 0.2, unit: "1", note: "prior" },
     };
     expect(effectLabel("joint_backlash")).toContain("Joint play");
@@ -100,7 +105,7 @@ describe("discrepancy page helpers", () => {
     ]);
     const res = { workflow: "lateral", named_joints: ["ball_joint"], parameters } as unknown as DiscrepancyResult;
     expect(isLateral(res)).toBe(true);
-    expect(isLateral({ ...res, workflow: undefined })).toBe(false);
+    expect(isLateral({ ...res, workflow: "vertical" })).toBe(false);
     const [line] = jointPlay(res);
     expect(line).toContain("Ball joint");
     expect(line).toContain("gap 0.96 \u00b1 0.03 mm");

@@ -22,6 +22,8 @@ const ref = (condition: string, probability: number, level: number) => ({
   condition,
   probability,
   damper_scale: 1,
+  rms_departure_sigma: 0,
+  mean_difference_pct: 0,
   f_hz: f,
   w_y: f.map(() => level),
 });
@@ -49,7 +51,7 @@ const jointPlay: JointPlayResult = {
   theta1_estimate: null,
   curve: null,
   friction: null,
-  model: { name: "citroen-ax-front", identified: false },
+  model: { name: "citroen-ax-front", identified: false, parameters: null, uncertainties: null },
   warnings: [
     {
       code: "joint_play_suspected",
@@ -57,9 +59,20 @@ const jointPlay: JointPlayResult = {
     },
   ],
   static_load_n: 2163.1,
+  plate_mass_kg: 12,
+  acceleration_source: "accelerometer",
+  static_load_source: "rest_period",
+  force_delay_s: 0,
+  rundown_slope_hz_per_s: -1,
+  sample_rate_hz: 1000,
+  duration_s: 15,
   code_version: "0.1.0",
   lateral: {
     mode: "lateral",
+    band_hz: [4, 24],
+    f_z0_n: 2163.1,
+    vertical_amplitude_m: 0.0002,
+    lateral_amplitude_m: 0.003,
     w_y_curve: { f_hz: f, w_y: [0.11, 0.1, 0.1, 0.09, 0.09, 0.08] },
     w_y_mean: 0.095,
     w_y_max: 0.11,
@@ -67,6 +80,7 @@ const jointPlay: JointPlayResult = {
     model: "citroen-ax-front",
     condition: "bush_damage",
     confidence: 0.998,
+    departure_from_good_sigma: 216,
     warning: "joint play suspected: W_y departs from the sound corner beyond this measurement's scatter (216.0 sigma); most likely bush_damage (100%)",
     references: [
       ref("good", 0.001, 0.1),
@@ -102,6 +116,7 @@ const session: TestSession = {
   tyre_pressures_bar: {},
   simulated: true,
   measurements: [measurement],
+  latest_per_wheel: { FL: 7 },
   axles: [{ axle: "front", left_measurement_id: 7, right_measurement_id: null, relative: null, relative_note: null }],
 };
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
 from fastapi import APIRouter, Depends, Query
 from pydantic import BaseModel, ConfigDict, Field
@@ -11,9 +11,10 @@ from pydantic import BaseModel, ConfigDict, Field
 from backend.api.deps import SessionDep, SettingsDep, UserPrincipal, repository
 from backend.api.errors import ApiError
 from backend.api.schemas import ERROR_RESPONSES
+from backend.diagnostics.discrepancy.result import DiscrepancyResult
 from backend.jobs import enqueue
 from backend.services.discrepancy_jobs import DISCREPANCY_RUN, request_problem
-from backend.storage.models import DiscrepancyRun
+from backend.storage.models import DiscrepancyRun, JobStatus
 from backend.storage.repositories import (
     AnalysisRepository,
     DiscrepancyRunRepository,
@@ -56,12 +57,12 @@ class DiscrepancyRunOut(BaseModel):
     id: int
     vehicle_id: int
     job_id: int | None
-    request: dict[str, Any]
-    status: str
+    request: DiscrepancyRunCreate = Field(description="as asked, duplicate ids dropped")
+    status: JobStatus | Literal["unknown"] = Field(description="its job's; unknown without one")
     progress: float
     message: str | None
     error: str | None
-    result: dict[str, Any] | None
+    result: DiscrepancyResult | None = Field(description="null until the job is done")
     created_at: datetime
 
 
@@ -71,12 +72,12 @@ def _out(run: DiscrepancyRun, jobs: JobRepository) -> DiscrepancyRunOut:
         id=run.id,
         vehicle_id=run.vehicle_id,
         job_id=run.job_id,
-        request=run.request,
-        status="unknown" if job is None else job.status.value,
+        request=DiscrepancyRunCreate.model_validate(run.request),
+        status="unknown" if job is None else job.status,
         progress=1.0 if job is None else job.progress,
         message=None if job is None else job.message,
         error=None if job is None else job.error,
-        result=run.result,
+        result=None if run.result is None else DiscrepancyResult.model_validate(run.result),
         created_at=run.created_at,
     )
 

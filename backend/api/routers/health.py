@@ -6,6 +6,7 @@ from fastapi import APIRouter, Request
 from sqlalchemy.exc import SQLAlchemyError
 
 from backend.api.errors import ApiError
+from backend.api.schemas import Liveness, Readiness
 from backend.storage.database import Database
 from backend.storage.migrations import current_revision, head_revision
 
@@ -13,13 +14,13 @@ router = APIRouter(tags=["health"])
 
 
 @router.get("/healthz")
-def healthz() -> dict[str, str]:
+def healthz() -> Liveness:
     """The process is up and answering."""
-    return {"status": "ok"}
+    return Liveness(status="ok")
 
 
 @router.get("/readyz", responses={503: {"description": "Not ready, with the reason"}})
-def readyz(request: Request) -> dict[str, str]:
+def readyz(request: Request) -> Readiness:
     """The database is reachable and its schema is at the newest migration."""
     database: Database = request.app.state.database
     try:
@@ -39,4 +40,4 @@ def readyz(request: Request) -> dict[str, str]:
             current=current,
             head=head,
         )
-    return {"status": "ready", "revision": head}
+    return Readiness(status="ready", revision=head)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Depends
 
 from backend.api.deps import Jobs, SessionDep, require_user
-from backend.api.schemas import ERROR_RESPONSES, JobOut
+from backend.api.schemas import ERROR_RESPONSES, JobOut, job_out
 from backend.jobs import retry
 
 router = APIRouter(prefix="/api/v1/jobs", tags=["jobs"], responses=ERROR_RESPONSES)
@@ -14,7 +14,7 @@ router = APIRouter(prefix="/api/v1/jobs", tags=["jobs"], responses=ERROR_RESPONS
 @router.get("/{job_id}")
 def get_job(job_id: int, jobs: Jobs) -> JobOut:
     """A job's status, progress and outcome (a stand key sees the jobs its uploads started)."""
-    return JobOut.model_validate(jobs.get(job_id))
+    return job_out(jobs.get(job_id))
 
 
 @router.post("/{job_id}/retry", status_code=202, dependencies=[Depends(require_user)])
@@ -22,4 +22,4 @@ def retry_job(job_id: int, jobs: Jobs, session: SessionDep) -> JobOut:
     """Queue a failed job again with the same input."""
     job = retry(jobs, job_id)
     session.commit()
-    return JobOut.model_validate(job)
+    return job_out(job)

@@ -10,12 +10,13 @@ from fastapi.responses import JSONResponse
 
 from backend.api.deps import CurrentPrincipal, SessionDep, repository, require_user
 from backend.api.errors import ApiError
-from backend.api.schemas import ERROR_RESPONSES, JobOut
+from backend.api.schemas import ERROR_RESPONSES, JobOut, ReplayLink, job_out
 from backend.api.tokens import issue_replay_token
 from backend.jobs import enqueue
 from backend.services.analysis_jobs import REANALYSIS
 from backend.services.uploads import Caller, Upload, UploadError, ingest
-from backend.services.views import measurement_summary
+from backend.services.view_models import MeasurementDetail, UploadAnswer
+from backend.services.views import measurement_detail
 from backend.storage.models import Wheel
 from backend.storage.repositories import AnalysisRepository, MeasurementRepository
 
@@ -30,7 +31,13 @@ Measurements = Annotated[MeasurementRepository, Depends(repository(MeasurementRe
 @router.post(
     "",
     status_code=201,
-    responses={200: {"description": "A repeated upload: the first answer, nothing stored"}},
+    response_model=UploadAnswer,
+    responses={
+        200: {
+            "model": UploadAnswer,
+            "description": "A repeated upload: the first answer, nothing stored",
+        }
+    },
 )
 def upload_measurement(
     principal: CurrentPrincipal,
@@ -64,30 +71,20 @@ def upload_measurement(
         outcome = ingest(session, caller, up)
     except UploadError as exc:
         raise ApiError(exc.status, exc.code, exc.message, **exc.extra) from None
-    return JSONResponse(outcome.body, status_code=201 if outcome.created else 200)
+    return JSONResponse(
+        outcome.body.model_dump(mode="json"), status_code=201 if outcome.created else 200
+    )
 
 
 @router.get("/{measurement_id}")
 def get_measurement(
     measurement_id: int, measurements: Measurements, principal: CurrentPrincipal
-) -> dict:
+) -> MeasurementDetail:
     """A measurement with its current result and curves, and its earlier analyses."""
     m = measurements.get(measurement_id)
     # Visible to the caller (a stand sees its own uploads), so its analyses are too.
     analyses = AnalysisRepository(measurements.session, principal.workshop_id)
-    history = analyses.for_measurements([m.id])
-    current = next((a for a in history if a.is_current), None)
-    out = measurement_summary(m, current)
-    out["analyses"] = [
-        {
-            "id": a.id,
-            "code_version": a.code_version,
-            "created_at": a.created_at.isoformat(),
-            "is_current": a.is_current,
-        }
-        for a in history
-    ]
-    return out
+    return measurement_detail(m, analyses.for_measurements([m.id]))
 
 
 @router.get(
@@ -112,13 +109,13 @@ def get_recording(measurement_id: int, measurements: Measurements) -> Response:
 @router.post("/{measurement_id}/replay-token")
 def replay_token(
     measurement_id: int, principal: CurrentPrincipal, measurements: Measurements, request: Request
-) -> dict:
+) -> ReplayLink:
     """A short-lived signed URL of the measurement's 3D replay, for an iframe."""
     m = measurements.get(measurement_id)
     token = issue_replay_token(
         request.app.state.signing_key, principal.workshop_id, m.id, REPLAY_TOKEN_TTL
     )
-    return {"url": f"/replay/{token}", "expires_in": int(REPLAY_TOKEN_TTL.total_seconds())}
+    return ReplayLink(url=f"/replay/{token}", expires_in=int(REPLAY_TOKEN_TTL.total_seconds()))
 
 
 @router.post("/{measurement_id}/reanalyze", status_code=202, dependencies=[Depends(require_user)])
@@ -132,4 +129,4 @@ def reanalyze_measurement(
     m = measurements.get(measurement_id)
     job = enqueue(session, principal.workshop_id, REANALYSIS, {"measurement_id": m.id})
     session.commit()
-    return JobOut.model_validate(job)
+    return job_out(job)

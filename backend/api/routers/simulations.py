@@ -9,6 +9,7 @@ from backend.api.errors import ApiError
 from backend.api.schemas import ERROR_RESPONSES
 from backend.services.simulations import SimulationRequest, run_simulation
 from backend.services.uploads import Caller, UploadError
+from backend.services.view_models import SimulationAnswer
 from models.vehicle import VehicleModelError
 
 router = APIRouter(
@@ -20,7 +21,9 @@ router = APIRouter(
 
 
 @router.post("")
-def simulate(body: SimulationRequest, principal: UserPrincipal, session: SessionDep) -> dict:
+def simulate(
+    body: SimulationRequest, principal: UserPrincipal, session: SessionDep
+) -> SimulationAnswer:
     """Run the engine for one wheel and analyse it like a test; optionally store it."""
     caller = Caller(principal.workshop_id, principal.user_id, None)
     try:

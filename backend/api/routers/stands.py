@@ -8,11 +8,10 @@ from fastapi import APIRouter, Depends, File, UploadFile
 
 from backend.api.deps import SessionDep, UserPrincipal, require_user
 from backend.api.errors import ApiError
-from backend.api.schemas import ERROR_RESPONSES
+from backend.api.schemas import ERROR_RESPONSES, StandCalibrationOut, StandOut, StandSelfTest
 from backend.diagnostics.recording_io import RecordingError, read_recording
 from backend.diagnostics.signals import AnalysisError
 from backend.diagnostics.stand_selftest import calibrate_stand
-from backend.storage.models import Stand
 from backend.storage.repositories import StandRepository
 from backend.storage.types import utcnow
 
@@ -24,20 +23,12 @@ router = APIRouter(
 )
 
 
-def _out(stand: Stand) -> dict:
-    return {
-        "id": stand.id,
-        "name": stand.name,
-        "plate_mass_kg": stand.plate_mass_kg,
-        "force_delay_s": stand.force_delay_s,
-        "calibrated_at": None if stand.calibrated_at is None else stand.calibrated_at.isoformat(),
-    }
-
-
 @router.get("")
-def list_stands(principal: UserPrincipal, session: SessionDep) -> list[dict]:
+def list_stands(principal: UserPrincipal, session: SessionDep) -> list[StandOut]:
     """The workshop's stands with their last self-test."""
-    return [_out(s) for s in StandRepository(session, principal.workshop_id).list()]
+    return [
+        StandOut.model_validate(s) for s in StandRepository(session, principal.workshop_id).list()
+    ]
 
 
 @router.post("/{name}/self-test")
@@ -46,7 +37,7 @@ def stand_self_test(
     principal: UserPrincipal,
     session: SessionDep,
     file: Annotated[UploadFile, File(description="an empty-plate run of the stand")],
-) -> dict:
+) -> StandSelfTest:
     """Measure a stand's plate mass and force delay from an empty-plate run, and keep them."""
     try:
         rec, issues = read_recording(file.file.read(), file.filename, self_test=True)
@@ -61,6 +52,6 @@ def stand_self_test(
     stand.force_delay_s = cal.force_delay_s
     stand.calibrated_at = utcnow()
     session.commit()
-    calibration = cal.to_dict()
-    calibration["warnings"] = [i.message for i in issues] + list(calibration["warnings"])
-    return {"stand": _out(stand), "calibration": calibration}
+    calibration = StandCalibrationOut.model_validate(cal.to_dict())
+    calibration.warnings = [i.message for i in issues] + calibration.warnings
+    return StandSelfTest(stand=StandOut.model_validate(stand), calibration=calibration)

@@ -7,6 +7,7 @@ from fastapi import APIRouter, Depends, Response
 from backend.api.deps import SessionDep, UserPrincipal, require_user
 from backend.api.schemas import ERROR_RESPONSES
 from backend.services.reports import session_report_pdf
+from backend.services.view_models import SessionView
 from backend.services.views import session_view
 
 router = APIRouter(
@@ -18,7 +19,9 @@ router = APIRouter(
 
 
 @router.get("/{test_session_id}")
-def get_test_session(test_session_id: int, principal: UserPrincipal, session: SessionDep) -> dict:
+def get_test_session(
+    test_session_id: int, principal: UserPrincipal, session: SessionDep
+) -> SessionView:
     """A visit: the vehicle, every wheel's current result and the per-axle criteria."""
     return session_view(session, principal.workshop_id, test_session_id)
 

@@ -8,7 +8,7 @@ from fastapi import APIRouter, Depends, Query
 
 from backend.api.deps import require_user
 from backend.api.errors import ApiError
-from backend.api.schemas import ERROR_RESPONSES, VehicleModelOut
+from backend.api.schemas import ERROR_RESPONSES, CalibrationCurveOut, VehicleModelOut
 from models.calibration import calibration_curve
 from models.vehicle import VehicleModelError, list_vehicles, load_quarter_car
 
@@ -34,10 +34,10 @@ def list_vehicle_models() -> list[VehicleModelOut]:
 @router.get("/{name}/calibration")
 def get_calibration(
     name: str, model: Annotated[Literal["linear", "nonlinear"], Query()] = "nonlinear"
-) -> dict:
+) -> CalibrationCurveOut:
     """The calibration curve Phi_min(theta1) of a vehicle model, with its inversion points."""
     try:
         vehicle = load_quarter_car(name)
     except VehicleModelError as exc:
         raise ApiError(404, "unknown_vehicle_model", str(exc)) from None
-    return calibration_curve(vehicle, model).to_dict()
+    return CalibrationCurveOut.model_validate(calibration_curve(vehicle, model).to_dict())

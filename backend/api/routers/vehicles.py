@@ -20,6 +20,7 @@ from backend.api.schemas import (
     VehicleOut,
     VehicleUpdate,
 )
+from backend.services.view_models import SessionRef
 from backend.services.views import last_grades, vehicle_history
 from backend.storage.export import write_vehicle_archive
 from backend.storage.repositories import TestSessionRepository
@@ -88,7 +89,7 @@ def get_vehicle(
     return VehicleDetail(
         **VehicleOut.model_validate(vehicle).model_dump(),
         test_sessions=[
-            {"id": s.id, "started_at": s.started_at.isoformat(), "odometer_km": s.odometer_km}
+            SessionRef(id=s.id, started_at=s.started_at, odometer_km=s.odometer_km)
             for s in sessions
         ],
         history=vehicle_history(session, principal.workshop_id, vehicle_id),

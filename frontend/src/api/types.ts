@@ -1,170 +1,67 @@
-// Shapes of the ShockLab API (backend/api/schemas.py, services/views.py, diagnostics/result.py).
+// Names for the API's shapes. They are generated from the service's OpenAPI document into
+// schema.d.ts (`make api-types`); this file only names them, and narrows a result by its
+// test kind (the service leaves the phase-angle fields null in a joint-play test only).
 
-export type Grade = "fail" | "acceptable" | "strong" | "very_good";
-export type WheelId = "FL" | "FR" | "RL" | "RR";
-export type AxleName = "front" | "rear";
+import type { components } from "./schema";
 
-export interface TokenResponse {
-  access_token: string;
-  token_type: string;
-  expires_in: number;
-}
+type S = components["schemas"];
 
-export interface Page<T> {
-  items: T[];
-  total: number;
-  limit: number;
-  offset: number;
-}
+export type WheelId = S["Wheel"];
+export type AxleName = S["AxleView"]["axle"];
+export type Grade = S["GradeBand"]["grade"];
 
-export interface Vehicle {
-  id: number;
-  vin: string;
-  registration: string | null;
-  make: string | null;
-  model: string | null;
-  year: number | null;
-  vehicle_model_name: string | null;
-  created_at: string;
-  updated_at: string;
-}
+export type TokenResponse = S["TokenResponse"];
+export type Vehicle = S["VehicleOut"];
+export type LastTest = S["LastTest"];
+export type VehicleListItem = S["VehicleListItem"];
+export type VehiclePage = S["Page_VehicleListItem_"];
+export type HistoryPoint = S["HistoryPoint"];
+export type VehicleDetail = S["VehicleDetail"];
+export type VehicleModelInfo = S["VehicleModelOut"];
+export type CalibrationPoint = S["CalibrationPoint"];
+export type CalibrationCurve = S["CalibrationCurveOut"];
+export type GradingScheme = S["GradingScheme"];
+export type GradeBand = S["GradeBand"];
 
-export interface LastTest {
-  test_session_id: number;
-  tested_at: string;
-  axles: Partial<Record<AxleName, Grade>>;
-  simulated: boolean;
-}
+export type Notice = S["Notice"];
+export type Curves = S["Curves"];
+export type FrictionResult = S["FrictionResult"];
+export type EgeaResult = S["EgeaResult"];
+export type LateralResult = S["LateralResult"];
+export type LateralReference = S["LateralReference"];
 
-export interface VehicleListItem extends Vehicle {
-  last_test: LastTest | null;
-}
-
-export interface HistoryPoint {
-  measurement_id: number;
-  test_session_id: number;
-  tested_at: string;
-  wheel: WheelId;
-  /** joint_play: a lateral-mode test, no Phi_min, grade or EGEA verdict (null). */
-  test_kind?: "phase" | "joint_play";
-  phi_min_deg: number | null;
-  grade: Grade | null;
-  egea_pass: boolean | null;
-  simulated: boolean;
-  friction_warning: string | null;
-  joint_play_condition?: string | null;
-  joint_play_warning?: string | null;
-}
-
-export interface VehicleDetail extends Vehicle {
-  test_sessions: { id: number; started_at: string; odometer_km: number | null }[];
-  history: HistoryPoint[];
-}
-
-export interface VehicleModelInfo {
-  name: string;
-  kind: string;
-  description: string;
-  source: string;
-}
-
-export interface CalibrationPoint {
-  theta1: number;
-  damper_scale: number;
-  in_table: boolean;
-  phi_min_deg: number | null;
-  f_at_phi_min_hz: number | null;
-  band_edge: boolean;
-}
-
-export interface CalibrationCurve {
-  vehicle: string;
-  model: "linear" | "nonlinear";
-  points: CalibrationPoint[];
-  theta1_at_phi_min_deg: Record<string, number | null>;
-}
-
-export interface Notice {
-  code: string;
-  message: string;
-}
-
-export interface Curves {
-  f_hz: number[];
-  phi_deg: number[];
-  phi_uncorrected_deg: number[];
-  dyn_stiffness_n_per_m: number[];
-  [key: string]: (number | null)[];
-}
-
-export interface FrictionResult {
-  status: "done" | "pending" | "failed" | "unavailable";
-  estimate_n: number | null;
-  uncertainty_n: number | null;
-  damper_scale: number | null;
-  phi_min_contribution_deg: number | null;
-  damper_only_phi_min_deg: number | null;
-  damper_only_grade: Grade | null;
-  warning: string | null;
-  message: string | null;
-  job_id: number | null;
-}
-
-export interface EgeaResult {
-  source: string;
-  band_hz: [number, number];
-  threshold_deg: number;
-  phi_min_deg: number | null;
-  f_hz: number | null;
-  passed: boolean;
-}
-
-/** What every result has, whichever test it is. */
-interface ResultBase {
-  wheel: WheelId | null;
-  simulated: boolean;
-  model: { name: string | null; identified: boolean };
-  friction: FrictionResult | null;
-  warnings: Notice[];
-  static_load_n: number;
-  code_version: string;
-  lateral?: LateralResult | null;
-}
+type ApiResult = S["AnalysisResult"];
+/** The fields a phase-angle test always has and a joint-play test leaves null. */
+type PhaseField =
+  | "phi_min_deg"
+  | "f_at_phi_min_hz"
+  | "phi_min_uncorrected_deg"
+  | "f_at_phi_min_uncorrected_hz"
+  | "band_hz"
+  | "band_edge_minimum"
+  | "grade"
+  | "grade_words"
+  | "grade_scheme"
+  | "egea_pass"
+  | "egea"
+  | "eusama_adhesion_pct"
+  | "f_at_eusama_min_hz"
+  | "rfa_max_pct"
+  | "tyre_rigidity_n_per_mm"
+  | "theta1_estimate"
+  | "curve";
 
 /** A phase-angle test (vertical or mixed platform mode): the whole phase-angle diagnosis. */
-export interface PhaseResult extends ResultBase {
-  /** Absent in results stored before joint-play tests existed. */
-  test_kind?: "phase";
-  phi_min_deg: number;
-  phi_min_uncertainty_deg: number | null;
-  f_at_phi_min_hz: number;
-  phi_min_uncorrected_deg: number;
-  f_at_phi_min_uncorrected_hz: number;
-  band_hz: [number, number];
-  band_edge_minimum: boolean;
-  grade: Grade;
-  grade_words: string;
-  grade_scheme: string;
-  egea_pass: boolean;
-  egea: EgeaResult;
-  eusama_adhesion_pct: number;
-  f_at_eusama_min_hz: number;
-  rfa_max_pct: number;
-  tyre_rigidity_n_per_mm: number;
-  tyre_rigidity_flag: "low" | "high" | null;
-  theta1_estimate: { linear: number | null; nonlinear: number | null };
-  curve: Curves;
-}
-
-/** The phase-angle fields, all null in a joint-play test (they do not apply). */
-type NoPhase = { [K in Exclude<keyof PhaseResult, keyof ResultBase | "test_kind">]: null };
+export type PhaseResult = Omit<ApiResult, PhaseField | "test_kind"> & {
+  test_kind: "phase";
+} & { [K in PhaseField]: NonNullable<ApiResult[K]> };
 
 /** A joint-play test (lateral platform mode): W_y and the joint condition, no phase angle. */
-export interface JointPlayResult extends ResultBase, NoPhase {
+export type JointPlayResult = Omit<ApiResult, PhaseField | "test_kind" | "friction" | "lateral"> & {
   test_kind: "joint_play";
   friction: null;
   lateral: LateralResult;
-}
+} & { [K in PhaseField]: null };
 
 export type AnalysisResult = PhaseResult | JointPlayResult;
 
@@ -172,98 +69,22 @@ export function isJointPlay(r: AnalysisResult): r is JointPlayResult {
   return r.test_kind === "joint_play";
 }
 
-/** One suspension condition's simulated W_y reference against the measured curve. */
-export interface LateralReference {
-  condition: string;
-  probability: number;
-  damper_scale: number;
-  f_hz: number[];
-  w_y: number[];
-}
+/** A shape with the service's result, narrowed by its test kind. */
+type WithResult<T extends { result: ApiResult | null }> = Omit<T, "result"> &
+  (null extends T["result"] ? { result: AnalysisResult | null } : { result: AnalysisResult });
 
-/** Lateral stiffness index W_y(f) and the joint-play verdict (multi-purpose platform). */
-export interface LateralResult {
-  mode: "vertical" | "lateral" | "mixed";
-  w_y_curve: { f_hz: number[]; w_y: number[] };
-  w_y_mean: number;
-  w_y_max: number;
-  f_at_w_y_max_hz: number;
-  model: string | null;
-  condition: string | null;
-  confidence: number | null;
-  warning: string | null;
-  references: LateralReference[] | null;
-}
+export type Measurement = WithResult<S["MeasurementSummary"]>;
+export type MeasurementDetail = WithResult<S["MeasurementDetail"]>;
+export type AxleRelative = S["AxleCriteria"];
+export type SessionAxle = S["AxleView"];
+export type TestSession = Omit<S["SessionView"], "measurements"> & { measurements: Measurement[] };
+export type UploadAnswer = WithResult<S["UploadAnswer"]>;
 
-export interface Measurement {
-  id: number;
-  test_session_id: number;
-  wheel: WheelId;
-  simulated: boolean;
-  filename: string;
-  sha256: string;
-  sample_rate_hz: number;
-  duration_s: number;
-  created_at: string;
-  code_version: string | null;
-  result: AnalysisResult | null;
-}
+export type Job = S["JobOut"];
+export type ReplayToken = S["ReplayLink"];
 
-export interface AxleRelative {
-  phi_min_pct: number;
-  rfa_max_pct: number;
-  rigidity_pct: number;
-  phi_min_limit_pct: number;
-  rfa_max_limit_pct: number;
-  rigidity_limit_pct: number;
-  source: string;
-  passed: boolean;
-}
-
-export interface SessionAxle {
-  axle: AxleName;
-  left_measurement_id: number | null;
-  right_measurement_id: number | null;
-  relative: AxleRelative | null;
-  /** Why the relative criteria were not applied (a joint-play wheel), if so. */
-  relative_note?: string | null;
-}
-
-export interface TestSession {
-  id: number;
-  vehicle_id: number;
-  vehicle: Omit<Vehicle, "created_at" | "updated_at">;
-  started_at: string;
-  odometer_km: number | null;
-  technician: string | null;
-  stand: string | null;
-  tyre_pressures_bar: Record<string, number>;
-  simulated: boolean;
-  measurements: Measurement[];
-  axles: SessionAxle[];
-}
-
-export interface Job {
-  id: number;
-  kind: string;
-  status: "queued" | "running" | "done" | "failed";
-  progress: number;
-  message: string | null;
-  error: string | null;
-  result: Record<string, unknown> | null;
-  attempts: number;
-  created_at: string;
-  started_at: string | null;
-  finished_at: string | null;
-}
-
-export interface UploadAnswer {
-  id: number;
-  test_session_id: number;
-  vehicle_id: number;
-  result: AnalysisResult;
-}
-
+export type Effect = S["Effect"];
+/** The engine's effects in the order the simulate form lists them. */
 export const EFFECTS = [
   "sliding_friction",
   "wheel_hop",
@@ -271,165 +92,30 @@ export const EFFECTS = [
   "progressive_spring",
   "tyre_nonlinearity",
   "plate_inertia",
-] as const;
-export type Effect = (typeof EFFECTS)[number];
+] as const satisfies readonly Effect[];
 
-export type PlatformMode = "vertical" | "lateral" | "mixed";
+export type PlatformMode = S["CornerSimulation"]["mode"];
+export type SimulationRequest = S["SimulationRequest"];
+export type QuarterCarSimulation = S["QuarterCarSimulation"];
+export type CornerSimulation = S["CornerSimulation"];
+export type SimulationAnswer = WithResult<S["SimulationAnswer"]>;
 
-export interface SimulationRequest {
-  vehicle_model: string;
-  /** Quarter car only. */
-  model?: "linear" | "nonlinear";
-  setting?: number;
-  damper_scale?: number;
-  theta1?: number;
-  without?: Effect[];
-  friction_n?: number;
-  /** MacPherson corner only: joint condition and platform mode (lateral: joint-play test). */
-  condition?: string;
-  mode?: PlatformMode;
-  noise: boolean;
-  seed?: number;
-  wheel: WheelId;
-  store?: { vin: string; odometer_km?: number };
-}
+// Model-discrepancy runs.
 
-export interface QuarterCarSimulation {
-  vehicle_model: string;
-  damper_scale: number;
-  theta1: number;
-  theta1_source: string;
-  effects: string[];
-  ats1_n: number;
-}
-
-export interface CornerSimulation {
-  vehicle_model: string;
-  condition: string;
-  mode: PlatformMode;
-  damper_scale: number;
-}
-
-export interface SimulationAnswer {
-  simulation: QuarterCarSimulation | CornerSimulation;
-  stored: { id: number; test_session_id: number; vehicle_id: number } | null;
-  result: AnalysisResult;
-}
-
-export interface ReplayToken {
-  url: string;
-}
-
-// Model-discrepancy runs (backend/diagnostics/discrepancy/result.py, routers/discrepancy_runs.py).
-
+/** The effects a quarter-car base can switch off, in the order the form lists them. */
 export const DISCREPANCY_EFFECTS = [
   "sliding_friction",
   "wheel_hop",
   "damper_power_law",
   "progressive_spring",
   "tyre_nonlinearity",
-] as const;
+] as const satisfies readonly Effect[];
 export type DiscrepancyEffect = (typeof DISCREPANCY_EFFECTS)[number];
-
-export interface DiscrepancyRequest {
-  measurement_ids: number[];
-  base: { model: "linear" | "nonlinear"; without: DiscrepancyEffect[] };
-}
-
-export interface DiscrepancyWhere {
-  feature: string;
-  f_lo_hz: number;
-  f_hi_hz: number;
-  difference: number;
-  unit: string;
-  significance: number;
-  measured: number;
-  model: number;
-  message: string;
-}
-
-export interface DiscrepancyTrial {
-  effect: string;
-  score_delta: number;
-  params: Record<string, number>;
-  gap_after: number;
-  screened: boolean;
-  /** joint_backlash (lateral workflow): the joint tried. */
-  joint?: string | null;
-}
-
-export interface DiscrepancyStep {
-  effect: string;
-  kind: "structural" | "parametric";
-  params: Record<string, number>;
-  uncertainty: Record<string, number>;
-  score_delta: number;
-  gap_after: number;
-  variance_after: number;
-  trials: DiscrepancyTrial[];
-  /** joint_backlash: the joint named, and other joints that fit about as well. */
-  joint?: string | null;
-  alternatives?: string[];
-}
-
-export interface DiscrepancyCurveSet {
-  recording: string;
-  f_hz: number[];
-  measured: number[];
-  base: number[] | null;
-  enlarged: number[] | null;
-}
-
-export interface DiscrepancyFeatureGap {
-  feature: string;
-  label: string;
-  gap_before: number;
-  gap_after: number;
-  variance_before: number;
-  variance_after: number;
-}
-
-export interface DiscrepancyResult {
-  vehicle: string;
-  recordings: string[];
-  /** "lateral": a MacPherson corner model against the W_y curves (older results: absent). */
-  workflow?: "vertical" | "lateral";
-  band_hz?: [number, number] | null;
-  base: { model: "linear" | "nonlinear" | "macpherson"; effects: string[]; without: string[]; condition?: string | null };
-  where: DiscrepancyWhere[];
-  gap_definition: string;
-  gap_before: number;
-  steps: DiscrepancyStep[];
-  named_effects: string[];
-  named_joints?: string[];
-  removed_effects: string[];
-  gap_after: number;
-  gap_reduction_pct: number | null;
-  variance_before: number;
-  variance_after: number;
-  verdict: "nothing_missing" | "explained" | "partly_explained" | "unexplained";
-  message: string;
-  stop_reason: string;
-  where_after: DiscrepancyWhere[];
-  features: DiscrepancyFeatureGap[];
-  parameters: Record<string, { value: number; uncertainty: number; unit: string; note?: string | null }>;
-  curves: Record<string, DiscrepancyCurveSet[]>;
-  saved_model: string | null;
-  saved_model_path: string | null;
-  saved_model_reason: string | null;
-  evaluations: number;
-  elapsed_s: number;
-}
-
-export interface DiscrepancyRun {
-  id: number;
-  vehicle_id: number;
-  job_id: number | null;
-  request: Record<string, unknown>;
-  status: "queued" | "running" | "done" | "failed" | "unknown";
-  progress: number;
-  message: string | null;
-  error: string | null;
-  result: DiscrepancyResult | null;
-  created_at: string;
-}
+export type DiscrepancyRequest = S["DiscrepancyRunCreate"];
+export type DiscrepancyWhere = S["WhereItem"];
+export type DiscrepancyTrial = S["CandidateTrial"];
+export type DiscrepancyStep = S["Step"];
+export type DiscrepancyCurveSet = S["CurveSet"];
+export type DiscrepancyFeatureGap = S["FeatureGap"];
+export type DiscrepancyResult = S["DiscrepancyResult"];
+export type DiscrepancyRun = S["DiscrepancyRunOut"];

@@ -10,7 +10,7 @@ import {
   type Effect,
   type Measurement,
   type SimulationAnswer,
-  type SimulationRequest,
+  type SimulationRequest as ApiSimulationRequest,
   type VehicleModelInfo,
   type WheelId,
 } from "../api/types";
@@ -53,6 +53,9 @@ export interface SimForm {
 }
 
 /** The request body for the form (a table setting is sent as its exact damper scale). */
+/** The form's request: it always names the wheel. */
+export type SimulationRequest = ApiSimulationRequest & { wheel: WheelId };
+
 export function simulationRequest(f: SimForm, seed: number): SimulationRequest {
   if (f.corner) {
     // The corner's own options only: the quarter-car ones would be refused.

@@ -2,7 +2,7 @@
 
 import type { PageContext } from "../app";
 import { isAbort } from "../api/errors";
-import type { Page, VehicleListItem } from "../api/types";
+import type { VehiclePage } from "../api/types";
 import { errorBox, gradeBadge, loading, pageHeader, simulatedBadge } from "../components";
 import { h, replace, uid } from "../dom";
 import { DASH, shortDateTime } from "../format";
@@ -47,7 +47,7 @@ export function renderVehicles(ctx: PageContext): void {
     ctx.app.setQuery({ q: q || null, offset: offset ? String(offset) : null });
     replace(results, loading("Searching\u2026"));
     try {
-      const page = await ctx.app.api.get<Page<VehicleListItem>>("/api/v1/vehicles", {
+      const page = await ctx.app.api.get<VehiclePage>("/api/v1/vehicles", {
         query: { q: q || undefined, limit: PAGE_SIZE, offset },
         signal,
       });
@@ -59,7 +59,7 @@ export function renderVehicles(ctx: PageContext): void {
     }
   }
 
-  function table(page: Page<VehicleListItem>, q: string): HTMLElement {
+  function table(page: VehiclePage, q: string): HTMLElement {
     if (page.items.length === 0) {
       return h(
         "p",
