@@ -4,6 +4,7 @@ import { ApiClient } from "./api/client";
 import { isAbort } from "./api/errors";
 import { AuthGate, SignInCancelled, TokenStore, type AuthReason } from "./auth";
 import { errorBox } from "./components";
+import { loadGradingScheme } from "./grades";
 import { h, replace } from "./dom";
 import { Routes, currentPath, isAppLinkClick, type RouteDef } from "./router";
 import { signInForm } from "./pages/signin";
@@ -192,6 +193,8 @@ export class App {
       },
     };
     try {
+      // Grades are drawn and worded as the service's scheme says (fetched once, public).
+      await loadGradingScheme(this.api);
       await page.render(ctx);
     } catch (err) {
       if (isAbort(err) || controller.signal.aborted || err instanceof SignInCancelled) return;

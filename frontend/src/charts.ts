@@ -6,7 +6,7 @@ import uPlot from "uplot";
 import "uplot/dist/uPlot.min.css";
 import type { CalibrationCurve, HistoryPoint, LateralResult, PhaseResult, WheelId } from "./api/types";
 import { h } from "./dom";
-import { GRADE_BANDS, GRADE_LOOK, bandLabel } from "./grades";
+import { GRADE_LOOK, bandLabel, gradeBands, gradeBounds } from "./grades";
 import { WHEELS } from "./format";
 
 export interface ChartHandle {
@@ -47,7 +47,7 @@ export function drawGradeBands(u: uPlot, scaleKey = "y"): void {
   ctx.beginPath();
   ctx.rect(left, top, width, height);
   ctx.clip();
-  for (const band of GRADE_BANDS) {
+  for (const band of gradeBands()) {
     const lo = Math.max(band.from, sc.min);
     const hi = Math.min(band.to, sc.max);
     if (hi <= lo) continue;
@@ -74,7 +74,7 @@ export function drawGradeBands(u: uPlot, scaleKey = "y"): void {
   ctx.strokeStyle = "rgba(0,0,0,0.45)";
   ctx.lineWidth = pxr;
   ctx.setLineDash([4 * pxr, 4 * pxr]);
-  for (const bound of [30, 60, 90]) {
+  for (const bound of gradeBounds()) {
     if (bound <= sc.min || bound >= sc.max) continue;
     const y = Math.round(u.valToPos(bound, scaleKey, true)) + 0.5;
     ctx.beginPath();

@@ -3,7 +3,7 @@
 import { ApiError, formatError, validationLines } from "./api/errors";
 import type { Grade } from "./api/types";
 import { h, svg, type Child } from "./dom";
-import { GRADE_LOOK, isGrade, type IconShape } from "./grades";
+import { GRADE_LOOK, gradeWords, isGrade, type IconShape } from "./grades";
 
 function iconPaths(shape: IconShape): SVGElement[] {
   switch (shape) {
@@ -81,7 +81,7 @@ export function gradeBadge(
     "span",
     { class: ["badge", "grade-badge", look.cssClass, `badge-${size}`], "data-grade": grade },
     gradeIcon(grade, size === "l" ? 30 : size === "s" ? 16 : 22),
-    h("span", { class: "badge-text" }, opts.words ?? look.words),
+    h("span", { class: "badge-text" }, opts.words ?? gradeWords(grade)),
   );
 }
 

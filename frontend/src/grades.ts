@@ -1,35 +1,79 @@
-// Grades of Phi_min (phase-angle scheme, 30/60/90 deg) and how each one looks: colour, words,
-// an icon shape and a pattern, so that no grade is told by its colour alone.
+// Grades of Phi_min: the service's scheme (bands and words, GET /api/v1/grading) and how each
+// grade looks: colour, an icon shape and a pattern, so that no grade is told by its colour alone.
 
-import type { Grade } from "./api/types";
+import type { ApiClient } from "./api/client";
+import type { Grade, GradingScheme } from "./api/types";
 
 export const GRADES: readonly Grade[] = ["fail", "acceptable", "strong", "very_good"];
 
-/** Lower bounds, highest first; a value on a boundary belongs to the higher grade. */
-export const GRADE_BOUNDS: readonly { bound: number; grade: Grade }[] = [
-  { bound: 90, grade: "very_good" },
-  { bound: 60, grade: "strong" },
-  { bound: 30, grade: "acceptable" },
-];
-
+/** A grade's band of corrected Phi_min as the charts draw it, from the service's scheme. */
 export interface GradeBand {
   grade: Grade;
-  from: number; // deg, inclusive
+  from: number; // deg, inclusive (-Infinity for the bottom band)
   to: number; // deg, exclusive (Infinity for the top band)
+  words: string; // the service's verdict words
 }
 
-export const GRADE_BANDS: readonly GradeBand[] = [
-  { grade: "fail", from: -Infinity, to: 30 },
-  { grade: "acceptable", from: 30, to: 60 },
-  { grade: "strong", from: 60, to: 90 },
-  { grade: "very_good", from: 90, to: Infinity },
-];
+let scheme: GradingScheme | null = null;
+let loading: Promise<GradingScheme> | null = null;
+
+/** Use this grading scheme (GET /api/v1/grading) from now on. */
+export function setGradingScheme(s: GradingScheme): void {
+  scheme = s;
+}
+
+/** The service's grading scheme, fetched once; later calls share the first answer. */
+export function loadGradingScheme(api: ApiClient): Promise<GradingScheme> {
+  if (scheme) return Promise.resolve(scheme);
+  loading ??= api.get<GradingScheme>("/api/v1/grading", { auth: false }).then(
+    (s) => (setGradingScheme(s), s),
+    (err: unknown) => {
+      loading = null; // a failed fetch is tried again by the next page
+      throw err;
+    },
+  );
+  return loading;
+}
+
+/** The grading scheme in use; the app loads it before it renders a page. */
+export function gradingScheme(): GradingScheme {
+  if (!scheme) throw new Error("the grading scheme is not loaded (GET /api/v1/grading)");
+  return scheme;
+}
+
+/** The grade bands, worst first. */
+export function gradeBands(): GradeBand[] {
+  return gradingScheme().grades.map((b) => ({
+    grade: b.grade,
+    from: b.from_deg ?? -Infinity,
+    to: b.to_deg ?? Infinity,
+    words: b.words,
+  }));
+}
+
+/** The bounds between grades, deg, ascending (the charts' dashed lines). */
+export function gradeBounds(): number[] {
+  return gradeBands().flatMap((b) => (b.from === -Infinity ? [] : [b.from]));
+}
+
+/** The grade whose band holds a corrected Phi_min in degrees. */
+export function gradeOf(phiMinDeg: number): Grade {
+  const band = gradeBands().find((b) => phiMinDeg >= b.from && phiMinDeg < b.to);
+  if (!band) throw new Error(`no grade band holds ${phiMinDeg}\u00b0`);
+  return band.grade;
+}
+
+/** The service's words for a grade ("Strong (good)"). */
+export function gradeWords(grade: Grade): string {
+  const band = gradingScheme().grades.find((b) => b.grade === grade);
+  if (!band) throw new Error(`the grading scheme has no grade ${grade}`);
+  return band.words;
+}
 
 export type IconShape = "octagon-cross" | "triangle-bang" | "circle-check" | "star";
 
 export interface GradeLook {
   label: string; // short
-  words: string; // the service's words (GRADE_WORDS)
   icon: IconShape;
   /** Text symbol for places without SVG (chart labels, plain text). */
   symbol: string;
@@ -43,7 +87,6 @@ export interface GradeLook {
 export const GRADE_LOOK: Record<Grade, GradeLook> = {
   fail: {
     label: "Fail",
-    words: "Fail: damping insufficient",
     icon: "octagon-cross",
     symbol: "\u2716", // heavy multiplication x
     cssClass: "grade-fail",
@@ -52,7 +95,6 @@ export const GRADE_LOOK: Record<Grade, GradeLook> = {
   },
   acceptable: {
     label: "Acceptable",
-    words: "Acceptable",
     icon: "triangle-bang",
     symbol: "!",
     cssClass: "grade-acceptable",
@@ -61,7 +103,6 @@ export const GRADE_LOOK: Record<Grade, GradeLook> = {
   },
   strong: {
     label: "Strong",
-    words: "Strong (good)",
     icon: "circle-check",
     symbol: "\u2714", // heavy check mark
     cssClass: "grade-strong",
@@ -70,7 +111,6 @@ export const GRADE_LOOK: Record<Grade, GradeLook> = {
   },
   very_good: {
     label: "Very good",
-    words: "Very good",
     icon: "star",
     symbol: "\u2605", // black star
     cssClass: "grade-very-good",
@@ -81,14 +121,6 @@ export const GRADE_LOOK: Record<Grade, GradeLook> = {
 
 export function isGrade(x: unknown): x is Grade {
   return typeof x === "string" && (GRADES as readonly string[]).includes(x);
-}
-
-/** Grade of a corrected Phi_min in degrees (as backend/diagnostics/grading.py). */
-export function gradeOf(phiMinDeg: number): Grade {
-  for (const { bound, grade } of GRADE_BOUNDS) {
-    if (phiMinDeg >= bound) return grade;
-  }
-  return "fail";
 }
 
 const RANK: Record<Grade, number> = { fail: 0, acceptable: 1, strong: 2, very_good: 3 };
@@ -109,15 +141,6 @@ export function bandLabel(band: GradeBand): string {
   if (band.from === -Infinity) return `${look.symbol} ${look.label} < ${band.to}\u00b0`;
   if (band.to === Infinity) return `${look.symbol} ${look.label} \u2265 ${band.from}\u00b0`;
   return `${look.symbol} ${look.label} ${band.from}\u2013${band.to}\u00b0`;
-}
-
-/** How far a value is from the next grade up, for the technician ("12.3° below strong"). */
-export function marginToNext(phiMinDeg: number): { grade: Grade; deg: number } | null {
-  const g = gradeOf(phiMinDeg);
-  const band = GRADE_BANDS.find((b) => b.grade === g);
-  if (!band || band.to === Infinity) return null;
-  const next = GRADE_BANDS[GRADE_BANDS.indexOf(band) + 1];
-  return next ? { grade: next.grade, deg: band.to - phiMinDeg } : null;
 }
 
 // A joint-play test (lateral platform mode) has no phase-angle grade: it names the joint

@@ -2,11 +2,14 @@
 import { afterEach, beforeEach, describe, expect, it, vi } from "vitest";
 import { App, type PageDef } from "../src/app";
 import { ApiError } from "../src/api/errors";
+import type { GradingScheme } from "../src/api/types";
 import { errorBox, gradeBadge } from "../src/components";
+import { setGradingScheme } from "../src/grades";
 import { h } from "../src/dom";
 import { renderSignIn } from "../src/pages/signin";
 import { uploadError } from "../src/pages/upload";
 import { Routes, isAppLinkClick } from "../src/router";
+import grading from "./fixtures/grading.json";
 import { fakeJwt, jsonResponse } from "./helpers";
 
 const tick = (ms = 0) => new Promise((r) => setTimeout(r, ms));
@@ -55,6 +58,7 @@ describe("isAppLinkClick", () => {
 
 describe("components", () => {
   it("shows a grade with an icon and words, not only a colour", () => {
+    setGradingScheme(grading as GradingScheme);
     const b = gradeBadge("fail", { words: "Fail: damping insufficient" });
     expect(b.dataset.grade).toBe("fail");
     expect(b.querySelector("svg.grade-icon polygon")).not.toBeNull();
@@ -98,6 +102,7 @@ describe("App: sign-in and an expired token", () => {
     serverToken = newToken;
     fetchMock = vi.fn(async (url: string, init?: RequestInit) => {
       const auth = (init?.headers as Record<string, string> | undefined)?.Authorization;
+      if (url === "/api/v1/grading") return jsonResponse(200, grading);
       if (url === "/api/v1/auth/token") {
         const form = init?.body as URLSearchParams;
         if (form.get("password") !== "demo-password") {

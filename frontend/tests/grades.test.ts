@@ -1,9 +1,35 @@
 import { describe, expect, it } from "vitest";
 import { deg, hz, pct, shortDateTime, vinProblem, wheelName } from "../src/format";
-import { GRADES, GRADE_BANDS, GRADE_LOOK, bandLabel, gradeOf, isGrade, marginToNext, worstGrade } from "../src/grades";
+import type { GradingScheme } from "../src/api/types";
+import {
+  GRADES,
+  GRADE_LOOK,
+  bandLabel,
+  gradeBands,
+  gradeBounds,
+  gradeOf,
+  gradeWords,
+  gradingScheme,
+  isGrade,
+  setGradingScheme,
+  worstGrade,
+} from "../src/grades";
+// The answer of GET /api/v1/grading (tests/service/test_grading.py keeps it equal).
+import grading from "./fixtures/grading.json";
+
+describe("before the scheme is loaded", () => {
+  it("refuses to grade instead of guessing", () => {
+    expect(() => gradingScheme()).toThrow(/not loaded/);
+  });
+});
 
 describe("gradeOf", () => {
-  it("follows the 30/60/90 degree scheme, a boundary belonging to the higher grade", () => {
+  it("loads the service's scheme", () => {
+    setGradingScheme(grading as GradingScheme);
+    expect(gradeBounds()).toEqual([30, 60, 90]);
+  });
+
+  it("follows the 30/60/90 degree scheme (domain.md section 6), a boundary belonging to the higher grade", () => {
     expect(gradeOf(0)).toBe("fail");
     expect(gradeOf(29.999)).toBe("fail");
     expect(gradeOf(30)).toBe("acceptable");
@@ -17,7 +43,7 @@ describe("gradeOf", () => {
 
   it("agrees with the bands", () => {
     for (let phi = -10; phi < 130; phi += 0.5) {
-      const band = GRADE_BANDS.find((b) => phi >= b.from && phi < b.to)!;
+      const band = gradeBands().find((b) => phi >= b.from && phi < b.to)!;
       expect(band.grade).toBe(gradeOf(phi));
     }
   });
@@ -27,21 +53,22 @@ describe("grade looks", () => {
   it("tells every grade apart by more than its colour: icon shape, symbol and words", () => {
     const icons = new Set(GRADES.map((g) => GRADE_LOOK[g].icon));
     const symbols = new Set(GRADES.map((g) => GRADE_LOOK[g].symbol));
-    const words = new Set(GRADES.map((g) => GRADE_LOOK[g].words));
+    const words = new Set(GRADES.map((g) => gradeWords(g)));
     expect(icons.size).toBe(4);
     expect(symbols.size).toBe(4);
     expect(words.size).toBe(4);
   });
 
   it("uses the service's grade words", () => {
-    expect(GRADE_LOOK.fail.words).toBe("Fail: damping insufficient");
-    expect(GRADE_LOOK.strong.words).toBe("Strong (good)");
+    expect(gradeWords("fail")).toBe("Fail: damping insufficient");
+    expect(gradeWords("strong")).toBe("Strong (good)");
   });
 
   it("labels the chart bands with symbol, name and range", () => {
-    expect(bandLabel(GRADE_BANDS[0]!)).toBe("\u2716 Fail < 30\u00b0");
-    expect(bandLabel(GRADE_BANDS[1]!)).toBe("! Acceptable 30\u201360\u00b0");
-    expect(bandLabel(GRADE_BANDS[3]!)).toBe("\u2605 Very good \u2265 90\u00b0");
+    const bands = gradeBands();
+    expect(bandLabel(bands[0]!)).toBe("\u2716 Fail < 30\u00b0");
+    expect(bandLabel(bands[1]!)).toBe("! Acceptable 30\u201360\u00b0");
+    expect(bandLabel(bands[3]!)).toBe("\u2605 Very good \u2265 90\u00b0");
   });
 });
 
@@ -57,12 +84,6 @@ describe("worstGrade and helpers", () => {
     expect(isGrade("very_good")).toBe(true);
     expect(isGrade("good")).toBe(false);
     expect(isGrade(undefined)).toBe(false);
-  });
-
-  it("gives the margin to the next grade", () => {
-    expect(marginToNext(40)).toEqual({ grade: "strong", deg: 20 });
-    expect(marginToNext(10)).toEqual({ grade: "acceptable", deg: 20 });
-    expect(marginToNext(95)).toBeNull();
   });
 });
 

@@ -1,7 +1,6 @@
 // @vitest-environment happy-dom
 import { describe, expect, it } from "vitest";
-import type { Measurement } from "../src/api/types";
-import { latestPerWheel, relativeRows } from "../src/pages/session";
+import { relativeRows } from "../src/pages/session";
 import { simulationRequest, switchableEffects, type SimForm } from "../src/pages/simulate";
 import { vehicleChanges } from "../src/pages/vehicle";
 
@@ -60,16 +59,6 @@ describe("simulationRequest", () => {
 });
 
 describe("session helpers", () => {
-  const m = (id: number, wheel: Measurement["wheel"]): Measurement =>
-    ({ id, wheel, test_session_id: 1, simulated: false, result: null }) as unknown as Measurement;
-
-  it("keeps the newest measurement of a wheel tested twice", () => {
-    const latest = latestPerWheel([m(3, "RR"), m(1, "RL"), m(2, "RR")]);
-    expect(latest.get("RR")!.id).toBe(3);
-    expect(latest.get("RL")!.id).toBe(1);
-    expect(latest.size).toBe(2);
-  });
-
   it("judges each axle criterion against its limit", () => {
     const rows = relativeRows({
       phi_min_pct: 31,

@@ -1,7 +1,9 @@
 // @vitest-environment happy-dom
 import { describe, expect, it, vi } from "vitest";
 import type { PageContext } from "../src/app";
-import type { JointPlayResult, LateralResult, Measurement, TestSession } from "../src/api/types";
+import type { GradingScheme, JointPlayResult, LateralResult, Measurement, TestSession } from "../src/api/types";
+import { setGradingScheme } from "../src/grades";
+import grading from "./fixtures/grading.json";
 
 // The charts draw on a canvas (not in happy-dom): record what they are given instead.
 const drawn = vi.hoisted(() => ({ lateral: [] as LateralResult[], phi: 0 }));
@@ -16,6 +18,8 @@ vi.mock("../src/charts", async (original) => {
 });
 
 const { renderSession } = await import("../src/pages/session");
+// The app loads the service's scheme before it renders a page.
+setGradingScheme(grading as GradingScheme);
 
 const f = [24, 20, 16, 12, 8, 4];
 const ref = (condition: string, probability: number, level: number) => ({

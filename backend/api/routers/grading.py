@@ -1,10 +1,9 @@
-"""The grading scheme: Phi_min bands, their verdict words and the EGEA limits."""
+"""The grading scheme: Phi_min bands, their verdict words and the EGEA limits (public)."""
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Depends
+from fastapi import APIRouter
 
-from backend.api.deps import require_user
 from backend.api.schemas import ERROR_RESPONSES
 from backend.services.view_models import GradingScheme
 from backend.services.views import grading_scheme
@@ -12,7 +11,6 @@ from backend.services.views import grading_scheme
 router = APIRouter(
     prefix="/api/v1/grading",
     tags=["grading"],
-    dependencies=[Depends(require_user)],
     responses=ERROR_RESPONSES,
 )
 

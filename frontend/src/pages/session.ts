@@ -7,15 +7,19 @@ import { errorBox, facts, loading, pageHeader, passBadge, simulatedBadge } from 
 import { h, replace } from "../dom";
 import { downloadButton } from "../download";
 import { DASH, axleName, dateTime, num, pct, vehicleTitle, wheelName } from "../format";
-import { jointPlayLook } from "../grades";
+import { gradeBounds, jointPlayLook } from "../grades";
 import { wheelCard } from "../result";
 
 const AXLE_WHEELS: Record<AxleName, [WheelId, WheelId]> = { front: ["FL", "FR"], rear: ["RL", "RR"] };
 
-/** The newest measurement of each wheel (a wheel retested in a visit counts once). */
-export function latestPerWheel(ms: readonly Measurement[]): Map<WheelId, Measurement> {
+/** The newest measurement of each wheel, as the service picks them (a retest counts once). */
+function latestPerWheel(ts: TestSession): Map<WheelId, Measurement> {
+  const byId = new Map(ts.measurements.map((m) => [m.id, m]));
   const out = new Map<WheelId, Measurement>();
-  for (const m of [...ms].sort((a, b) => a.id - b.id)) out.set(m.wheel, m);
+  for (const [wheel, id] of Object.entries(ts.latest_per_wheel) as [WheelId, number][]) {
+    const m = byId.get(id);
+    if (m) out.set(wheel, m);
+  }
   return out;
 }
 
@@ -109,7 +113,7 @@ export async function renderSession(ctx: PageContext): Promise<void> {
     "facts facts-inline",
   );
 
-  const latest = latestPerWheel(ts.measurements);
+  const latest = latestPerWheel(ts);
   const axles = (["front", "rear"] as AxleName[]).filter((a) => AXLE_WHEELS[a].some((w) => latest.has(w)));
   const axleSections = axles.map((axle) =>
     h("section", { class: "axle", "aria-labelledby": `axle-${axle}`, "data-axle": axle }),
@@ -150,7 +154,7 @@ export async function renderSession(ctx: PageContext): Promise<void> {
     // Joint-play tests (lateral mode) have no phase curve: only their W_y chart below.
     const curves: WheelCurve[] = tested.flatMap((c) => (isJointPlay(c.result) ? [] : [{ wheel: c.wheel, result: c.result }]));
     const { fig, box } = figure(
-      `\u03a6(f) of the ${axle} axle: corrected (solid) and uncorrected (dashed); the ring marks \u03a6min. Bands: grades at 30/60/90\u00b0.`,
+      `\u03a6(f) of the ${axle} axle: corrected (solid) and uncorrected (dashed); the ring marks \u03a6min. Bands: grades at ${gradeBounds().join("/")}\u00b0.`,
       `Phase angle against frequency for ${curves.map((c) => `${c.wheel}: minimum ${num(c.result.phi_min_deg, 1)} degrees`).join(", ")}`,
     );
     // Platform tests: the joint-play verdict in words and W_y(f) with the condition references.

@@ -6,7 +6,7 @@ import { figure, trendChart, type ChartHandle } from "../charts";
 import { errorBox, gradeBadge, loading, pageHeader, passBadge, simulatedBadge } from "../components";
 import { h, replace, uid } from "../dom";
 import { dateTime, deg, shortDateTime, vehicleTitle, wheelName } from "../format";
-import { jointPlayLook } from "../grades";
+import { gradeBounds, jointPlayLook } from "../grades";
 
 type Editable = "registration" | "make" | "model" | "year" | "vehicle_model_name";
 
@@ -59,7 +59,7 @@ export async function renderVehicle(ctx: PageContext): Promise<void> {
 
   const history = vehicle.history;
   const { fig, box } = figure(
-    "\u03a6min per wheel over time. Bands: grades at 30/60/90\u00b0; lines: FL solid, FR dashed, RL dotted, RR dash-dot.",
+    `\u03a6min per wheel over time. Bands: grades at ${gradeBounds().join("/")}\u00b0; lines: FL solid, FR dashed, RL dotted, RR dash-dot.`,
     `Phi_min history of ${history.length} measurements`,
   );
 
