@@ -1,5 +1,5 @@
 // Charts (uPlot): Phi(f) of an axle, the Phi_min trend of a vehicle, calibration curves.
-// Every chart with Phi on its y axis carries the 30/60/90 deg grade bands, tinted AND
+// Every chart with Phi on its y axis carries the grade bands of the service's scheme, tinted AND
 // labelled (with the grade's symbol), the fail band also hatched.
 
 import uPlot from "uplot";

@@ -10,9 +10,17 @@ import httpx
 import pytest
 
 from backend.diagnostics.grading import grade_phi_min
-from tests.service.conftest import LiveServer
+from tests.service.conftest import LiveServer, Tenant, random_vin
+from tests.service.recordings import recording_csv
 
 pytestmark = pytest.mark.xdist_group("contract")
+
+
+@pytest.fixture(scope="module")
+def settings_overrides() -> dict[str, Any]:
+    """No worker: these tests read what an upload stores, not what its job adds."""
+    return {"worker_threads": 0}
+
 
 FIXTURE = Path(__file__).parents[2] / "frontend" / "tests" / "fixtures" / "grading.json"
 
@@ -94,3 +102,33 @@ def test_operation_ids_are_the_endpoint_names(server: LiveServer) -> None:
     ]
     assert len(ids) == len(set(ids))
     assert {"get_test_session", "get_measurement", "get_job", "get_grading", "simulate"} <= set(ids)
+
+
+def test_session_view_names_the_newest_measurement_of_each_wheel(
+    client: httpx.Client, tenant: Tenant
+) -> None:
+    vin = random_vin()
+
+    def upload(wheel: str, seed: int, **form: Any) -> dict[str, Any]:
+        r = client.post(
+            "/api/v1/measurements",
+            files={"file": (f"{wheel}.csv", recording_csv(wheel=wheel, seed=seed), "text/csv")},
+            data={"vin": vin, **{k: str(v) for k, v in form.items()}},
+            headers=tenant.technician,
+        )
+        assert r.status_code == 201, r.text
+        body: dict[str, Any] = r.json()
+        return body
+
+    first = upload("RL", 1)
+    session_id = first["test_session_id"]
+    retest = upload("RL", 2, test_session_id=session_id)
+    right = upload("RR", 3, test_session_id=session_id)
+    view = client.get(f"/api/v1/test-sessions/{session_id}", headers=tenant.technician).json()
+    assert len(view["measurements"]) == 3
+    assert view["latest_per_wheel"] == {"RL": retest["id"], "RR": right["id"]}
+    (rear,) = view["axles"]
+    assert (rear["left_measurement_id"], rear["right_measurement_id"]) == (
+        retest["id"],
+        right["id"],
+    )
