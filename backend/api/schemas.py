@@ -14,7 +14,14 @@ from pydantic import (
     field_validator,
 )
 
-from backend.services.view_models import HistoryPoint, IsoDateTime, JobOut, LastTest, SessionRef
+from backend.services.view_models import (
+    HistoryPoint,
+    IsoDateTime,
+    JobOut,
+    LastTest,
+    SessionRef,
+    VehicleRef,
+)
 from backend.storage.credentials import PASSWORD_MIN_LENGTH
 from backend.storage.models import STAND_NAME_PATTERN, Job, Role
 
@@ -120,18 +127,11 @@ class VehicleUpdate(BaseModel):
         return value
 
 
-class VehicleOut(BaseModel):
+class VehicleOut(VehicleRef):
     """A vehicle."""
 
     model_config = ConfigDict(from_attributes=True)
 
-    id: int
-    vin: str
-    registration: str | None
-    make: str | None
-    model: str | None
-    year: int | None
-    vehicle_model_name: str | None
     created_at: datetime
     updated_at: datetime
 
