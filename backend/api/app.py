@@ -20,6 +20,7 @@ from backend.api.limits import BodySizeLimit
 from backend.api.routers import (
     auth,
     discrepancy_runs,
+    grading,
     health,
     jobs,
     measurements,
@@ -53,6 +54,7 @@ ROUTERS = (
     auth,
     vehicles,
     vehicle_models,
+    grading,
     jobs,
     users,
     stand_keys,

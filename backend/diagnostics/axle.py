@@ -11,7 +11,7 @@ from backend.diagnostics.result import AnalysisResult
 class AxleCriteria(BaseModel):
     """EGEA left/right differences D = |V1 - V2| / max(V1, V2) * 100, and their verdict."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", json_schema_serialization_defaults_required=True)
 
     phi_min_pct: float
     rfa_max_pct: float

@@ -9,22 +9,39 @@ newest is current and the earlier are superseded re-tests.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
 from sqlalchemy.orm import Session
 
-from backend.diagnostics.axle import AxleCriteria, axle_criteria, skipped_note
-from backend.diagnostics.grading import Grade
-from backend.diagnostics.result import AnalysisResult, DataStatus, Severity
+from backend.diagnostics.axle import axle_criteria, skipped_note
+from backend.diagnostics.grading import (
+    EGEA,
+    GRADE_WORDS,
+    PHASE_GRADES,
+    PHASE_SCHEME_SOURCE,
+    Grade,
+)
+from backend.diagnostics.result import AnalysisResult
 from backend.diagnostics.verdict import (
     AXLE_WHEELS,
-    AxleName,
     AxleVerdict,
     VehicleVerdict,
     axle_verdict,
     judged,
     vehicle_verdict,
+)
+from backend.services.view_models import (
+    AnalysisInfo,
+    AxleView,
+    EgeaScheme,
+    GradeBand,
+    GradingScheme,
+    HistoryPoint,
+    LastVisit,
+    MeasurementDetail,
+    MeasurementStatus,
+    MeasurementView,
+    SessionView,
+    VehicleSummary,
 )
 from backend.storage.models import Analysis, Measurement, Stand, TestSession, User
 from backend.storage.repositories import (
@@ -33,111 +50,6 @@ from backend.storage.repositories import (
     TestSessionRepository,
     VehicleRepository,
 )
-
-MeasurementStatus = Literal["current", "superseded", "void"]
-
-
-class _View(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-
-
-class MeasurementView(_View):
-    """A measurement with its current result and its place in the visit."""
-
-    id: int
-    test_session_id: int
-    wheel: str
-    simulated: bool
-    filename: str
-    sha256: str
-    sample_rate_hz: float
-    duration_s: float
-    created_at: str
-    code_version: str | None
-    result: AnalysisResult | None
-    status: MeasurementStatus = Field(
-        description="current: the wheel's result in this visit; superseded: an earlier "
-        "recording of a wheel tested again; void: declared wrong by an admin (judged nowhere)"
-    )
-    superseded_by: int | None = Field(description="the re-test that replaced it, if any")
-    note: str | None
-    void_reason: str | None
-    voided_at: str | None
-
-
-class VehicleSummary(_View):
-    """The vehicle of a visit."""
-
-    id: int
-    vin: str
-    registration: str | None
-    make: str | None
-    model: str | None
-    year: int | None
-    vehicle_model_name: str | None
-
-
-class AxleView(_View):
-    """One axle of a visit: its current wheels, the EGEA left/right criteria, its verdict."""
-
-    axle: AxleName
-    left_measurement_id: int | None
-    right_measurement_id: int | None
-    relative: AxleCriteria | None
-    relative_note: str | None
-
-
-class SessionView(_View):
-    """A visit: the vehicle, every measurement, the axles and the verdicts."""
-
-    id: int
-    vehicle_id: int
-    vehicle: VehicleSummary
-    started_at: str
-    odometer_km: int | None
-    technician: str | None
-    stand: str | None
-    tyre_pressures_bar: dict[str, float]
-    simulated: bool
-    measurements: list[MeasurementView]
-    axles: list[AxleView]
-    axle_verdicts: list[AxleVerdict]
-    vehicle_verdict: VehicleVerdict | None
-
-    def current(self) -> dict[str, MeasurementView]:
-        """The current measurement of each wheel."""
-        return {m.wheel: m for m in self.measurements if m.status == "current"}
-
-
-class HistoryPoint(_View):
-    """One current measurement of a vehicle's history."""
-
-    measurement_id: int
-    test_session_id: int
-    tested_at: str
-    wheel: str
-    test_kind: str
-    phi_min_deg: float | None
-    grade: Grade | None
-    egea_pass: bool | None
-    data_quality: DataStatus = Field(description="the recording's data-quality status")
-    simulated: bool
-    friction_warning: str | None
-    joint_play_condition: str | None
-    joint_play_warning: str | None
-    verdict_code: str
-    verdict_severity: Severity
-    verdict_headline: str
-
-
-class LastVisit(_View):
-    """A vehicle's last visit as listings show it: the verdict per axle and overall."""
-
-    test_session_id: int
-    tested_at: str
-    axle_verdicts: list[AxleVerdict]
-    vehicle_verdict: VehicleVerdict | None
-    simulated: bool
 
 
 def _iso(value: object) -> str | None:
@@ -253,6 +165,7 @@ def session_view(session: Session, workshop_id: int, test_session_id: int) -> Se
         axles=axles,
         axle_verdicts=verdicts,
         vehicle_verdict=overall,
+        latest_per_wheel={m.wheel: m.id for m in items if m.status == "current"},
     )
 
 
@@ -333,21 +246,6 @@ def last_visits(
     return out
 
 
-class AnalysisInfo(_View):
-    """One analysis of a measurement (older ones are kept when it is analysed again)."""
-
-    id: int
-    code_version: str
-    created_at: str
-    is_current: bool
-
-
-class MeasurementDetail(MeasurementView):
-    """A measurement with its current result and the list of its analyses."""
-
-    analyses: list[AnalysisInfo]
-
-
 def measurement_detail(session: Session, workshop_id: int, m: Measurement) -> MeasurementDetail:
     """One measurement as its page shows it: status among its visit's, result, analyses."""
     history = AnalysisRepository(session, workshop_id).for_measurements([m.id])
@@ -366,3 +264,27 @@ def measurement_detail(session: Session, workshop_id: int, m: Measurement) -> Me
             for a in history
         ],
     )
+
+
+def grading_scheme() -> GradingScheme:
+    """The grading rules of diagnostics/grading.py as the dashboard draws and words them."""
+    bounds = sorted(PHASE_GRADES)  # ascending: the band of each grade ends at the next bound
+    lows: list[tuple[float | None, Grade]] = [(None, "fail"), *bounds]
+    grades = [
+        GradeBand(
+            grade=grade,
+            words=GRADE_WORDS[grade],
+            from_deg=low,
+            to_deg=lows[i + 1][0] if i + 1 < len(lows) else None,
+        )
+        for i, (low, grade) in enumerate(lows)
+    ]
+    egea = EgeaScheme(
+        source=EGEA.source,
+        band_hz=EGEA.band_hz,
+        phi_min_threshold_deg=EGEA.phi_min_threshold_deg,
+        max_relative_phi_min_pct=EGEA.max_relative_phi_min_pct,
+        max_relative_rfa_max_pct=EGEA.max_relative_rfa_max_pct,
+        max_relative_rigidity_pct=EGEA.max_relative_rigidity_pct,
+    )
+    return GradingScheme(source=PHASE_SCHEME_SOURCE, grades=grades, egea=egea)

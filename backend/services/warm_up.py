@@ -5,7 +5,9 @@ from __future__ import annotations
 import logging
 import time
 
-from backend.diagnostics.analysis import analyze_prepared, complete_analysis, prepare
+from backend.diagnostics.phase import analyze_prepared
+from backend.diagnostics.pipeline import complete_analysis
+from backend.diagnostics.prepared import prepare
 from backend.diagnostics.recording_io import read_recording
 from backend.diagnostics.result import Notice
 from models.quarter_car import QuarterCar

@@ -39,7 +39,7 @@ const unusable: PhaseResult = {
     contact_loss_fraction: f.map(() => 0),
   },
   friction: null,
-  model: { name: null, identified: false },
+  model: { name: null, identified: false, parameters: null, uncertainties: null },
   warnings: [{ code: "displacement_inverted", message: "re-test: the displacement signal is inverted" }],
   data_quality: {
     status: "unusable",
@@ -54,7 +54,15 @@ const unusable: PhaseResult = {
     headline: "Re-test: the recording is unusable (the displacement signal is inverted)",
     action: "re-test RL: the displacement signal is inverted",
   },
+  lateral: null,
   static_load_n: 1913,
+  plate_mass_kg: 14.5,
+  acceleration_source: "accelerometer",
+  static_load_source: "rest_period",
+  force_delay_s: 0,
+  rundown_slope_hz_per_s: 2,
+  sample_rate_hz: 1000,
+  duration_s: 15,
   code_version: "0.1.0",
 };
 

@@ -1,7 +1,6 @@
 // @vitest-environment happy-dom
 import { describe, expect, it } from "vitest";
-import type { Measurement } from "../src/api/types";
-import { latestPerWheel, relativeRows } from "../src/pages/session";
+import { relativeRows } from "../src/pages/session";
 import { simulationRequest, switchableEffects, type SimForm } from "../src/pages/simulate";
 import { vehicleChanges } from "../src/pages/vehicle";
 
@@ -60,16 +59,6 @@ describe("simulationRequest", () => {
 });
 
 describe("session helpers", () => {
-  const m = (id: number, wheel: Measurement["wheel"], status: Measurement["status"]): Measurement =>
-    ({ id, wheel, status, test_session_id: 1, simulated: false, result: null }) as unknown as Measurement;
-
-  it("shows the measurement the service marks current, not a superseded or void one", () => {
-    const latest = latestPerWheel([m(3, "RR", "void"), m(1, "RL", "current"), m(2, "RR", "current"), m(0, "RL", "superseded")]);
-    expect(latest.get("RR")!.id).toBe(2);
-    expect(latest.get("RL")!.id).toBe(1);
-    expect(latest.size).toBe(2);
-  });
-
   it("judges each axle criterion against its limit", () => {
     const rows = relativeRows({
       phi_min_pct: 31,

@@ -1,7 +1,9 @@
 // @vitest-environment happy-dom
 import { describe, expect, it, vi } from "vitest";
 import type { PageContext } from "../src/app";
-import type { JointPlayResult, LateralResult, Measurement, TestSession } from "../src/api/types";
+import type { GradingScheme, JointPlayResult, LateralResult, Measurement, TestSession } from "../src/api/types";
+import { setGradingScheme } from "../src/grades";
+import grading from "./fixtures/grading.json";
 
 // The charts draw on a canvas (not in happy-dom): record what they are given instead.
 const drawn = vi.hoisted(() => ({ lateral: [] as LateralResult[], phi: 0 }));
@@ -16,12 +18,17 @@ vi.mock("../src/charts", async (original) => {
 });
 
 const { renderSession } = await import("../src/pages/session");
+// The app loads the service's scheme before it renders a page.
+setGradingScheme(grading as GradingScheme);
 
 const f = [24, 20, 16, 12, 8, 4];
 const ref = (condition: string, probability: number, level: number) => ({
   condition,
   probability,
   damper_scale: 1,
+  nuisance: {},
+  rms_departure_sigma: 0,
+  mean_difference_pct: 0,
   f_hz: f,
   w_y: f.map(() => level),
 });
@@ -49,7 +56,8 @@ const jointPlay: JointPlayResult = {
   theta1_estimate: null,
   curve: null,
   friction: null,
-  model: { name: "citroen-ax-front", identified: false },
+  model: { name: "citroen-ax-front", identified: false, parameters: null, uncertainties: null },
+  data_quality: { status: "ok", checks: [] },
   warnings: [
     {
       code: "joint_play_suspected",
@@ -57,6 +65,13 @@ const jointPlay: JointPlayResult = {
     },
   ],
   static_load_n: 2163.1,
+  plate_mass_kg: 12,
+  acceleration_source: "accelerometer",
+  static_load_source: "rest_period",
+  force_delay_s: 0,
+  rundown_slope_hz_per_s: -1,
+  sample_rate_hz: 1000,
+  duration_s: 15,
   code_version: "0.1.0",
   verdict: {
     code: "joint_play_suspected",
@@ -66,6 +81,10 @@ const jointPlay: JointPlayResult = {
   },
   lateral: {
     mode: "lateral",
+    band_hz: [4, 24],
+    f_z0_n: 2163.1,
+    vertical_amplitude_m: 0.0002,
+    lateral_amplitude_m: 0.003,
     w_y_curve: { f_hz: f, w_y: [0.11, 0.1, 0.1, 0.09, 0.09, 0.08] },
     w_y_mean: 0.095,
     w_y_max: 0.11,
@@ -73,7 +92,10 @@ const jointPlay: JointPlayResult = {
     model: "citroen-ax-front",
     condition: "bush_damage",
     confidence: 0.998,
+    departure_from_good_sigma: 216,
     warning: "joint play suspected: W_y departs from the sound corner beyond this measurement's scatter (216.0 sigma); most likely bush_damage (100%)",
+    play_probability: 0.999,
+    recommended_mode: null,
     references: [
       ref("good", 0.001, 0.1),
       ref("ball_joint_backlash", 0.0005, 0.12),
@@ -115,6 +137,7 @@ const session: TestSession = {
   tyre_pressures_bar: {},
   simulated: true,
   measurements: [retested, measurement],
+  latest_per_wheel: { FL: 7 },
   axles: [{ axle: "front", left_measurement_id: 7, right_measurement_id: null, relative: null, relative_note: null }],
   axle_verdicts: [
     {

@@ -6,6 +6,7 @@ from fastapi import APIRouter, Request
 from sqlalchemy.exc import SQLAlchemyError
 
 from backend.api.errors import ApiError
+from backend.api.schemas import Liveness, Readiness
 from backend.api.storage_health import RETRY_AFTER_S
 from backend.storage.database import Database
 from backend.storage.migrations import current_revision, head_revision
@@ -14,13 +15,13 @@ router = APIRouter(tags=["health"])
 
 
 @router.get("/healthz")
-def healthz() -> dict[str, str]:
+def healthz() -> Liveness:
     """The process is up and answering."""
-    return {"status": "ok"}
+    return Liveness(status="ok")
 
 
 @router.get("/readyz", responses={503: {"description": "Not ready, with the reason"}})
-def readyz(request: Request) -> dict[str, str]:
+def readyz(request: Request) -> Readiness:
     """Warmed up; the database reachable, its disk not full, its schema the newest."""
     database: Database = request.app.state.database
     try:
@@ -56,4 +57,4 @@ def readyz(request: Request) -> dict[str, str]:
             "compiling the analysis before the first upload; ready shortly",
             headers={"Retry-After": "5"},
         )
-    return {"status": "ready", "revision": head}
+    return Readiness(status="ready", revision=head)

@@ -26,13 +26,16 @@ from backend.api.schemas import (
     JobOut,
     MeasurementNote,
     MeasurementVoid,
+    ReplayLink,
+    job_out,
 )
 from backend.api.tokens import issue_replay_token
 from backend.jobs import enqueue
 from backend.services.analysis_jobs import REANALYSIS
 from backend.services.test_records import set_note, void_measurement
 from backend.services.uploads import Caller, Upload, UploadError, ingest, stored_content_type
-from backend.services.views import MeasurementDetail, measurement_detail
+from backend.services.view_models import MeasurementDetail, UploadAnswer
+from backend.services.views import measurement_detail
 from backend.storage.models import Wheel
 from backend.storage.repositories import MeasurementRepository
 
@@ -47,7 +50,13 @@ Measurements = Annotated[MeasurementRepository, Depends(repository(MeasurementRe
 @router.post(
     "",
     status_code=201,
-    responses={200: {"description": "A repeated upload: the first answer, nothing stored"}},
+    response_model=UploadAnswer,
+    responses={
+        200: {
+            "model": UploadAnswer,
+            "description": "A repeated upload: the first answer, nothing stored",
+        }
+    },
 )
 def upload_measurement(
     principal: CurrentPrincipal,
@@ -83,8 +92,8 @@ def upload_measurement(
         outcome = ingest(session, caller, up)
     except UploadError as exc:
         raise ApiError(exc.status, exc.code, exc.message, **exc.extra) from None
-    body = {**outcome.body, "already_stored": not outcome.created}
-    return JSONResponse(body, status_code=201 if outcome.created else 200)
+    body = outcome.body.model_copy(update={"already_stored": not outcome.created})
+    return JSONResponse(body.model_dump(mode="json"), status_code=201 if outcome.created else 200)
 
 
 @router.get("/{measurement_id}")
@@ -136,7 +145,7 @@ def get_recording(measurement_id: DbId, measurements: Measurements) -> Response:
 @router.post("/{measurement_id}/replay-token")
 def replay_token(
     measurement_id: DbId, principal: CurrentPrincipal, measurements: Measurements, request: Request
-) -> dict:
+) -> ReplayLink:
     """A short-lived signed URL of the measurement's 3D replay, for an iframe."""
     m = measurements.get(measurement_id)
     token = issue_replay_token(
@@ -147,7 +156,7 @@ def replay_token(
         user_id=principal.user_id,
         stand_key_id=principal.stand_key_id,
     )
-    return {"url": f"/replay/{token}", "expires_in": int(REPLAY_TOKEN_TTL.total_seconds())}
+    return ReplayLink(url=f"/replay/{token}", expires_in=int(REPLAY_TOKEN_TTL.total_seconds()))
 
 
 @router.post("/{measurement_id}/reanalyze", status_code=202, dependencies=[Depends(require_user)])
@@ -161,4 +170,4 @@ def reanalyze_measurement(
     m = measurements.get(measurement_id)
     job = enqueue(session, principal.workshop_id, REANALYSIS, {"measurement_id": m.id})
     session.commit()
-    return JobOut.model_validate(job)
+    return job_out(job)

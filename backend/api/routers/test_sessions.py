@@ -8,7 +8,8 @@ from backend.api.deps import SessionDep, UserPrincipal, require_user
 from backend.api.headers import content_disposition
 from backend.api.schemas import ERROR_RESPONSES, DbId
 from backend.services.reports import session_report
-from backend.services.views import SessionView, session_view
+from backend.services.view_models import SessionView
+from backend.services.views import session_view
 
 router = APIRouter(
     prefix="/api/v1/test-sessions",
