@@ -87,6 +87,7 @@ STATIC_LOAD_MAX_N = 11000.0  # 1100 daN
 # A stand plate's moving mass: outside 5-40 kg it is a wrong value or unit (the reference
 # stand's is 14.5 kg). 0 only from the engine: a simulated sensor that sees no plate.
 PLATE_MASS_RANGE_KG = (5.0, 40.0)
+PLATE_MASS_MAX_KG = 200.0  # beyond: not a mass in kg at all (bad_metadata_value)
 # force_delay_s beyond 20 ms (a third of a cycle at the 18 Hz top of the band) is a wrong
 # unit or a fault, not a channel delay.
 MAX_FORCE_DELAY_S = 0.02
@@ -482,7 +483,7 @@ def _build_meta(entries: dict[str, _MetaEntry], is_json: bool, self_test: bool) 
         if key in _FLOAT_KEYS:
             x = _meta_float(key, entry)
             if key == "plate_mass_kg":
-                _check_range(key, entry, x, 0.0, PLATE_MASS_RANGE_KG[1], "kg", include_lo=True)
+                _check_range(key, entry, x, 0.0, PLATE_MASS_MAX_KG, "kg", include_lo=True)
             elif key == "excitation_amplitude_m":
                 _check_range(key, entry, x, 0.0, MAX_DISPLACEMENT_P2P_M, "m (SI: metres)")
             elif key == "force_delay_s" and abs(x) > MAX_FORCE_DELAY_S:
