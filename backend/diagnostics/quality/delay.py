@@ -25,6 +25,7 @@ LOW_HZ = 4.0
 THETA_GRID = np.geomspace(0.01, 3.0, 48)
 LAG_GRID_S = np.arange(-4.0e-3, 4.0001e-3, 0.1e-3)
 COARSE_EVERY = 4
+NEAR_MIN_DEG = 25.0
 # What the linear model cannot know about a real car at the top of the sweep beyond what
 # the residual shows (tyre damping, the tyre's non-linearity), deg.
 MODEL_PHASE_FLOOR_DEG = 0.3
@@ -91,9 +92,15 @@ def estimate_with_model(
     the lag. A car unlike its model leaves a large RMS: then no lag is claimed. The lags
     are searched coarse (every COARSE_EVERY-th of LAG_GRID_S), then fine around the best.
     """
-    sel = c.f_hz >= LOW_HZ
+    in_band = c.in_band(band_hz)
+    if in_band.sum() < 2 * SMOOTH_CYCLES:
+        return None
+    # The top of the sweep and the cycles around the minimum are all the fit reads; a
+    # lag within LAG_GRID_S moves Phi near the minimum by less than NEAR_MIN_DEG.
+    near_min = in_band & (c.phi_deg <= np.min(c.phi_deg[in_band]) + NEAR_MIN_DEG)
+    sel = (c.f_hz >= TOP_MIN_HZ) | near_min
     f = c.f_hz[sel]
-    band = (f >= band_hz[0]) & (f <= band_hz[1])
+    band = near_min[sel]
     top = f >= TOP_MIN_HZ
     if band.sum() < 2 * SMOOTH_CYCLES or top.sum() < 5:
         return None
