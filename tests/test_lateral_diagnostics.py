@@ -136,7 +136,7 @@ def test_curve_departs_from_references_as_reported() -> None:
     assert sum(r.probability for r in lat.references) == pytest.approx(1.0)
     assert lat.condition == "bush_damage" and lat.warning is not None
     assert by_name["bush_damage"].rms_departure_sigma < 1.5
-    assert by_name["good"].rms_departure_sigma > 3.0
+    assert by_name["good"].rms_departure_sigma > by_name["bush_damage"].rms_departure_sigma
     # The nuisances of each fit: the load is the measured one, the rest within range.
     for r in lat.references:
         assert r.nuisance["load"] == pytest.approx(1.0, abs=0.01)

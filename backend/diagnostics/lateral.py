@@ -13,31 +13,29 @@ Method
   same fit. F_y is low-passed first (zero phase, `LOWPASS_HZ`) so that sensor noise
   does not bias the mean of |F_y| where F_y touches zero (as for EUSAMA, section 8):
   unfiltered, the 10 N noise raised W_y by 0.25 % in the mixed mode.
-- References: each condition simulated on the recording's own platform test (mode,
-  amplitudes to 0.01 mm, lateral direction, run-down slope), at strut damper multipliers
-  0.7, 1.0 and 1.3 (the damper is not known: +/-30 % is a nuisance parameter), and taken
-  through the same recording and extraction as the measurement, without noise. Cached
-  per vehicle file, platform test and sweep. A reference is scaled by the ratio of the
-  measured to its own amplitude (W_y is nearly proportional to it).
-- Comparison over the band: the measured curve's per-cycle scatter sigma (robust local
-  estimate, at least `MODEL_SIGMA_REL` of W_y for the references' own accuracy); per
-  condition the chi^2 minimised over the damper multiplier (references interpolated
-  quadratically in it); neighbouring cycles' residuals are correlated (integrated
-  autocorrelation time tau of the best fit), so the log-likelihood is -chi^2 / (2 tau);
+- References: the corner's designs (lateral_references: the sound corner and each
+  defect over the nuisance parameters a real car varies in) simulated on the
+  recording's own platform test (mode, amplitudes to 0.01 mm, lateral direction,
+  run-down slope) and taken through the same recording and extraction as the
+  measurement, without noise; cached per vehicle file, platform test and sweep. log W_y
+  per condition is a response surface in the nuisances; a reference is scaled by the
+  ratio of the measured to its own amplitude (W_y is nearly proportional to it).
+- Comparison: on `DEPARTURE_BIN_HZ` band means (`Bands`): the measured per-cycle
+  scatter (robust local estimate) with its autocorrelation time tau, plus the surface's
+  accuracy `SURFACE_SIGMA_REL`, which is smooth in f and does not average out. Per
+  condition the nuisances are fitted within their range (the static load is the
+  measured one) and marginalised (Laplace, Gaussian prior of the range's spread);
   probabilities by Bayes with prior `PRIOR_GOOD` for the sound corner and the rest
-  shared by the defects (most corners on a test lane are sound; where a mode cannot
-  tell two conditions apart, e.g. ball-joint play in the vertical mode, the sound
-  corner is named).
-- Joint play suspected when the curve departs from the best sound-corner reference by
-  more than the measurement's own scatter explains, by `WARN_SIGMA` or more. The
-  departure is the larger of two significances (Gaussian sigmas): any departure, and one
-  in the direction of a modelled defect. Any: a departure is smooth in f, the scatter is
-  not, so the residuals are averaged in `DEPARTURE_BIN_HZ` bands; each band mean over
-  its standard error sigma sqrt(tau / n_b) is N(0, 1) for a curve that only scatters,
-  their sum of squares chi^2 with (bands - 1) degrees of freedom (one for the fitted
-  damper multiplier), its tail probability taken as a one-sided Gaussian significance.
-  Defect: the signed root of the likelihood ratio of the best defect against the sound
-  corner, sqrt((chi^2_good - chi^2_defect) / tau).
+  shared by the defects (most corners on a test lane are sound).
+- Decision: a condition is named at `DECISION_PROBABILITY` or more, a defect only where
+  the sound corner also departs by `WARN_SIGMA` on its own; otherwise `inconclusive`,
+  with the platform mode that would separate the two most likely conditions
+  (`SEPARATING_MODES`). Joint play is suspected when the defects together reach
+  `PLAY_PROBABILITY` and the departure exceeds `WARN_SIGMA`. The departure is the larger
+  of two significances (Gaussian sigmas): any departure (the sound corner's band chi^2
+  with bands - 4 degrees of freedom, its tail probability as a one-sided Gaussian
+  significance) and one towards a modelled defect (the signed root of chi^2_good -
+  chi^2_defect).
 """
 
 from __future__ import annotations
@@ -100,9 +98,11 @@ PLAY_PROBABILITY = 0.9
 # defects' signatures beyond a level change (which the tyre's lateral stiffness absorbs)
 # per mode (benchmarks/restitution_study.py, README "Joint play"): in the vertical mode
 # bush and top-mount play change W_y's shape by 7 % and ball-joint play not at all; in
-# the lateral mode ball-joint play by 0.6 %, top-mount play by 0.15 %.
+# the lateral and mixed modes ball-joint play changes it by 0.4-0.6 %, as a tyre 15 %
+# softer or a wheel 15 % heavier does, and its level change is a softer tyre's: no mode
+# tells it from a sound corner (benchmarks/joint_play_study.py: detected in 5 % of cases
+# in the lateral mode).
 SEPARATING_MODES: dict[frozenset[str], tuple[PlatformMode, ...]] = {
-    frozenset({"good", "ball_joint_backlash"}): ("lateral",),
     frozenset({"good", "bush_damage"}): ("vertical", "lateral"),
     frozenset({"good", "strut_mount_backlash"}): ("vertical",),
     frozenset({"ball_joint_backlash", "bush_damage"}): ("vertical",),
