@@ -168,7 +168,7 @@ def test_references_reproduce_a_noise_free_curve_across_the_nuisance_range() -> 
         ratio = np.array(
             [w[bins == b].mean() / np.array(good.w_y)[bins == b].mean() for b in set(bins)]
         )
-        assert np.sqrt(np.mean((ratio - 1) ** 2)) < SURFACE_SIGMA_REL
+        assert np.sqrt(np.mean((ratio - 1) ** 2)) < SURFACE_SIGMA_REL["mixed"]
         assert good.nuisance["tyre_lateral"] == pytest.approx(1 + 0.15 * u[2], abs=0.02)
         assert c.condition in ("good", "inconclusive") and c.play_probability < 0.9
 

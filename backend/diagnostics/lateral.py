@@ -83,10 +83,12 @@ from models.vehicle import (
 
 LATERAL_BAND_HZ = (4.0, 24.0)
 MODEL_SIGMA_REL = 1e-3  # simulated references reproduce a noise-free curve to 0.055 %
-# The response surface's accuracy, relative, per band: it reproduces sound corners
-# across the nuisance range to 0.05-0.26 % RMS at the true parameters (0.15 % typical;
-# tests/test_lateral_diagnostics.py), less once they are fitted; its error is smooth in f.
-SURFACE_SIGMA_REL = 2.5e-3
+# The response surface's accuracy, relative, per band and platform mode: in the mixed
+# mode it reproduces sound corners across the nuisance range to 0.05-0.26 % RMS at the
+# true parameters (0.15 % typical; tests/test_lateral_diagnostics.py), less once they are
+# fitted; its error is smooth in f. In the vertical mode W_y is a seventh of the mixed
+# mode's and the nuisances reshape it more: 0.65-1.55 % RMS on the same corners.
+SURFACE_SIGMA_REL: dict[str, float] = {"mixed": 2.5e-3, "lateral": 2.5e-3, "vertical": 1.5e-2}
 WARN_SIGMA = 3.0
 PRIOR_GOOD = 0.5
 PRIOR_SD = 1.0 / math.sqrt(3.0)  # a uniform prior's spread on the nuisance range [-1, 1]
@@ -331,13 +333,14 @@ class Bands:
         noise: NDArray[np.float64],
         tau: float,
         band_hz: tuple[float, float],
+        surface_sigma_rel: float,
     ) -> Bands:
         edges = np.arange(band_hz[0], band_hz[1] + DEPARTURE_BIN_HZ, DEPARTURE_BIN_HZ)
         k = np.digitize(f_hz, edges[1:-1])
         average = (k[None, :] == np.unique(k)[:, None]).astype(float)
         average /= average.sum(axis=1, keepdims=True)
         w_b = average @ w_y
-        var = tau * (average**2 @ noise**2) + (SURFACE_SIGMA_REL * w_b) ** 2
+        var = tau * (average**2 @ noise**2) + (surface_sigma_rel * w_b) ** 2
         return cls(average, w_b, np.sqrt(var))
 
     def chi2(self, model: NDArray[np.float64]) -> float:
@@ -424,17 +427,18 @@ def _fits(
     w: NDArray,
     noise: NDArray,
     band_hz: tuple[float, float],
+    surface_sigma_rel: float,
 ) -> tuple[list[Fit], Bands]:
     """Every condition's fit, and the bands they were fitted on.
 
     The noise's autocorrelation time tau comes from the per-cycle residuals of the best
     fit at tau = 1; the fits are then repeated with it.
     """
-    bands = Bands.of(f_hz, w, noise, 1.0, band_hz)
+    bands = Bands.of(f_hz, w, noise, 1.0, band_hz, surface_sigma_rel)
     first = [_fit(surfaces, c, u_load, bands) for c in surfaces.conditions]
     best = min(first, key=lambda f: f.chi2)
     tau = integrated_autocorrelation((w - best.w_y) / noise)
-    bands = Bands.of(f_hz, w, noise, tau, band_hz)
+    bands = Bands.of(f_hz, w, noise, tau, band_hz, surface_sigma_rel)
     return [_fit(surfaces, f.condition, u_load, bands, f.u[1:]) for f in first], bands
 
 
@@ -471,7 +475,7 @@ def classify(
     # The scatter alone (the surface's error is in the bands): a noise-free curve has none.
     noise = np.maximum(robust_scatter(measured.w_y)[m], 1e-6 * w)
     surfaces = Surfaces.on(refs, f, measured.drive_amplitude_m)
-    fits, bands = _fits(surfaces, u_load, f, w, noise, band_hz)
+    fits, bands = _fits(surfaces, u_load, f, w, noise, band_hz, SURFACE_SIGMA_REL[measured.mode])
     n_defects = len(fits) - 1
     prior = np.array(
         [PRIOR_GOOD if f.condition == "good" else (1 - PRIOR_GOOD) / n_defects for f in fits]
