@@ -320,14 +320,16 @@ def test_cli_analyses_a_lateral_mode_recording(tmp_path: Path) -> None:
     doc = json.loads(res.stdout)
     assert doc["test_kind"] == "joint_play" and doc["friction"] is None
     assert all(doc[name] is None for name in PHASE_FIELDS)
-    assert doc["lateral"]["condition"] == "ball_joint_backlash"
-    assert doc["lateral"]["warning"].startswith("joint play suspected")
+    # Ball-joint play in the lateral mode looks like a softer tyre: inconclusive, said so.
+    assert doc["lateral"]["condition"] == "inconclusive"
+    assert doc["lateral"]["warning"] is None
     assert doc["static_load_source"] == "metadata" and doc["static_load_n"] > 1000
     text = _shocklab("analyze", str(out), "--vehicle", AX)
     assert text.returncode == 0, text.stderr
     first = text.stdout.splitlines()[0]
     assert "joint-play test (lateral mode): no phase-angle grade" in first
-    assert "PLAY AT THE BALL JOINT" in first and "Phi_min" not in text.stdout
+    assert "INCONCLUSIVE: " in first and "Phi_min" not in text.stdout
+    assert "inspect the joints by hand" in first or "test the wheel again in the" in first
     assert "joint play suspected" in text.stdout
 
 
