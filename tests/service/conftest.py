@@ -230,8 +230,9 @@ def server(settings: Settings) -> Iterator[LiveServer]:
 
 @pytest.fixture(scope="module")
 def client(server: LiveServer) -> Iterator[httpx.Client]:
-    """An HTTP client of the live server."""
-    with httpx.Client(base_url=server.url, timeout=30) as http:
+    """An HTTP client of the live server (generous: a first platform upload simulates its
+    reference set, seconds on a busy machine)."""
+    with httpx.Client(base_url=server.url, timeout=120) as http:
         yield http
 
 
