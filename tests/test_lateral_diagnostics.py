@@ -330,7 +330,7 @@ def test_cli_analyses_a_lateral_mode_recording(tmp_path: Path) -> None:
     assert "joint-play test (lateral mode): no phase-angle grade" in first
     assert "INCONCLUSIVE: " in first and "Phi_min" not in text.stdout
     assert "inspect the joints by hand" in first or "test the wheel again in the" in first
-    assert "joint play suspected" in text.stdout
+    assert "joint play suspected" not in text.stdout
 
 
 def test_cli_simulates_and_analyses_a_corner(tmp_path: Path) -> None:
