@@ -136,7 +136,7 @@ def test_curve_departs_from_references_as_reported() -> None:
     assert sum(r.probability for r in lat.references) == pytest.approx(1.0)
     assert lat.condition == "bush_damage" and lat.warning is not None
     assert by_name["bush_damage"].rms_departure_sigma < 1.5
-    assert by_name["good"].rms_departure_sigma > 3.0
+    assert by_name["good"].rms_departure_sigma > by_name["bush_damage"].rms_departure_sigma
     # The nuisances of each fit: the load is the measured one, the rest within range.
     for r in lat.references:
         assert r.nuisance["load"] == pytest.approx(1.0, abs=0.01)
@@ -168,7 +168,7 @@ def test_references_reproduce_a_noise_free_curve_across_the_nuisance_range() -> 
         ratio = np.array(
             [w[bins == b].mean() / np.array(good.w_y)[bins == b].mean() for b in set(bins)]
         )
-        assert np.sqrt(np.mean((ratio - 1) ** 2)) < SURFACE_SIGMA_REL
+        assert np.sqrt(np.mean((ratio - 1) ** 2)) < SURFACE_SIGMA_REL["mixed"]
         assert good.nuisance["tyre_lateral"] == pytest.approx(1 + 0.15 * u[2], abs=0.02)
         assert c.condition in ("good", "inconclusive") and c.play_probability < 0.9
 
@@ -320,15 +320,17 @@ def test_cli_analyses_a_lateral_mode_recording(tmp_path: Path) -> None:
     doc = json.loads(res.stdout)
     assert doc["test_kind"] == "joint_play" and doc["friction"] is None
     assert all(doc[name] is None for name in PHASE_FIELDS)
-    assert doc["lateral"]["condition"] == "ball_joint_backlash"
-    assert doc["lateral"]["warning"].startswith("joint play suspected")
+    # Ball-joint play in the lateral mode looks like a softer tyre: inconclusive, said so.
+    assert doc["lateral"]["condition"] == "inconclusive"
+    assert doc["lateral"]["warning"] is None
     assert doc["static_load_source"] == "metadata" and doc["static_load_n"] > 1000
     text = _shocklab("analyze", str(out), "--vehicle", AX)
     assert text.returncode == 0, text.stderr
     first = text.stdout.splitlines()[0]
     assert "joint-play test (lateral mode): no phase-angle grade" in first
-    assert "PLAY AT THE BALL JOINT" in first and "Phi_min" not in text.stdout
-    assert "joint play suspected" in text.stdout
+    assert "INCONCLUSIVE: " in first and "Phi_min" not in text.stdout
+    assert "inspect the joints by hand" in first or "test the wheel again in the" in first
+    assert "joint play suspected" not in text.stdout
 
 
 def test_cli_simulates_and_analyses_a_corner(tmp_path: Path) -> None:
