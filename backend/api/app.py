@@ -14,6 +14,7 @@ from starlette.concurrency import run_in_threadpool
 
 from backend import __version__
 from backend.api.access_log import redact_access_log
+from backend.api.credentials_first import CredentialsFirst
 from backend.api.errors import install_error_handlers
 from backend.api.headers import NoSniff
 from backend.api.limits import BodySizeLimit
@@ -144,6 +145,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.storage_health = StorageHealth(None if sqlite_file is None else sqlite_file.parent)
     install_error_handlers(app)
     redact_access_log()
+    app.add_middleware(CredentialsFirst, database=database, signing_key=app.state.signing_key)
     app.add_middleware(
         BodySizeLimit,
         max_bytes=settings.max_upload_bytes,

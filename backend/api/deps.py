@@ -28,6 +28,8 @@ from backend.storage.repositories import (
 )
 
 TOKEN_URL = "/api/v1/auth/token"
+# Where CredentialsFirst leaves the principal it authenticated (request.state).
+PRINCIPAL_STATE = "principal"
 _BEARER = {"WWW-Authenticate": "Bearer"}
 
 _bearer = OAuth2PasswordBearer(tokenUrl=TOKEN_URL, auto_error=False)
@@ -96,9 +98,9 @@ def _stand_principal(database: Database, key: str) -> Principal:
     return principal
 
 
-def _user_principal(request: Request, database: Database, token: str) -> Principal:
+def _user_principal(database: Database, signing_key: str, token: str) -> Principal:
     try:
-        claims = read_token(request.app.state.signing_key, token)
+        claims = read_token(signing_key, token)
     except jwt.ExpiredSignatureError:
         raise _unauthorized("token_expired", "the access token has expired") from None
     except jwt.InvalidTokenError:
@@ -112,20 +114,30 @@ def _user_principal(request: Request, database: Database, token: str) -> Princip
         raise _unauthorized("invalid_token", "the user of this token is disabled") from None
 
 
+def authenticate(
+    database: Database, signing_key: str, token: str | None, api_key: str | None
+) -> Principal:
+    """The caller, from a bearer token or an X-API-Key; 401 ApiError without valid ones.
+
+    Looked up in a read session of its own, ended before the endpoint runs.
+    """
+    if api_key is not None:
+        return _stand_principal(database, api_key)
+    if token is not None:
+        return _user_principal(database, signing_key, token)
+    raise _unauthorized("not_authenticated", "a bearer token or an X-API-Key is required")
+
+
 def get_principal(
     request: Request,
     token: Annotated[str | None, Security(_bearer)],
     api_key: Annotated[str | None, Security(_api_key)],
 ) -> Principal:
-    """The caller, from a bearer token or an X-API-Key; 401 without valid credentials.
-
-    Looked up in a read session of its own, ended before the endpoint runs.
-    """
-    if api_key is not None:
-        return _stand_principal(get_database(request), api_key)
-    if token is not None:
-        return _user_principal(request, get_database(request), token)
-    raise _unauthorized("not_authenticated", "a bearer token or an X-API-Key is required")
+    """The caller: as authenticated before the body was read, or from the headers now."""
+    known = getattr(request.state, PRINCIPAL_STATE, None)
+    if isinstance(known, Principal):
+        return known
+    return authenticate(get_database(request), request.app.state.signing_key, token, api_key)
 
 
 CurrentPrincipal = Annotated[Principal, Depends(get_principal)]

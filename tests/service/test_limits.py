@@ -78,3 +78,21 @@ def test_a_stalled_body_is_408(server: LiveServer, tenant: Tenant) -> None:
     status, body = _exchange(server, _head(tenant, "Content-Length: 100\r\n"), [b'{"vin": '])
     assert status == 408
     assert json.loads(body)["error"]["code"] == "request_timeout"
+
+
+@pytest.mark.parametrize(
+    ("credentials", "code"),
+    [("", "not_authenticated"), ("Authorization: Bearer forged\r\n", "invalid_token")],
+)
+def test_credentials_are_checked_before_the_body_is_read(
+    server: LiveServer, credentials: str, code: str
+) -> None:
+    # A declared body that never comes: the answer cannot have waited for it.
+    head = (
+        "POST /api/v1/measurements HTTP/1.1\r\nHost: test\r\n"
+        "Content-Type: multipart/form-data; boundary=x\r\n"
+        f"Content-Length: {LIMIT // 2}\r\n{credentials}\r\n"
+    )
+    status, body = _exchange(server, head, [])
+    assert status == 401
+    assert json.loads(body)["error"]["code"] == code
