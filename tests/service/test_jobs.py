@@ -116,15 +116,23 @@ def test_stand_keys_cannot_retry(client: httpx.Client, server: LiveServer, tenan
     assert r.status_code == 403
 
 
-def test_messages_are_sent_on_commit_only(make_settings: Callable[..., Settings]) -> None:
-    # No consumer here, so the queue's length is exact.
+def _queue_without_consumer(
+    make_settings: Callable[..., Settings], workshop: str
+) -> tuple[Database, JobQueue, int]:
+    """A migrated database with one workshop and its queue, which nothing consumes."""
     settings = make_settings(worker_threads=0)
     database = Database(settings.database_url)
     upgrade(database.engine)
     queue = JobQueue(settings, database)
     with database.session() as session:
-        workshop_id = WorkshopRepository(session).create("queue-test").id
+        workshop_id = WorkshopRepository(session).create(workshop).id
         session.commit()
+    return database, queue, workshop_id
+
+
+def test_messages_are_sent_on_commit_only(make_settings: Callable[..., Settings]) -> None:
+    # No consumer here, so the queue's length is exact.
+    database, queue, workshop_id = _queue_without_consumer(make_settings, "queue-test")
     with database.session() as session, pytest.raises(UnknownJobKindError):
         enqueue(session, workshop_id, "test.no_such_kind", {})
     with database.session() as session:
@@ -158,13 +166,7 @@ def test_lost_messages_are_sent_again_when_a_worker_starts_and_periodically(
     make_settings: Callable[..., Settings], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.setattr(queue_module, "RESEND_INTERVAL_S", 0.2)
-    settings = make_settings(worker_threads=0)
-    database = Database(settings.database_url)
-    upgrade(database.engine)
-    queue = JobQueue(settings, database)
-    with database.session() as session:
-        workshop_id = WorkshopRepository(session).create("resend-test").id
-        session.commit()
+    database, queue, workshop_id = _queue_without_consumer(make_settings, "resend-test")
     before_start = _lost_job(database, workshop_id, timedelta(minutes=5))
     recent = _lost_job(database, workshop_id, timedelta(0))
     # Nothing waits in the queue: only a resent message can run these jobs.
