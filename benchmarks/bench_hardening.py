@@ -39,6 +39,7 @@ BOMB_TARGET_S = 1.0
 STALLED_TARGET_MS = 100.0
 STALLED_ROUNDS = 10
 BOMB_MEMORY_TARGET_MB = 100.0
+READY_TIMEOUT_S = 900.0  # start and warm-up on a loaded 2-core machine
 NO_WORKER = {"SHOCKLAB_WORKER_THREADS": "0", "SHOCKLAB_RIG_PORT": "0"}
 
 
@@ -151,7 +152,13 @@ def bench_stalled_export(server: Server) -> Result:
 
 def run() -> list[dict[str, Any]]:
     """All hardening benchmarks, as result dicts (see benchmarks.common)."""
-    with serve("sqlite", NO_WORKER) as server:
+    with serve("sqlite", NO_WORKER, start_timeout_s=READY_TIMEOUT_S) as server:
+        deadline = time.monotonic() + READY_TIMEOUT_S
+        # Measured once warmed up: the first uploads' compile time is bench_warm_start's.
+        while httpx.get(f"{server.url}/readyz", timeout=10).status_code != 200:
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"not ready after {READY_TIMEOUT_S:g} s")
+            time.sleep(0.5)
         provision(server, stands=1, vehicles=1)
         results = [bench_gzip_bomb(server), bench_stalled_export(server)]
     return [r.as_dict() for r in results]

@@ -8,6 +8,7 @@ simulation (per-client state, built in `on_client_connect`).
 from __future__ import annotations
 
 import logging
+import math
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -36,6 +37,12 @@ from models.vehicle import list_vehicles, load_quarter_car
 log = logging.getLogger(__name__)
 
 FRAME_INTERVAL_S = 1.0 / 30.0
+# Each tab runs simulations of its own: more than a few would slow the uploads beside them.
+MAX_CLIENTS = 4
+# The sliders' ranges (min, max, step): a value a client sends is clamped into them.
+DAMPER_SCALE_RANGE = (0.1, 2.0, 0.01)
+ATS1_RANGE_N = (0.0, 200.0, 1.0)
+K2_SCALE_RANGE = (0.5, 1.5, 0.01)
 LIVE_MAX_FRAMES = 6000  # no practical cap: a live track is held in memory, not sent at once
 
 
@@ -93,6 +100,16 @@ def summary_markdown(sim: Simulation) -> str:
     )
 
 
+def _clamped(value: object, bounds: tuple[float, float, float], fallback: float) -> float:
+    """A slider value as a finite float inside [min, max]; `fallback` if not a number."""
+    low, high, _ = bounds
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return fallback
+    return fallback if not math.isfinite(number) else min(max(number, low), high)
+
+
 class ClientSession:
     """One browser tab's rig: its GUI, its scene, its simulations and its animation frame."""
 
@@ -114,13 +131,13 @@ class ClientSession:
         self.simulations = 0  # finished runs, for tests and logs
 
         vehicle = load_quarter_car(vehicle_name)
+        self._default_vehicle = vehicle_name
+        self._vehicles = [v.name for v in list_vehicles("quarter-car")]
         gui = client.gui
-        self.vehicle = gui.add_dropdown(
-            "Vehicle", [v.name for v in list_vehicles("quarter-car")], initial_value=vehicle_name
-        )
-        self.damper = gui.add_slider("Damper scale", 0.1, 2.0, 0.01, 1.0)
-        self.ats1 = gui.add_slider("Friction Ats1 (N)", 0.0, 200.0, 1.0, vehicle.nonlinear.ats1_n)
-        self.k2 = gui.add_slider("Tyre stiffness scale", 0.5, 1.5, 0.01, 1.0)
+        self.vehicle = gui.add_dropdown("Vehicle", self._vehicles, initial_value=vehicle_name)
+        self.damper = gui.add_slider("Damper scale", *DAMPER_SCALE_RANGE, 1.0)
+        self.ats1 = gui.add_slider("Friction Ats1 (N)", *ATS1_RANGE_N, vehicle.nonlinear.ats1_n)
+        self.k2 = gui.add_slider("Tyre stiffness scale", *K2_SCALE_RANGE, 1.0)
         self.summary = gui.add_markdown("Simulating…")
         self.plot = gui.add_uplot(
             (np.array([0.0, 25.0]), np.zeros(2), np.zeros(2)),
@@ -149,17 +166,22 @@ class ClientSession:
         self.request()
 
     def settings(self) -> RigSettings:
-        """The simulation inputs the GUI shows now."""
+        """The simulation inputs the GUI shows now, clamped to the sliders' ranges and the
+        vehicle to the list (a client can send any value over the websocket)."""
         return RigSettings(
-            vehicle_name=self.vehicle.value,
-            damper_scale=float(self.damper.value),
-            ats1_n=float(self.ats1.value),
-            k2_scale=float(self.k2.value),
+            vehicle_name=self._vehicle_name(),
+            damper_scale=_clamped(self.damper.value, DAMPER_SCALE_RANGE, 1.0),
+            ats1_n=_clamped(self.ats1.value, ATS1_RANGE_N, 0.0),
+            k2_scale=_clamped(self.k2.value, K2_SCALE_RANGE, 1.0),
         )
+
+    def _vehicle_name(self) -> str:
+        name = self.vehicle.value
+        return name if name in self._vehicles else self._default_vehicle
 
     def _vehicle_changed(self) -> None:
         # A new vehicle starts from its own friction; assigning the slider requests the run.
-        self.ats1.value = load_quarter_car(self.vehicle.value).nonlinear.ats1_n
+        self.ats1.value = load_quarter_car(self._vehicle_name()).nonlinear.ats1_n
         self.request()
 
     def request(self) -> None:
@@ -235,6 +257,12 @@ class LiveRig:
             return dict(self._sessions)
 
     def _connect(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            full = len(self._sessions) >= MAX_CLIENTS
+        if full:
+            # No session: this tab costs no simulation; it may reload once one closes.
+            client.gui.add_markdown(f"The live rig serves {MAX_CLIENTS} tabs at once; try later.")
+            return
         session = ClientSession(client, self._vehicle_name, self._exaggeration, self._executor)
         with self._lock:
             self._sessions[client.client_id] = session

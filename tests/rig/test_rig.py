@@ -72,8 +72,8 @@ def node_messages(doc: dict[str, Any], name: str, kind: str) -> list[tuple[float
     return [(t, m) for t, m in doc["messages"] if m["type"] == kind and m.get("name") == name]
 
 
-def wait_for(condition: Callable[[], bool], timeout_s: float = 10.0) -> None:
-    """Poll until `condition` holds; fail after `timeout_s`."""
+def wait_for(condition: Callable[[], bool], timeout_s: float = 120.0) -> None:
+    """Poll until `condition` holds; fail after `timeout_s` (sized for a loaded machine)."""
     end = time.monotonic() + timeout_s
     while not condition():
         assert time.monotonic() < end, "condition not met in time"
@@ -250,6 +250,14 @@ def test_live_rig_serves_the_client_and_keeps_state_per_connection() -> None:
             session.damper.value = 0.3
             wait_for(lambda: session.simulations >= 2)
             assert "Φmin" in session.summary.content
+            # What a hostile client could send is clamped to the sliders and the list.
+            session.damper.value, session.k2.value = 1e300, -5.0
+            session.vehicle.value = "../../../etc/passwd"
+            clamped = session.settings()
+            assert (clamped.damper_scale, clamped.k2_scale) == (2.0, 0.5)
+            assert clamped.vehicle_name == "opel-agila-rear"
+            wait_for(lambda: session.simulations >= 3)  # the tab's rig keeps working
+            assert not session.summary.content.startswith("Simulation failed")
         wait_for(lambda: not rig.sessions)
     finally:
         rig.stop()
