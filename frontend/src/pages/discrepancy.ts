@@ -16,7 +16,7 @@ import {
 import { comparisonChart, figure, type ChartHandle } from "../charts";
 import { jointPlayLook } from "../grades";
 import { errorBox, facts, loading, pageHeader, progressBar, simulatedBadge } from "../components";
-import { h, replace, uid } from "../dom";
+import { h, replace, uid, type Child } from "../dom";
 import { sleep } from "../jobs";
 import { deg, num, shortDateTime, vehicleTitle, wheelName } from "../format";
 import { EFFECT_LABELS } from "./simulate";
@@ -271,7 +271,7 @@ export async function renderDiscrepancy(ctx: PageContext): Promise<void> {
       h("span", { class: "big-inline gap-reduction", "data-testid": "gap-reduction" }, ` (${reduction})`));
     const steps = res.steps.length
       ? h("div", { class: "table-wrap" }, h("table", { class: "table steps-table", "data-testid": "steps" },
-          h("thead", null, h("tr", null, ["#", "Effect", "Fitted parameters (\u00b1 1\u03c3)", "Score \u0394 (BIC)", "Gap after"].map((t) => h("th", { scope: "col" }, t)))),
+          h("thead", null, h("tr", null, (["#", "Effect", ["Fitted parameters (\u00b1 1", h("span", { class: "symbol" }, "\u03c3"), ")"], ["Score ", h("span", { class: "symbol" }, "\u0394"), " (BIC)"], "Gap after"] as Child[]).map((t) => h("th", { scope: "col" }, t)))),
           h("tbody", null, res.steps.map((s, i) => h("tr", { class: res.removed_effects.includes(s.effect) ? "muted" : null },
             h("td", { class: "num" }, String(i + 1)),
             h("td", null, h("strong", null, effectLabel(s.effect)), h("br"), h("code", null, s.effect),

@@ -231,13 +231,23 @@ export async function renderSimulate(ctx: PageContext): Promise<void> {
     const seedValue = f.seed.trim() === "" ? Math.floor(Math.random() * 2 ** 31) : Number(f.seed);
     const req = simulationRequest(f, seedValue);
     run.disabled = true;
-    replace(out, h("div", { class: "card" }, h("p", { class: "loading", role: "status" }, h("span", { class: "spinner" }), "Simulating the run-down and analysing it\u2026"), progressBar(null, "Simulation running")));
+    const started = Date.now();
+    const elapsed = h("span", { class: "muted" }, "");
+    // A MacPherson run can take half a minute: say that it is working, and for how long.
+    const tick = setInterval(() => {
+      elapsed.textContent = ` ${Math.round((Date.now() - started) / 1000)} s`;
+    }, 1000);
+    replace(out, h("div", { class: "card" }, h("p", { class: "loading", role: "status" }, h("span", { class: "spinner" }), "Simulating the run-down and analysing it\u2026", elapsed), progressBar(null, "Simulation running")));
+    out.scrollIntoView({ block: "start", behavior: "smooth" });
     try {
       const answer = await api.post<SimulationAnswer>("/api/v1/simulations", { json: req, signal: ctx.signal });
       showResult(req, answer);
+      // The result where the eye is: below the form on a tablet, not off the screen.
+      out.scrollIntoView({ block: "start", behavior: "smooth" });
     } catch (err) {
       if (!isAbort(err)) replace(out, errorBox(err, "The simulation failed"));
     } finally {
+      clearInterval(tick);
       run.disabled = false;
     }
   });
