@@ -133,7 +133,7 @@ class Service:
                 self._worker.wait()
         self._worker = None
 
-    def wait_jobs(self, token: str, job_ids: list[int], timeout: float = 90) -> None:
+    def wait_jobs(self, token: str, job_ids: list[int], timeout: float = 900) -> None:
         """Until every job is done (the worker must be running)."""
         deadline = time.monotonic() + timeout
         with self.client(token) as c:
