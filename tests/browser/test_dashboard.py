@@ -624,3 +624,21 @@ def test_discrepancy_model_check_runs_and_shows_the_result(
     expect(result.get_by_test_id("gap-before")).to_have_text(f"{first['result']['gap_before']:.2f}")
     expect(result.get_by_test_id("verdict")).to_contain_text(first["result"]["message"][1:])
     screenshot(page, "14-discrepancy-earlier")
+
+
+def test_a_file_with_its_own_vin_says_the_vin_for_all_files_does_not_apply(
+    open_page: Any, service: Service
+) -> None:
+    page = open_page()
+    sign_in(page)
+    page.goto("/upload")
+    page.get_by_label("VIN for all files").fill(UPLOAD_VIN)
+    page.locator("input[type=file]").set_input_files(
+        files=[
+            {"name": "own-vin.csv", "mimeType": "text/csv", "buffer": service.seed["recording_csv"]}
+        ]
+    )
+    note = page.locator("li[data-file='own-vin.csv']").get_by_test_id("vin-note")
+    expect(note).to_have_text(
+        f"This file's metadata names VIN {VIN}: it is uploaded for that vehicle, not for {UPLOAD_VIN}."
+    )

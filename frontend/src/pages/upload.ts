@@ -21,6 +21,9 @@ interface Row {
   status: HTMLElement;
   state: RowState;
   answer?: UploadAnswer;
+  /** The VIN the file's own metadata names, if any: it wins over the VIN for all files. */
+  fileVin?: string;
+  note: HTMLElement;
 }
 
 export function renderUpload(ctx: PageContext): void {
@@ -94,7 +97,10 @@ export function renderUpload(ctx: PageContext): void {
 
   vin.addEventListener("input", () => {
     // Rows that follow the shared VIN show it as their placeholder.
-    for (const r of rows) r.vin.placeholder = vin.value.trim().toUpperCase() || "VIN";
+    for (const r of rows) {
+      r.vin.placeholder = vin.value.trim().toUpperCase() || "VIN";
+      vinNote(r);
+    }
   });
 
   async function addFiles(files: Iterable<File>): Promise<void> {
@@ -110,13 +116,27 @@ export function renderUpload(ctx: PageContext): void {
         if (w && !row.wheel.dataset.touched) row.wheel.value = w;
         if (sniffed.vin && !row.vin.value) {
           row.vin.value = sniffed.vin;
+          row.fileVin = sniffed.vin.toUpperCase();
           if (!vin.value) vin.value = sniffed.vin;
         }
+        vinNote(row);
       } catch {
         /* unreadable here: the server will say what is wrong */
       }
     }
     refreshButtons();
+  }
+
+  /** Says so when the file's own VIN overrides the VIN typed for all files. */
+  function vinNote(row: Row): void {
+    const typed = vin.value.trim().toUpperCase();
+    const differs = row.fileVin && typed && typed !== row.fileVin && row.vin.value.trim().toUpperCase() === row.fileVin;
+    replace(
+      row.note,
+      differs
+        ? `This file's metadata names VIN ${row.fileVin}: it is uploaded for that vehicle, not for ${typed}.`
+        : null,
+    );
   }
 
   function makeRow(file: File, key: string): Row {
@@ -135,6 +155,7 @@ export function renderUpload(ctx: PageContext): void {
     for (const w of WHEELS) wheel.append(h("option", { value: w }, `${w} \u2013 ${wheelName(w)}`));
     wheel.addEventListener("change", () => (wheel.dataset.touched = "1"));
     const status = h("div", { class: "row-status", "aria-live": "polite" });
+    const note = h("p", { class: "row-note warning", "data-testid": "vin-note", "aria-live": "polite" });
     const remove = h("button", { type: "button", class: "btn btn-small btn-quiet", "aria-label": `Remove ${file.name}` }, "Remove");
     const el = h(
       "li",
@@ -147,9 +168,11 @@ export function renderUpload(ctx: PageContext): void {
         h("div", { class: "field" }, h("label", { for: wId }, "Wheel"), wheel),
         remove,
       ),
+      note,
       status,
     );
-    const row: Row = { key, file, vin: rowVin, wheel, el, status, state: "ready" };
+    const row: Row = { key, file, vin: rowVin, wheel, el, status, note, state: "ready" };
+    rowVin.addEventListener("input", () => vinNote(row));
     remove.addEventListener("click", () => {
       const i = rows.indexOf(row);
       if (i >= 0) rows.splice(i, 1);
