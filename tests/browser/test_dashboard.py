@@ -640,5 +640,6 @@ def test_a_file_with_its_own_vin_says_the_vin_for_all_files_does_not_apply(
     )
     note = page.locator("li[data-file='own-vin.csv']").get_by_test_id("vin-note")
     expect(note).to_have_text(
-        f"This file's metadata names VIN {VIN}: it is uploaded for that vehicle, not for {UPLOAD_VIN}."
+        f"This file's metadata names VIN {VIN}: it is uploaded for that vehicle, "
+        f"not for {UPLOAD_VIN}."
     )
