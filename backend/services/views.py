@@ -8,10 +8,11 @@ newest is current and the earlier are superseded re-tests.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
+from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from backend.diagnostics.axle import AxleCriteria, axle_criteria, skipped_note
@@ -26,7 +27,15 @@ from backend.diagnostics.verdict import (
     judged,
     vehicle_verdict,
 )
-from backend.storage.models import Analysis, Measurement, Stand, TestSession, User
+from backend.storage.models import (
+    Analysis,
+    Job,
+    JobStatus,
+    Measurement,
+    Stand,
+    TestSession,
+    User,
+)
 from backend.storage.repositories import (
     AnalysisRepository,
     MeasurementRepository,
@@ -143,12 +152,41 @@ def _iso(value: object) -> str | None:
     return None if value is None else value.isoformat()  # type: ignore[attr-defined]
 
 
-def _result(analysis: Analysis | None) -> AnalysisResult | None:
-    return None if analysis is None else judged(AnalysisResult.model_validate(analysis.result))
+def _result(analysis: Analysis | None, failed_jobs: dict[int, str]) -> AnalysisResult | None:
+    """The stored result judged now; a friction job that failed is no longer "pending"."""
+    if analysis is None:
+        return None
+    r = AnalysisResult.model_validate(analysis.result)
+    fr = r.friction
+    if fr is not None and fr.status == "pending" and fr.job_id in failed_jobs:
+        failed = fr.model_copy(update={"status": "failed", "message": failed_jobs[fr.job_id]})
+        r = r.model_copy(update={"friction": failed})
+    return judged(r)
+
+
+def failed_friction_jobs(
+    session: Session, workshop_id: int, analyses: Iterable[Analysis]
+) -> dict[int, str]:
+    """Error of each failed job that the results' pending friction waits for."""
+    waiting = [
+        fr["job_id"]
+        for a in analyses
+        if (fr := a.result.get("friction") or {}).get("status") == "pending" and fr.get("job_id")
+    ]
+    if not waiting:
+        return {}
+    rows = session.execute(
+        select(Job.id, Job.error).where(
+            Job.workshop_id == workshop_id, Job.id.in_(waiting), Job.status == JobStatus.failed
+        )
+    )
+    return {job_id: error or "the friction job failed" for job_id, error in rows}
 
 
 def measurement_views(
-    ms: Sequence[Measurement], current: dict[int, Analysis]
+    ms: Sequence[Measurement],
+    current: dict[int, Analysis],
+    failed_jobs: dict[int, str] | None = None,
 ) -> list[MeasurementView]:
     """The measurements of visits, each with its status (current, superseded, void)."""
     newest: dict[tuple[int, str], int] = {}
@@ -174,7 +212,7 @@ def measurement_views(
                 duration_s=m.duration_s,
                 created_at=m.created_at.isoformat(),
                 code_version=None if analysis is None else analysis.code_version,
-                result=_result(analysis),
+                result=_result(analysis, failed_jobs or {}),
                 status=status,
                 superseded_by=latest if status == "superseded" else None,
                 note=m.note,
@@ -185,9 +223,14 @@ def measurement_views(
     return out
 
 
-def _current_analyses(session: Session, workshop_id: int, ms: Sequence[Measurement]) -> dict:
+def _judged_views(
+    session: Session, workshop_id: int, ms: Sequence[Measurement]
+) -> list[MeasurementView]:
+    """The views of measurements with their current results, judged."""
     analyses = AnalysisRepository(session, workshop_id).for_measurements([m.id for m in ms])
-    return {a.measurement_id: a for a in analyses if a.is_current}
+    current = {a.measurement_id: a for a in analyses if a.is_current}
+    failed = failed_friction_jobs(session, workshop_id, current.values())
+    return measurement_views(ms, current, failed)
 
 
 def axles_of(
@@ -226,7 +269,7 @@ def session_view(session: Session, workshop_id: int, test_session_id: int) -> Se
     ts = TestSessionRepository(session, workshop_id).get(test_session_id)
     vehicle = VehicleRepository(session, workshop_id).get(ts.vehicle_id)
     ms = MeasurementRepository(session, workshop_id).for_sessions([ts.id])
-    items = measurement_views(ms, _current_analyses(session, workshop_id, ms))
+    items = _judged_views(session, workshop_id, ms)
     axles, verdicts, overall = axles_of(items)
     technician = session.get(User, ts.technician_id) if ts.technician_id else None
     stand = session.get(Stand, ts.stand_id) if ts.stand_id else None
@@ -262,7 +305,7 @@ def _visits(
     sessions = TestSessionRepository(session, workshop_id).for_vehicles(vehicle_ids)
     by_id: dict[int, TestSession] = {s.id: s for s in sessions}
     ms = MeasurementRepository(session, workshop_id).for_sessions(list(by_id))
-    return by_id, measurement_views(ms, _current_analyses(session, workshop_id, ms))
+    return by_id, _judged_views(session, workshop_id, ms)
 
 
 def vehicle_history(session: Session, workshop_id: int, vehicle_id: int) -> list[HistoryPoint]:
@@ -351,7 +394,8 @@ def measurement_detail(session: Session, workshop_id: int, m: Measurement) -> Me
     history = AnalysisRepository(session, workshop_id).for_measurements([m.id])
     siblings = MeasurementRepository(session, workshop_id).for_sessions([m.test_session_id])
     current = {a.measurement_id: a for a in history if a.is_current}
-    view = next(v for v in measurement_views(siblings, current) if v.id == m.id)
+    failed = failed_friction_jobs(session, workshop_id, current.values())
+    view = next(v for v in measurement_views(siblings, current, failed) if v.id == m.id)
     return MeasurementDetail(
         **dict(view),
         analyses=[
