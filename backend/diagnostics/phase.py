@@ -154,44 +154,43 @@ def analyze_prepared(
         if isinstance(vehicle, VehicleModel)
         else Theta1Estimate(linear=None, nonlinear=None)
     )
-    return judged(
-        AnalysisResult(
-            wheel=rec.meta.wheel,
-            simulated=rec.meta.simulated,
-            phi_min_deg=corr.phi_min_deg,
-            phi_min_uncertainty_deg=corr.uncertainty_deg,
-            f_at_phi_min_hz=corr.f_hz,
-            phi_min_uncorrected_deg=unc.phi_min_deg,
-            f_at_phi_min_uncorrected_hz=unc.f_hz,
-            band_hz=band_hz,
-            band_edge_minimum=corr.band_edge,
-            grade=grade,
-            grade_words=grading.GRADE_WORDS[grade],
-            grade_scheme=grading.PHASE_SCHEME_SOURCE,
-            egea_pass=egea.passed,
-            egea=egea,
-            eusama_adhesion_pct=adhesion,
-            f_at_eusama_min_hz=float(c.f_hz[k_adh]),
-            rfa_max_pct=rfa,
-            tyre_rigidity_n_per_mm=float(rigidity),
-            tyre_rigidity_flag=flag,
-            model=ModelRef(name=None if vehicle is None else vehicle.name, identified=False),
-            theta1_estimate=theta,
-            friction=None,
-            lateral=lateral,
-            warnings=notices,
-            curve=_curves_model(c),
-            static_load_n=sig.static_load_n,
-            plate_mass_kg=sig.plate_mass_kg,
-            acceleration_source=sig.acceleration_source,  # type: ignore[arg-type]
-            static_load_source=sig.static_source,  # type: ignore[arg-type]
-            force_delay_s=sig.force_delay_s,
-            rundown_slope_hz_per_s=rundown_slope_hz_per_s(c, band_hz),
-            sample_rate_hz=sig.sample_rate_hz,
-            duration_s=rec.duration_s,
-            code_version=__version__,
-        )
+    fast = AnalysisResult(
+        wheel=rec.meta.wheel,
+        simulated=rec.meta.simulated,
+        phi_min_deg=corr.phi_min_deg,
+        phi_min_uncertainty_deg=corr.uncertainty_deg,
+        f_at_phi_min_hz=corr.f_hz,
+        phi_min_uncorrected_deg=unc.phi_min_deg,
+        f_at_phi_min_uncorrected_hz=unc.f_hz,
+        band_hz=band_hz,
+        band_edge_minimum=corr.band_edge,
+        grade=grade,
+        grade_words=grading.GRADE_WORDS[grade],
+        grade_scheme=grading.PHASE_SCHEME_SOURCE,
+        egea_pass=egea.passed,
+        egea=egea,
+        eusama_adhesion_pct=adhesion,
+        f_at_eusama_min_hz=float(c.f_hz[k_adh]),
+        rfa_max_pct=rfa,
+        tyre_rigidity_n_per_mm=float(rigidity),
+        tyre_rigidity_flag=flag,
+        model=ModelRef(name=None if vehicle is None else vehicle.name, identified=False),
+        theta1_estimate=theta,
+        friction=None,
+        lateral=lateral,
+        warnings=notices,
+        curve=_curves_model(c),
+        static_load_n=sig.static_load_n,
+        plate_mass_kg=sig.plate_mass_kg,
+        acceleration_source=sig.acceleration_source,  # type: ignore[arg-type]
+        static_load_source=sig.static_source,  # type: ignore[arg-type]
+        force_delay_s=sig.force_delay_s,
+        rundown_slope_hz_per_s=rundown_slope_hz_per_s(c, band_hz),
+        sample_rate_hz=sig.sample_rate_hz,
+        duration_s=rec.duration_s,
+        code_version=__version__,
     )
+    return judged(fast)
 
 
 def _joint_play_result(
@@ -208,21 +207,20 @@ def _joint_play_result(
             "a lateral-mode recording needs the lateral_force_N channel: the joint-play test "
             "divides the lateral force by the static load",
         )
-    return judged(
-        AnalysisResult(
-            test_kind="joint_play",
-            **dict.fromkeys(PHASE_FIELDS),  # the phase-angle diagnosis does not apply: null
-            wheel=rec.meta.wheel,
-            simulated=rec.meta.simulated,
-            model=ModelRef(name=None if vehicle is None else vehicle.name, identified=False),
-            lateral=lateral,
-            warnings=notices,
-            static_load_n=sig.static_load_n,
-            plate_mass_kg=sig.plate_mass_kg,
-            static_load_source=sig.static_source,  # type: ignore[arg-type]
-            force_delay_s=sig.force_delay_s,
-            sample_rate_hz=sig.sample_rate_hz,
-            duration_s=rec.duration_s,
-            code_version=__version__,
-        )
+    result = AnalysisResult(
+        test_kind="joint_play",
+        **dict.fromkeys(PHASE_FIELDS),  # the phase-angle diagnosis does not apply: null
+        wheel=rec.meta.wheel,
+        simulated=rec.meta.simulated,
+        model=ModelRef(name=None if vehicle is None else vehicle.name, identified=False),
+        lateral=lateral,
+        warnings=notices,
+        static_load_n=sig.static_load_n,
+        plate_mass_kg=sig.plate_mass_kg,
+        static_load_source=sig.static_source,  # type: ignore[arg-type]
+        force_delay_s=sig.force_delay_s,
+        sample_rate_hz=sig.sample_rate_hz,
+        duration_s=rec.duration_s,
+        code_version=__version__,
     )
+    return judged(result)
