@@ -65,12 +65,12 @@ def _server_message(r: Any) -> str:
 
 
 def _verdict(res: dict[str, Any]) -> str:
-    """A stored result in a few words: Phi_min and grade, or a joint-play test's condition."""
+    """A stored result in a few words: Phi_min or the joint condition, and the verdict."""
+    verdict = res.get("verdict") or {}
+    headline = f"  {verdict['headline']}" if verdict else ""
     if res.get("test_kind") == "joint_play":
-        lat = res["lateral"]
-        found = (lat["condition"] or "no condition named").replace("_", " ")
-        return f"joint-play test (lateral mode): {found}"
-    return f"Phi_min {res['phi_min_deg']:.1f} deg  {res['grade_words']}"
+        return f"joint-play test (lateral mode){headline}"
+    return f"Phi_min {res['phi_min_deg']:.1f}°{headline or '  ' + res['grade_words']}"
 
 
 def upload(
