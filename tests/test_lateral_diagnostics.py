@@ -287,9 +287,11 @@ def test_cli_analyses_a_lateral_mode_recording(tmp_path: Path) -> None:
     assert doc["static_load_source"] == "metadata" and doc["static_load_n"] > 1000
     text = _shocklab("analyze", str(out), "--vehicle", AX)
     assert text.returncode == 0, text.stderr
-    first = text.stdout.splitlines()[0]
-    assert "joint-play test (lateral mode): no phase-angle grade" in first
-    assert "PLAY AT THE BALL JOINT" in first and "Phi_min" not in text.stdout
+    first, second = text.stdout.splitlines()[:2]
+    # The verdict first, in the words of every page; then what kind of test it was.
+    assert first.startswith("FL  FAIL: Joint play suspected: play at the ball joint")
+    assert "joint-play test (lateral mode): no phase-angle grade" in second
+    assert "PLAY AT THE BALL JOINT" in second and "Phi_min" not in text.stdout
     assert "joint play suspected" in text.stdout
 
 
