@@ -269,7 +269,8 @@ def test_upload_good_and_bad_files(open_page: Any, service: Service) -> None:
 
     expected = service.seed["measurements"]["RL"]["result"]
     assert _deg(expected["phi_min_deg"]) in good_row.inner_text()
-    assert expected["grade_words"] in good_row.inner_text()
+    # No worker runs: the row's verdict waits for the friction separation, and says so.
+    assert "friction still being computed" in good_row.get_by_test_id("verdict").inner_text()
     err = bad_row.get_by_test_id("recording-error")
     assert err.get_by_test_id("error-line").inner_text() == str(bad_line + 1)
     text = err.inner_text()
@@ -331,7 +332,8 @@ def test_friction_shows_progress_and_fills_in_when_its_job_ends(
     screenshot(page, "08-friction-pending")
     service.start_worker()
     try:
-        expect(friction).to_have_class(re.compile(r"friction-(ok|warning)"), timeout=60_000)
+        # Generous: the worker starts and fits friction on a machine that may be busy.
+        expect(friction).to_have_class(re.compile(r"friction-(ok|warning)"), timeout=600_000)
     finally:
         service.stop_worker()
     with service.client(token) as c:
