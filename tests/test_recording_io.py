@@ -526,6 +526,15 @@ def test_too_short_few_rows(good_csv: str) -> None:
     reject("\n".join(lines[: h + 1]), "too_short")
 
 
+def test_twenty_rows_are_too_short_not_a_wrong_amplitude(good_csv: str) -> None:
+    # The 20-line file: 20 samples at 1 kHz, 0.019 s, a sliver of the rest period.
+    h = header_line(good_csv)
+    lines = good_csv.split("\n")
+    err = reject("\n".join(lines[: h + 20]), "too_short")
+    assert "lasts 0.02 s (20 samples)" in err.message and "amplitude" not in err.message
+    assert err.found == "0.02 s" and err.column == "time_s"
+
+
 def test_too_long(good_csv: str, good: Recording) -> None:
     head = good_csv[: good_csv.index("time_s")] + "time_s,plate_displacement_m,plate_force_N\n"
     reject(head + "0,0,0\n" * 600_001, "too_long")
