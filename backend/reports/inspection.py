@@ -362,6 +362,20 @@ def _axle_table(entries: list[WheelEntry], styles: dict[str, ParagraphStyle]) ->
         )
         rows.append(
             [
+                Paragraph("Test", styles["cell"]),
+                *[
+                    Paragraph(
+                        _cap(JOINT_PLAY_NO_GRADE)
+                        if e.result.test_kind == "joint_play"
+                        else "phase-angle test",
+                        styles["cell"],
+                    )
+                    for e in entries
+                ],
+            ]
+        )
+        rows.append(
+            [
                 Paragraph("Finding", styles["cell"]),
                 *[Paragraph(_finding(e.result), styles["cell"]) for e in entries],
             ]
