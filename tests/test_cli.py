@@ -69,6 +69,14 @@ def test_analyze_axle_applies_the_relative_criteria(recordings: tuple[Path, Path
     assert doc["relative"]["phi_min_pct"] == pytest.approx(abs(lp - rp) / max(lp, rp) * 100)
 
 
+def test_analyze_axle_refuses_two_recordings_of_one_wheel(recordings: tuple[Path, Path]) -> None:
+    left, _ = recordings
+    r = _run("analyze-axle", str(left), str(left), "--no-friction", "--json")
+    assert r.returncode == 2
+    err = json.loads(r.stdout)["error"]
+    assert err["code"] == "not_an_axle" and "both recordings are of wheel RL" in err["message"]
+
+
 def test_invalid_recording_exits_2_with_the_structured_error(tmp_path: Path) -> None:
     bad = tmp_path / "bad.csv"
     bad.write_text("# format: stand-recording/1\n# wheel: RL\n# plate_mass_kg: 14.5\n"
