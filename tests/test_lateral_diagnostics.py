@@ -326,10 +326,17 @@ def test_cli_analyses_a_lateral_mode_recording(tmp_path: Path) -> None:
     assert doc["static_load_source"] == "metadata" and doc["static_load_n"] > 1000
     text = _shocklab("analyze", str(out), "--vehicle", AX)
     assert text.returncode == 0, text.stderr
-    first = text.stdout.splitlines()[0]
-    assert "joint-play test (lateral mode): no phase-angle grade" in first
-    assert "INCONCLUSIVE: " in first and "Phi_min" not in text.stdout
-    assert "inspect the joints by hand" in first or "test the wheel again in the" in first
+    lines = text.stdout.splitlines()
+    # The verdict first, in the words of every page; then what kind of test it was.
+    assert lines[0].startswith("FL  RETEST: Joint play inconclusive: ")
+    assert any(
+        "joint-play test (lateral mode): no phase-angle grade" in line and "INCONCLUSIVE: " in line
+        for line in lines
+    )
+    assert "Phi_min" not in text.stdout
+    assert (
+        "inspect the joints by hand" in text.stdout or "test the wheel again in the" in text.stdout
+    )
     assert "joint play suspected" not in text.stdout
 
 

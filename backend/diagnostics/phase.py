@@ -246,21 +246,20 @@ def _joint_play_result(
             "a lateral-mode recording needs the lateral_force_N channel: the joint-play test "
             "divides the lateral force by the static load",
         )
-    return judged(
-        AnalysisResult(
-            test_kind="joint_play",
-            **dict.fromkeys(PHASE_FIELDS),  # the phase-angle diagnosis does not apply: null
-            wheel=rec.meta.wheel,
-            simulated=rec.meta.simulated,
-            model=ModelRef(name=None if vehicle is None else vehicle.name, identified=False),
-            lateral=lateral,
-            warnings=notices,
-            static_load_n=sig.static_load_n,
-            plate_mass_kg=sig.plate_mass_kg,
-            static_load_source=sig.static_source,  # type: ignore[arg-type]
-            force_delay_s=sig.force_delay_s,
-            sample_rate_hz=sig.sample_rate_hz,
-            duration_s=rec.duration_s,
-            code_version=__version__,
-        )
+    result = AnalysisResult(
+        test_kind="joint_play",
+        **dict.fromkeys(PHASE_FIELDS),  # the phase-angle diagnosis does not apply: null
+        wheel=rec.meta.wheel,
+        simulated=rec.meta.simulated,
+        model=ModelRef(name=None if vehicle is None else vehicle.name, identified=False),
+        lateral=lateral,
+        warnings=notices,
+        static_load_n=sig.static_load_n,
+        plate_mass_kg=sig.plate_mass_kg,
+        static_load_source=sig.static_source,  # type: ignore[arg-type]
+        force_delay_s=sig.force_delay_s,
+        sample_rate_hz=sig.sample_rate_hz,
+        duration_s=rec.duration_s,
+        code_version=__version__,
     )
+    return judged(result)

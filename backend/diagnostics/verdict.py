@@ -16,7 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from backend.diagnostics.axle import AxleCriteria
 from backend.diagnostics.grading import EGEA, PHASE_GRADES
-from backend.diagnostics.lateral import condition_words
+from backend.diagnostics.lateral import condition_words, retest_words
 from backend.diagnostics.result import SEVERITY_ORDER, AnalysisResult, Severity, Verdict
 
 AxleName = Literal["front", "rear"]
@@ -296,6 +296,20 @@ def _joint_play_findings(r: AnalysisResult, wheel: str) -> list[Finding]:
                 "Joint-play test: no condition named (the vehicle has no MacPherson model)",
                 "assign the vehicle's MacPherson model and analyse the test again",
                 "joint play not classified",
+                wheel,
+            )
+        ]
+    if lat.condition == "inconclusive":
+        # The car's ordinary variation and play fit alike: say what settles it.
+        settle = retest_words(lat.recommended_mode)
+        suspected = lat.warning is not None
+        return [
+            Finding(
+                "joint_play_inconclusive",
+                "fail" if suspected else "retest",
+                f"Joint play {'suspected, joint ' if suspected else ''}inconclusive: {settle}",
+                f"{settle} ({wheel})",
+                "joint play inconclusive",
                 wheel,
             )
         ]

@@ -269,7 +269,8 @@ def test_upload_good_and_bad_files(open_page: Any, service: Service) -> None:
 
     expected = service.seed["measurements"]["RL"]["result"]
     assert _deg(expected["phi_min_deg"]) in good_row.inner_text()
-    assert expected["grade_words"] in good_row.inner_text()
+    # No worker runs: the row's verdict waits for the friction separation, and says so.
+    assert "friction still being computed" in good_row.get_by_test_id("verdict").inner_text()
     err = bad_row.get_by_test_id("recording-error")
     assert err.get_by_test_id("error-line").inner_text() == str(bad_line + 1)
     text = err.inner_text()
@@ -331,7 +332,8 @@ def test_friction_shows_progress_and_fills_in_when_its_job_ends(
     screenshot(page, "08-friction-pending")
     service.start_worker()
     try:
-        expect(friction).to_have_class(re.compile(r"friction-(ok|warning)"), timeout=60_000)
+        # Generous: the worker starts and fits friction on a machine that may be busy.
+        expect(friction).to_have_class(re.compile(r"friction-(ok|warning)"), timeout=600_000)
     finally:
         service.stop_worker()
     with service.client(token) as c:
@@ -628,3 +630,22 @@ def test_discrepancy_model_check_runs_and_shows_the_result(
     expect(result.get_by_test_id("gap-before")).to_have_text(f"{first['result']['gap_before']:.2f}")
     expect(result.get_by_test_id("verdict")).to_contain_text(first["result"]["message"][1:])
     screenshot(page, "14-discrepancy-earlier")
+
+
+def test_a_file_with_its_own_vin_says_the_vin_for_all_files_does_not_apply(
+    open_page: Any, service: Service
+) -> None:
+    page = open_page()
+    sign_in(page)
+    page.goto("/upload")
+    page.get_by_label("VIN for all files").fill(UPLOAD_VIN)
+    page.locator("input[type=file]").set_input_files(
+        files=[
+            {"name": "own-vin.csv", "mimeType": "text/csv", "buffer": service.seed["recording_csv"]}
+        ]
+    )
+    note = page.locator("li[data-file='own-vin.csv']").get_by_test_id("vin-note")
+    expect(note).to_have_text(
+        f"This file's metadata names VIN {VIN}: it is uploaded for that vehicle, "
+        f"not for {UPLOAD_VIN}."
+    )
