@@ -8,8 +8,10 @@ from typing import Any
 
 import httpx
 import pytest
+from pydantic import ValidationError
 
 from backend.diagnostics.grading import grade_phi_min
+from backend.services.view_models import JobOut, OtherJob, ReanalysisJob
 from tests.service.conftest import LiveServer, Tenant, random_vin
 from tests.service.recordings import recording_csv
 
@@ -132,3 +134,30 @@ def test_session_view_names_the_newest_measurement_of_each_wheel(
         retest["id"],
         right["id"],
     )
+
+
+def _job(kind: str, result: dict[str, Any] | None) -> dict[str, Any]:
+    return {
+        "id": 1,
+        "kind": kind,
+        "status": "done",
+        "progress": 1.0,
+        "message": None,
+        "error": None,
+        "result": result,
+        "attempts": 1,
+        "created_at": "2026-12-17T05:00:00Z",
+        "started_at": None,
+        "finished_at": None,
+    }
+
+
+def test_a_jobs_result_is_typed_by_its_kind() -> None:
+    job = JobOut.model_validate(_job("reanalysis", {"measurement_id": 3, "analysis_id": 9}))
+    assert isinstance(job.root, ReanalysisJob) and job.root.result is not None
+    assert job.root.result.analysis_id == 9
+    with pytest.raises(ValidationError):
+        JobOut.model_validate(_job("reanalysis", {"run_id": 3}))
+    # Kinds outside the contract (tests, extensions) still answer, their result as JSON.
+    other = JobOut.model_validate(_job("test.echo", {"echo": [1, "a"]}))
+    assert isinstance(other.root, OtherJob) and other.root.result == {"echo": [1, "a"]}
