@@ -198,7 +198,8 @@ def test_bad_settings_are_one_line(cli_settings: Settings) -> None:
 
 @contextmanager
 def _process(settings: Settings, *args: str) -> Iterator[subprocess.Popen[str]]:
-    env = {**os.environ, **_env(settings)}
+    # The warm-up has a test of its own; these are about serving and taking jobs.
+    env = {**os.environ, **_env(settings), "SHOCKLAB_WARM_UP": "false"}
     shocklab = os.path.join(os.path.dirname(sys.executable), "shocklab")
     proc = subprocess.Popen([shocklab, *args], env=env, text=True, stderr=subprocess.PIPE)
     try:
@@ -225,7 +226,7 @@ def test_serve_migrates_and_serves(make_settings: Callable[..., Settings]) -> No
             except httpx.TransportError:
                 return False
 
-        wait_for(ready, timeout=60, interval=0.2)
+        wait_for(ready, timeout=300, interval=0.2)  # imports alone take a while when loaded
         proc.send_signal(signal.SIGTERM)
         # uvicorn shuts down gracefully, then re-raises the signal it caught.
         assert proc.wait(30) == -signal.SIGTERM

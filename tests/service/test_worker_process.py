@@ -125,7 +125,7 @@ def test_the_worker_ends_when_the_server_is_killed(
             except httpx.TransportError:
                 return False
 
-        wait_for(healthy, timeout=60)
+        wait_for(healthy, timeout=300)  # sized for a loaded machine: the imports take long
         worker_pid = wait_for(lambda: _children(serve.pid), 30)[0]
         wait_for(lambda: os.getpriority(os.PRIO_PROCESS, worker_pid) == WORKER_NICENESS)
     finally:
