@@ -199,7 +199,8 @@ def test_bad_settings_are_one_line(cli_settings: Settings) -> None:
 
 @contextmanager
 def _process(settings: Settings, *args: str) -> Iterator[subprocess.Popen[str]]:
-    env = {**os.environ, **_env(settings)}
+    # The warm-up has a test of its own; these are about serving and taking jobs.
+    env = {**os.environ, **_env(settings), "SHOCKLAB_WARM_UP": "false"}
     shocklab = os.path.join(os.path.dirname(sys.executable), "shocklab")
     proc = subprocess.Popen([shocklab, *args], env=env, text=True, stderr=subprocess.PIPE)
     try:
