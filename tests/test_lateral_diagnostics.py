@@ -287,11 +287,12 @@ def test_cli_analyses_a_lateral_mode_recording(tmp_path: Path) -> None:
     assert doc["static_load_source"] == "metadata" and doc["static_load_n"] > 1000
     text = _shocklab("analyze", str(out), "--vehicle", AX)
     assert text.returncode == 0, text.stderr
-    first, second = text.stdout.splitlines()[:2]
-    # The verdict first, in the words of every page; then what kind of test it was.
+    first, action, kind = text.stdout.splitlines()[:3]
+    # The verdict and its action first, in the words of every page; then the kind of test.
     assert first.startswith("FL  FAIL: Joint play suspected: play at the ball joint")
-    assert "joint-play test (lateral mode): no phase-angle grade" in second
-    assert "PLAY AT THE BALL JOINT" in second and "Phi_min" not in text.stdout
+    assert action.strip() == "-> inspect the FL ball joint for play and replace it if confirmed"
+    assert "joint-play test (lateral mode): no phase-angle grade" in kind
+    assert "PLAY AT THE BALL JOINT" in kind and "Phi_min" not in text.stdout
     assert "joint play suspected" in text.stdout
 
 
