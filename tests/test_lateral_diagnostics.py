@@ -357,9 +357,11 @@ def test_cli_simulates_and_analyses_a_corner(tmp_path: Path) -> None:
     lat = doc["lateral"]
     assert set(lat["w_y_curve"]) == {"f_hz", "w_y"}
     assert len(lat["w_y_curve"]["f_hz"]) == len(lat["w_y_curve"]["w_y"]) > 100
-    assert lat["condition"] == "strut_mount_backlash"
+    # Top-mount play in the mixed mode is within the car's ordinary variation: said so,
+    # with the mode that shows it (the vertical one).
+    assert lat["condition"] == "inconclusive" and lat["recommended_mode"] == "vertical"
     assert 0.0 <= lat["confidence"] <= 1.0
-    assert lat["warning"].startswith("joint play suspected")
+    assert lat["warning"] is None
     assert {r["condition"] for r in lat["references"]} == set(CONDITION_NAMES)
     assert doc["friction"]["status"] == "unavailable"
     assert doc["theta1_estimate"] == {"linear": None, "nonlinear": None}
