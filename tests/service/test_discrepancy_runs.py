@@ -23,7 +23,7 @@ from tests.service.conftest import (
     running_server,
     wait_for,
 )
-from tests.service.recordings import recording_csv
+from tests.service.recordings import recording_csv, without_vehicle_model
 
 pytestmark = pytest.mark.xdist_group("discrepancy")
 
@@ -139,7 +139,13 @@ def test_runs_are_refused_unless_the_measurements_are_of_one_modelled_vehicle(
 ) -> None:
     a = _upload(client, tenant, _vehicle(client, tenant), 0.3, 33)
     b = _upload(client, tenant, _vehicle(client, tenant), 0.3, 34)
-    bare = _upload(client, tenant, _vehicle(client, tenant, None), 0.3, 35)
+    # A car without a model, whose file does not name one either (else it would take it).
+    bare = _upload_file(
+        client,
+        tenant,
+        _vehicle(client, tenant, None),
+        without_vehicle_model(recording_csv(vehicle=ASTRA, scale=0.3, seed=35)),
+    )
 
     def post(
         headers: dict[str, str], ids: list[int], base: dict[str, Any] = BASE

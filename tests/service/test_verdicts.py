@@ -161,7 +161,12 @@ def test_a_stored_joint_play_test_keeps_its_diagnosis(
     answer = _upload(client, tenant, platform_csv("ball_joint_backlash"), random_vin())
     lat = answer["result"]["lateral"]
     assert lat["model"] == "citroen-ax-front" and lat["condition"] is not None
-    assert answer["result"]["verdict"]["code"] in ("joint_play_suspected", "joint_play_ok")
+    # Diagnosed with the vehicle model (which verdict depends on the nuisance marginalisation).
+    assert answer["result"]["verdict"]["code"] in (
+        "joint_play_suspected",
+        "joint_play_inconclusive",
+        "joint_play_ok",
+    )
 
 
 def test_an_admin_sets_the_letterhead_that_the_pdf_prints(
