@@ -93,7 +93,7 @@ def _summary(res) -> str:  # type: ignore[no-untyped-def]
     egea = "-" if res.egea_pass is None else ("pass" if res.egea_pass else "FAIL")
     lines = [
         *_verdict_lines(res),
-        f"    {phi}, grade of the measured value: {res.grade_words or 'none (data unusable)'}",
+        f"    {phi}, grade of the measured value: {res.grade_words or 'NO GRADE (data unusable)'}",
         f"    {uncorrected}EGEA {egea}; EUSAMA {res.eusama_adhesion_pct:.0f} %; "
         f"RFAmax {res.rfa_max_pct:.0f} %; tyre rigidity {res.tyre_rigidity_n_per_mm:.0f} N/mm",
         f"    data quality: {dq.status}"

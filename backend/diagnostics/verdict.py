@@ -139,10 +139,24 @@ def wheel_findings(r: AnalysisResult) -> list[Finding]:
 
 def _phase_findings(r: AnalysisResult, wheel: str, axle_words: str) -> list[Finding]:
     """The damper, friction, tyre and contact rules of a phase-angle test."""
-    assert r.phi_min_deg is not None and r.grade is not None  # a usable phase test has them
+    replace = f"replace both {axle_words}dampers (dampers are replaced in pairs)"
+    contact = next((w for w in r.warnings if w.code == "contact_loss"), None)
+    if r.phi_min_deg is None:
+        # The tyre left the plate in the band: no phase minimum to judge, the wheel fails.
+        why = f" ({contact.message})" if contact is not None else ""
+        return [
+            Finding(
+                "contact_loss",
+                "fail",
+                f"Wheel fails: the tyre lost contact with the plate{why}",
+                f"check the {wheel} tyre pressure and wheel load; if both are right, {replace}",
+                "tyre lost contact",
+                wheel,
+            )
+        ]
+    assert r.grade is not None  # a usable phase test with a phase minimum has a grade
     phi = r.phi_min_deg
     fr = r.friction
-    replace = f"replace both {axle_words}dampers (dampers are replaced in pairs)"
     friction_check = f"check the {wheel} suspension for friction (bushes, joints, top mount)"
     out: list[Finding] = []
     if r.grade == "fail":

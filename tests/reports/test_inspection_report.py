@@ -256,17 +256,19 @@ def test_report_of_a_joint_play_test_names_the_condition_in_words() -> None:
 
     v = load_macpherson("citroen-ax-front")
     rec, _ = simulate_platform_test(
-        MacPhersonCorner.from_vehicle(v, "ball_joint_backlash"),
+        MacPhersonCorner.from_vehicle(v, "bush_damage"),
         SensorOptions(seed=12, wheel="FL"),
         PlatformTest("lateral"),
     )
     res = analyze_prepared(prepare(rec), v)
+    # Bush play is what the lateral mode names within a car's ordinary variation (issue 13).
     assert res.test_kind == "joint_play" and res.lateral is not None
+    assert res.lateral.condition == "bush_damage"
     text = _text(render_inspection_report(_ax_visit([WheelEntry("FL", res)])))
-    assert "Play at the ball joint" in text
+    assert "Damaged arm bushes" in text
     assert text.count("Joint play (FL)") == 1
     assert f"{res.lateral.w_y_mean:.3f}" in text
-    for internal in ("ball_joint_backlash", "sigma", "Grades:"):
+    for internal in ("bush_damage", "sigma", "Grades:"):
         assert internal not in text, internal
 
 
