@@ -38,7 +38,7 @@ api-types-check: $(STAMP) $(NPM_STAMP)
 	{ diff -u frontend/src/api/schema.d.ts "$$tmp/schema.d.ts" || \
 	{ echo "frontend/src/api/schema.d.ts is stale: run make api-types" >&2; exit 1; }; }
 
-# Debian's Chromium for the browser tests (installed when missing; needs root or sudo).
+# Debian's Chromium for the browser tests and pdftoppm for the report test (installed when missing; needs root).
 browsers:
 	bash scripts/ensure-chromium.sh
 

@@ -4,13 +4,11 @@ no text runs out of its box (measured with reportlab's own font metrics)."""
 from __future__ import annotations
 
 import io
-import shutil
 import subprocess
 from datetime import UTC, datetime
 from functools import cache
 from pathlib import Path
 
-import pytest
 from pypdf import PdfReader
 from reportlab.pdfbase.pdfmetrics import stringWidth
 
@@ -197,7 +195,6 @@ def test_report_file_name_has_the_registration_or_vin_and_the_local_date() -> No
     )
 
 
-@pytest.mark.skipif(shutil.which("pdftoppm") is None, reason="needs poppler's pdftoppm")
 def test_the_page_renders(tmp_path: Path) -> None:
     pdf = tmp_path / "r.pdf"
     pdf.write_bytes(render_inspection_report(_visit({"RL": _result(1.0, 1, "RL")})))
