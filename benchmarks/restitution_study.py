@@ -27,6 +27,7 @@ if __package__ in (None, ""):  # run as a script: make the repository root impor
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from backend.diagnostics.lateral import LATERAL_BAND_HZ, WyCurve, simulated_curves
+from benchmarks.joint_play_study import JOINT_OF, VEHICLE
 from models import macpherson_kernel as mk
 from models.contact import contact_damping_n_s_per_m
 from models.excitation import StandardTest
@@ -34,12 +35,6 @@ from models.macpherson import MacPhersonCorner
 from models.platform import PlatformTest, pivot_test
 from models.vehicle import CONDITION_NAMES, MacPhersonVehicle, load_macpherson
 
-VEHICLE = "citroen-ax-front"
-JOINT_OF = {
-    "ball_joint_backlash": "ball_joint",
-    "bush_damage": "bush",
-    "strut_mount_backlash": "top_mount",
-}
 # Damping parameters of each joint's gap direction, and the heavy side's mass for the
 # alternative impact model (hub against the arm held by the body; hub or rod on the body).
 GAP_DAMPING = {"ball_joint": mk.P_BJ_CY, "bush": mk.P_BU_CY, "top_mount": mk.P_TM_CA}
