@@ -7,7 +7,7 @@ NPM_STAMP := frontend/node_modules/.installed
 HOST ?= 127.0.0.1
 PORT ?= 8000
 
-.PHONY: run test lint bench setup frontend frontend-test browsers api-types api-types-check clean
+.PHONY: run test lint bench messages setup frontend frontend-test browsers api-types api-types-check clean
 
 setup: $(STAMP)
 
@@ -54,6 +54,26 @@ lint: $(STAMP)
 
 test: lint api-types-check frontend-test browsers
 	$(BIN)/python -m pytest -n 2 --dist loadgroup -q
+
+# The translation catalogues (backend/i18n/locale): extract the marked strings, merge them into
+# the German and Polish .po files (new ones untranslated, a test fails on those), compile .mo.
+LOCALE := backend/i18n/locale
+MESSAGE_KEYWORDS := --no-default-keywords -k N_ -k Msg -k gettext:2 -k ngettext:2,3 \
+	--project ShockLab --version 0.1.0 --copyright-holder 'the ShockLab developers'
+messages: $(STAMP)
+	$(BIN)/pybabel extract -F babel.cfg $(MESSAGE_KEYWORDS) --no-location --sort-output \
+		--ignore-dirs '.* ._ reports' -o $(LOCALE)/shocklab.pot backend
+	$(BIN)/pybabel extract -F babel.cfg $(MESSAGE_KEYWORDS) --no-location --sort-output \
+		-o $(LOCALE)/report.pot backend/reports
+	for domain in shocklab report; do for lang in de pl; do \
+		if [ -f $(LOCALE)/$$lang/LC_MESSAGES/$$domain.po ]; then \
+			$(BIN)/pybabel update -D $$domain -l $$lang -i $(LOCALE)/$$domain.pot -d $(LOCALE) \
+				--no-fuzzy-matching --ignore-obsolete --no-wrap; \
+		else $(BIN)/pybabel init -D $$domain -l $$lang -i $(LOCALE)/$$domain.pot -d $(LOCALE) \
+				--no-wrap; fi; \
+	done; $(BIN)/pybabel compile -D $$domain -d $(LOCALE); done
+	@# Dates the tools stamp would make every run a change (and a merge conflict).
+	sed -i '/^"POT-Creation-Date: /d; /^"PO-Revision-Date: /d' $(LOCALE)/*/LC_MESSAGES/*.po
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run_all.py

@@ -18,6 +18,7 @@ from backend.api.credentials_first import CredentialsFirst
 from backend.api.docs import mount_docs
 from backend.api.errors import install_error_handlers
 from backend.api.headers import NoSniff
+from backend.api.language import ContentLanguage
 from backend.api.limits import BodySizeLimit
 from backend.api.routers import (
     auth,
@@ -164,6 +165,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         idle_timeout_s=settings.body_timeout_s,
     )
     app.add_middleware(NoSniff)
+    app.add_middleware(ContentLanguage)
     for module in ROUTERS:
         app.include_router(module.router)
     app.include_router(auth.account_router)

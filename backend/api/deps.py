@@ -13,11 +13,12 @@ from sqlalchemy.orm import Session
 from backend.api.errors import ApiError
 from backend.api.principal import Principal
 from backend.api.tokens import read_token
+from backend.i18n import DEFAULT_LANGUAGE, Language, parse_language
 from backend.settings import Settings
 from backend.storage.credentials import looks_like_stand_key
 from backend.storage.database import Database
 from backend.storage.errors import NotFoundError
-from backend.storage.models import StandKey
+from backend.storage.models import StandKey, Workshop
 from backend.storage.repositories import (
     JobRepository,
     Scoped,
@@ -80,13 +81,23 @@ def _unauthorized(code: str, message: str) -> ApiError:
     return ApiError(401, code, message, headers=_BEARER)
 
 
+def _workshop_language(session: Session, workshop_id: int) -> Language:
+    language = session.get(Workshop, workshop_id)
+    return parse_language(language.language if language else None) or DEFAULT_LANGUAGE
+
+
 def _stand_principal(database: Database, key: str) -> Principal:
     with database.read_session() as session:
         stand_key = stand_key_for_request(session, key) if looks_like_stand_key(key) else None
         if stand_key is None:
             raise _unauthorized("invalid_api_key", "the X-API-Key is unknown or revoked")
         principal = Principal(
-            stand_key.workshop_id, None, stand_key.stand_id, "stand", stand_key_id=stand_key.id
+            stand_key.workshop_id,
+            None,
+            stand_key.stand_id,
+            "stand",
+            stand_key_id=stand_key.id,
+            workshop_language=_workshop_language(session, stand_key.workshop_id),
         )
         due = StandKeyRepository.touch_due(stand_key)
     if due:
@@ -118,6 +129,8 @@ def _user_principal(database: Database, signing_key: str, token: str) -> Princip
                 None,
                 user.role.value,
                 token_generation=user.token_generation,
+                language=parse_language(user.language),
+                workshop_language=_workshop_language(session, user.workshop_id),
             )
     except NotFoundError:
         raise _unauthorized("invalid_token", "the user of this token is disabled") from None
@@ -146,7 +159,9 @@ def get_principal(
     known = getattr(request.state, PRINCIPAL_STATE, None)
     if isinstance(known, Principal):
         return known
-    return authenticate(get_database(request), request.app.state.signing_key, token, api_key)
+    principal = authenticate(get_database(request), request.app.state.signing_key, token, api_key)
+    setattr(request.state, PRINCIPAL_STATE, principal)
+    return principal
 
 
 CurrentPrincipal = Annotated[Principal, Depends(get_principal)]

@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+from backend.i18n import Language
+
 PrincipalRole = Literal["technician", "admin", "stand"]
 
 
@@ -20,6 +22,9 @@ class Principal:
     stand_key_id: int | None = None
     # A user's token generation: a replay link the user asks for ends with their tokens.
     token_generation: int = 0
+    # A user's own language (None: the workshop's) and the workshop's default.
+    language: Language | None = None
+    workshop_language: Language = "en"
 
     @property
     def is_user(self) -> bool:

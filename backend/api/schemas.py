@@ -15,6 +15,7 @@ from pydantic import (
     field_validator,
 )
 
+from backend.i18n import Language
 from backend.services.view_models import (
     HistoryPoint,
     IsoDateTime,
@@ -247,6 +248,19 @@ class UserOut(BaseModel):
     role: Role
     created_at: datetime
     disabled_at: datetime | None
+    language: Language | None = Field(
+        description="the user's own language; null follows the workshop's"
+    )
+
+
+class AccountUpdate(BaseModel):
+    """Changes to the signed-in user's own settings."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    language: Language | None = Field(
+        description="the dashboard's, reports' and messages' language; null: the workshop's"
+    )
 
 
 StandName = Annotated[str, StringConstraints(strip_whitespace=True, pattern=STAND_NAME_PATTERN)]
@@ -309,6 +323,9 @@ class WorkshopOut(BaseModel):
     display_name: str | None = Field(description="the name on reports (default: name)")
     address: str | None
     time_zone: str = Field(description="IANA time zone of the reports' times")
+    language: Language = Field(
+        description="the default language of the workshop's users, stands and reports"
+    )
     has_logo: bool
     editable: bool = Field(description="whether the caller (an admin) may change these settings")
     live_rig: LiveRigOut | None = Field(
@@ -322,6 +339,7 @@ class WorkshopUpdate(BaseModel):
     display_name: str | None = Field(None, max_length=100)
     address: str | None = Field(None, max_length=WORKSHOP_ADDRESS_LENGTH)
     time_zone: str | None = Field(None, min_length=1, max_length=64)
+    language: Language | None = None
 
 
 class StandOut(BaseModel):

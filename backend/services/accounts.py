@@ -5,6 +5,7 @@ from __future__ import annotations
 from sqlalchemy.orm import Session
 
 from backend.services.sign_in import PASSWORD_CHECKS, LoginThrottle, TooManyAttemptsError
+from backend.services.workshop_settings import check_language
 from backend.storage.credentials import hash_password, verify_password
 from backend.storage.models import User
 from backend.storage.repositories import UserRepository
@@ -64,5 +65,13 @@ def reset_password(session: Session, workshop_id: int, user_id: int, password: s
     """
     password_hash = new_password_hash(password)
     user = UserRepository(session, workshop_id).set_password_hash(user_id, password_hash)
+    session.commit()
+    return user
+
+
+def set_language(session: Session, workshop_id: int, user_id: int, language: str | None) -> User:
+    """A user's own language (en, de, pl) or None to follow the workshop's."""
+    user = UserRepository(session, workshop_id).active(user_id)
+    user.language = None if language is None else check_language(language)
     session.commit()
     return user

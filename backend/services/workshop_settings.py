@@ -8,6 +8,7 @@ from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
 from PIL import Image, UnidentifiedImageError
 from sqlalchemy.orm import Session
 
+from backend.i18n import LANGUAGES, parse_language
 from backend.storage.errors import NotFoundError
 from backend.storage.models import Workshop
 
@@ -42,11 +43,23 @@ def check_time_zone(name: str) -> str:
     return name
 
 
+def check_language(language: str | None) -> str:
+    """One of the supported languages (en, de, pl), or SettingsError."""
+    known = parse_language(language)
+    if known is None or known != language:
+        raise SettingsError(
+            "unknown_language", f"{language!r} is not one of the languages {', '.join(LANGUAGES)}"
+        )
+    return known
+
+
 def update(session: Session, workshop_id: int, **changes: str | None) -> Workshop:
-    """Change the report settings given (display_name, address, time_zone)."""
+    """Change the settings given (display_name, address, time_zone, language)."""
     w = workshop(session, workshop_id)
     if "time_zone" in changes:
         w.time_zone = check_time_zone(changes.pop("time_zone") or "")
+    if "language" in changes:
+        w.language = check_language(changes.pop("language"))
     for key, value in changes.items():
         setattr(w, key, (value or "").strip() or None)
     session.commit()

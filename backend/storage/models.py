@@ -111,6 +111,9 @@ class Workshop(Base):
     address: Mapped[str | None] = mapped_column(String(WORKSHOP_ADDRESS_LENGTH))
     time_zone: Mapped[str] = mapped_column(String(64), server_default=DEFAULT_TIME_ZONE)
     logo_png: Mapped[bytes | None] = mapped_column(LargeBinary, deferred=True)
+    # The language of its dashboard, reports and messages unless a user or a request asks
+    # for another (backend.i18n.LANGUAGES).
+    language: Mapped[str] = mapped_column(String(2), server_default="en", default="en")
 
     @property
     def has_logo(self) -> bool:
@@ -133,6 +136,8 @@ class User(TenantOwned, Base):
     disabled_at: Mapped[datetime | None]
     # Carried by the user's tokens: raising it (revocation, a new password) ends them all.
     token_generation: Mapped[int] = mapped_column(default=0, server_default="0")
+    # The user's own language; None follows the workshop's.
+    language: Mapped[str | None] = mapped_column(String(2))
 
 
 class Stand(TenantOwned, Base):

@@ -10,9 +10,15 @@ from fastapi.security import OAuth2PasswordRequestForm
 
 from backend.api.deps import ReadSessionDep, SessionDep, SettingsDep, UserPrincipal
 from backend.api.errors import ApiError
-from backend.api.schemas import ERROR_RESPONSES, PasswordChange, TokenResponse, UserOut
+from backend.api.schemas import (
+    ERROR_RESPONSES,
+    AccountUpdate,
+    PasswordChange,
+    TokenResponse,
+    UserOut,
+)
 from backend.api.tokens import issue_token
-from backend.services.accounts import WrongPasswordError, change_password
+from backend.services.accounts import WrongPasswordError, change_password, set_language
 from backend.services.sign_in import AmbiguousAccountError, TooManyAttemptsError, sign_in
 from backend.settings import Settings
 from backend.storage.models import User
@@ -93,6 +99,15 @@ def get_account(principal: UserPrincipal, session: ReadSessionDep) -> UserOut:
     assert principal.user_id is not None  # a user principal
     return UserOut.model_validate(
         UserRepository(session, principal.workshop_id).active(principal.user_id)
+    )
+
+
+@account_router.patch("")
+def update_account(body: AccountUpdate, principal: UserPrincipal, session: SessionDep) -> UserOut:
+    """Change the signed-in user's own settings (their language; null follows the workshop)."""
+    assert principal.user_id is not None  # a user principal
+    return UserOut.model_validate(
+        set_language(session, principal.workshop_id, principal.user_id, body.language)
     )
 
 

@@ -16,6 +16,7 @@ from backend.api.deps import (
 from backend.api.errors import ApiError
 from backend.api.principal import Principal
 from backend.api.schemas import ERROR_RESPONSES, LiveRigOut, WorkshopOut, WorkshopUpdate
+from backend.i18n import DEFAULT_LANGUAGE, parse_language
 from backend.services import workshop_settings
 from backend.services.workshop_settings import SettingsError
 from backend.settings import Settings
@@ -37,6 +38,7 @@ def _out(w: Workshop, principal: Principal, settings: Settings) -> WorkshopOut:
         display_name=w.display_name,
         address=w.address,
         time_zone=w.time_zone,
+        language=parse_language(w.language) or DEFAULT_LANGUAGE,
         has_logo=w.has_logo,
         editable=principal.is_admin,
         live_rig=rig,

@@ -779,7 +779,11 @@ export interface paths {
         delete?: never;
         options?: never;
         head?: never;
-        patch?: never;
+        /**
+         * Update Account
+         * @description Change the signed-in user's own settings (their language; null follows the workshop).
+         */
+        patch: operations["update_account"];
         trace?: never;
     };
     "/api/v1/account/password": {
@@ -807,6 +811,17 @@ export interface paths {
 export type webhooks = Record<string, never>;
 export interface components {
     schemas: {
+        /**
+         * AccountUpdate
+         * @description Changes to the signed-in user's own settings.
+         */
+        AccountUpdate: {
+            /**
+             * Language
+             * @description the dashboard's, reports' and messages' language; null: the workshop's
+             */
+            language: ("en" | "de" | "pl") | null;
+        };
         /**
          * AnalysisInfo
          * @description One analysis of a measurement (older ones are kept when it is analysed again).
@@ -2665,6 +2680,11 @@ export interface components {
             created_at: string;
             /** Disabled At */
             disabled_at: string | null;
+            /**
+             * Language
+             * @description the user's own language; null follows the workshop's
+             */
+            language: ("en" | "de" | "pl") | null;
         };
         /**
          * VehicleCreate
@@ -2945,6 +2965,12 @@ export interface components {
              * @description IANA time zone of the reports' times
              */
             time_zone: string;
+            /**
+             * Language
+             * @description the default language of the workshop's users, stands and reports
+             * @enum {string}
+             */
+            language: "en" | "de" | "pl";
             /** Has Logo */
             has_logo: boolean;
             /**
@@ -2966,6 +2992,8 @@ export interface components {
             address?: string | null;
             /** Time Zone */
             time_zone?: string | null;
+            /** Language */
+            language?: ("en" | "de" | "pl") | null;
         };
     };
     responses: never;
@@ -6751,6 +6779,93 @@ export interface operations {
             cookie?: never;
         };
         requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["UserOut"];
+                };
+            };
+            /** @description Malformed request body */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description Not authenticated */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description Not allowed */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description Not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description Conflict */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description Request body too large */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description Invalid request */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    update_account: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["AccountUpdate"];
+            };
+        };
         responses: {
             /** @description Successful Response */
             200: {
