@@ -18,7 +18,7 @@ from backend.api.credentials_first import CredentialsFirst
 from backend.api.docs import mount_docs
 from backend.api.errors import install_error_handlers
 from backend.api.headers import NoSniff
-from backend.api.language import ContentLanguage
+from backend.api.language import ContentLanguage, request_language
 from backend.api.limits import BodySizeLimit
 from backend.api.routers import (
     auth,
@@ -156,7 +156,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.warm = threading.Event()
     sqlite_file = sqlite_path(settings.database_url)
     app.state.storage_health = StorageHealth(None if sqlite_file is None else sqlite_file.parent)
-    install_error_handlers(app)
+    install_error_handlers(app, request_language)
     redact_access_log()
     app.add_middleware(CredentialsFirst, database=database, signing_key=app.state.signing_key)
     app.add_middleware(

@@ -8,6 +8,7 @@ from starlette.types import ASGIApp, Receive, Scope, Send
 
 from backend.api.deps import PRINCIPAL_STATE, TOKEN_URL, authenticate
 from backend.api.errors import ApiError, error_response
+from backend.i18n import negotiate
 from backend.storage.database import Database
 
 
@@ -47,7 +48,10 @@ class CredentialsFirst:
         except ApiError as exc:
             # Connection: close, as the body is never read.
             response = error_response(
-                exc.status, exc.code, exc.message, {**(exc.headers or {}), "Connection": "close"}
+                exc.status,
+                exc.code,
+                exc.message_in(negotiate(headers.get("accept-language"))),
+                {**(exc.headers or {}), "Connection": "close"},
             )
             await response(scope, receive, send)
             return

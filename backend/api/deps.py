@@ -13,7 +13,7 @@ from sqlalchemy.orm import Session
 from backend.api.errors import ApiError
 from backend.api.principal import Principal
 from backend.api.tokens import read_token
-from backend.i18n import DEFAULT_LANGUAGE, Language, parse_language
+from backend.i18n import DEFAULT_LANGUAGE, Language, Msg, parse_language
 from backend.settings import Settings
 from backend.storage.credentials import looks_like_stand_key
 from backend.storage.database import Database
@@ -77,7 +77,7 @@ SessionDep = Annotated[Session, Depends(get_session, scope="function")]
 ReadSessionDep = Annotated[Session, Depends(get_read_session, scope="function")]
 
 
-def _unauthorized(code: str, message: str) -> ApiError:
+def _unauthorized(code: str, message: Msg | str) -> ApiError:
     return ApiError(401, code, message, headers=_BEARER)
 
 
@@ -90,7 +90,7 @@ def _stand_principal(database: Database, key: str) -> Principal:
     with database.read_session() as session:
         stand_key = stand_key_for_request(session, key) if looks_like_stand_key(key) else None
         if stand_key is None:
-            raise _unauthorized("invalid_api_key", "the X-API-Key is unknown or revoked")
+            raise _unauthorized("invalid_api_key", Msg("the X-API-Key is unknown or revoked"))
         principal = Principal(
             stand_key.workshop_id,
             None,
@@ -114,15 +114,17 @@ def _user_principal(database: Database, signing_key: str, token: str) -> Princip
     try:
         claims = read_token(signing_key, token)
     except jwt.ExpiredSignatureError:
-        raise _unauthorized("token_expired", "the access token has expired") from None
+        raise _unauthorized("token_expired", Msg("the access token has expired")) from None
     except jwt.InvalidTokenError:
-        raise _unauthorized("invalid_token", "the access token is not valid") from None
+        raise _unauthorized("invalid_token", Msg("the access token is not valid")) from None
     try:
         # Read on every request: a disabled user or a changed role takes effect at once.
         with database.read_session() as session:
             user = UserRepository(session, claims.workshop_id).active(claims.user_id)
             if user.token_generation != claims.generation:
-                raise _unauthorized("token_revoked", "this access token was revoked: sign in again")
+                raise _unauthorized(
+                    "token_revoked", Msg("this access token was revoked: sign in again")
+                )
             return Principal(
                 user.workshop_id,
                 user.id,
@@ -133,7 +135,7 @@ def _user_principal(database: Database, signing_key: str, token: str) -> Princip
                 workshop_language=_workshop_language(session, user.workshop_id),
             )
     except NotFoundError:
-        raise _unauthorized("invalid_token", "the user of this token is disabled") from None
+        raise _unauthorized("invalid_token", Msg("the user of this token is disabled")) from None
 
 
 def authenticate(
@@ -147,7 +149,7 @@ def authenticate(
         return _stand_principal(database, api_key)
     if token is not None:
         return _user_principal(database, signing_key, token)
-    raise _unauthorized("not_authenticated", "a bearer token or an X-API-Key is required")
+    raise _unauthorized("not_authenticated", Msg("a bearer token or an X-API-Key is required"))
 
 
 def get_principal(
@@ -170,7 +172,7 @@ CurrentPrincipal = Annotated[Principal, Depends(get_principal)]
 def require_user(principal: CurrentPrincipal) -> Principal:
     """The caller, who must be a signed-in user (stand keys only upload and read uploads)."""
     if not principal.is_user:
-        raise ApiError(403, "user_required", "this needs a user token, not a stand key")
+        raise ApiError(403, "user_required", Msg("this needs a user token, not a stand key"))
     return principal
 
 
@@ -180,7 +182,7 @@ UserPrincipal = Annotated[Principal, Depends(require_user)]
 def require_admin(principal: UserPrincipal) -> Principal:
     """The caller, who must be an admin of the workshop."""
     if not principal.is_admin:
-        raise ApiError(403, "admin_required", "this needs the admin role")
+        raise ApiError(403, "admin_required", Msg("this needs the admin role"))
     return principal
 
 

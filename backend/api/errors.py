@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -14,6 +15,7 @@ from starlette.routing import Match
 
 from backend.api.storage_health import RETRY_AFTER_S, storage_reason
 from backend.diagnostics.errors import CodedError
+from backend.i18n import DEFAULT_LANGUAGE, N_, Language, Msg, negotiate, text
 from backend.services.capacity import ServiceBusyError
 from backend.storage.errors import ConflictError, NotFoundError
 
@@ -50,24 +52,53 @@ def domain_status(code: str) -> int:
     return DOMAIN_STATUS.get(code, 422)
 
 
+# Starlette's own texts of the framework's errors (`detail`), for the catalogue.
+HTTP_PHRASES = (
+    N_("Bad Request"),
+    N_("Not Found"),
+    N_("Method Not Allowed"),
+    N_("Unauthorized"),
+    N_("Forbidden"),
+    N_("Request Timeout"),
+    N_("Payload Too Large"),
+    N_("Unsupported Media Type"),
+)
+
+
 class ApiError(Exception):
-    """An error response: HTTP status, stable code, message and optional extra fields."""
+    """An error response: HTTP status, stable code, message and optional extra fields.
+
+    The message is a `Msg` (or a domain error's words), worded in the request's language
+    when the response is written; `message` is the English.
+    """
 
     def __init__(
         self,
         status: int,
         code: str,
-        message: str,
+        message: Msg | str,
         *,
         headers: dict[str, str] | None = None,
         **extra: Any,
     ) -> None:
-        super().__init__(message)
+        english = text(message)
+        super().__init__(english)
         self.status = status
         self.code = code
-        self.message = message
+        self.message = english
+        self.words = message
         self.headers = headers
         self.extra = extra
+
+    def message_in(self, language: Language) -> str:
+        """The message in `language`."""
+        return self.message if language == DEFAULT_LANGUAGE else text(self.words, language)
+
+
+def words(exc: BaseException) -> Msg | str:
+    """An exception's message for people: its `words` (a Msg) if it has them, else its text."""
+    found = getattr(exc, "words", None)
+    return found if isinstance(found, Msg | str) and found else str(exc)
 
 
 def error_response(
@@ -82,14 +113,33 @@ def error_response(
     return JSONResponse(body, status_code=status, headers=headers)
 
 
+LanguageOf = Callable[[Request], Language]
+
+
+def request_language(request: Request) -> Language:
+    """The language the error is worded in: the app's rule (`install_error_handlers`), else
+    the Accept-Language header's."""
+    language_of: LanguageOf | None = getattr(request.app.state, "error_language", None)
+    if language_of is not None:
+        return language_of(request)
+    return negotiate(request.headers.get("accept-language"))
+
+
+def _in(request: Request, message: Msg | str) -> str:
+    """A message in the request's language."""
+    return text(message, request_language(request))
+
+
 async def _api_error(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, ApiError)
-    return error_response(exc.status, exc.code, exc.message, exc.headers, **exc.extra)
+    message = exc.message_in(request_language(request))
+    return error_response(exc.status, exc.code, message, exc.headers, **exc.extra)
 
 
 async def _coded(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, CodedError)
-    return error_response(domain_status(exc.code), exc.code, exc.message, **exc.details)
+    message = exc.message_in(request_language(request))
+    return error_response(domain_status(exc.code), exc.code, message, **exc.details)
 
 
 def allowed_methods(request: Request) -> str:
@@ -109,16 +159,18 @@ async def _http_error(request: Request, exc: Exception) -> JSONResponse:
     headers = exc.headers
     if exc.status_code == 405:
         headers = {**(headers or {}), "Allow": allowed_methods(request)}
-    return error_response(exc.status_code, code, str(exc.detail), headers)
+    return error_response(exc.status_code, code, _in(request, str(exc.detail)), headers)
 
 
 async def _validation_error(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, RequestValidationError)
     # Only the plain parts: "input" and "ctx" may hold bytes or exceptions.
+    language = request_language(request)
     details = [
-        {"loc": list(e["loc"]), "message": e["msg"], "type": e["type"]} for e in exc.errors()
+        {"loc": list(e["loc"]), "message": validation_message(e, language), "type": e["type"]}
+        for e in exc.errors()
     ]
-    first = details[0] if details else {"loc": [], "message": "invalid request"}
+    first = details[0] if details else {"loc": [], "message": _in(request, "invalid request")}
     where = ".".join(str(p) for p in first["loc"])
     return error_response(
         422,
@@ -129,18 +181,20 @@ async def _validation_error(request: Request, exc: Exception) -> JSONResponse:
 
 
 async def _not_found(request: Request, exc: Exception) -> JSONResponse:
-    return error_response(404, "not_found", str(exc))
+    assert isinstance(exc, NotFoundError)
+    return error_response(404, "not_found", exc.message_in(request_language(request)))
 
 
 async def _conflict(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, ConflictError)
-    return error_response(409, exc.code, str(exc))
+    return error_response(409, exc.code, exc.message_in(request_language(request)))
 
 
 async def _busy(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, ServiceBusyError)
     headers = {"Retry-After": str(exc.retry_after_s)}
-    return error_response(503, "busy", str(exc), headers, retry_after_s=exc.retry_after_s)
+    message = _in(request, exc.words)
+    return error_response(503, "busy", message, headers, retry_after_s=exc.retry_after_s)
 
 
 async def _unstorable(request: Request, exc: Exception) -> JSONResponse:
@@ -148,7 +202,10 @@ async def _unstorable(request: Request, exc: Exception) -> JSONResponse:
     return error_response(
         422,
         "unstorable_value",
-        "a value cannot be stored: too long, out of range or with a NUL character",
+        _in(
+            request,
+            Msg("a value cannot be stored: too long, out of range or with a NUL character"),
+        ),
     )
 
 
@@ -159,7 +216,13 @@ async def _storage_unavailable(request: Request, exc: Exception) -> JSONResponse
     return error_response(
         503,
         "storage_unavailable",
-        f"the database cannot take this request now ({reason}); try again shortly",
+        _in(
+            request,
+            Msg(
+                "the database cannot take this request now ({reason}); try again shortly",
+                reason=reason,
+            ),
+        ),
         {"Retry-After": str(RETRY_AFTER_S)},
         reason=reason,
         retry_after_s=RETRY_AFTER_S,
@@ -168,11 +231,53 @@ async def _storage_unavailable(request: Request, exc: Exception) -> JSONResponse
 
 async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
     log.error("unhandled error on %s %s", request.method, request.url.path, exc_info=exc)
-    return error_response(500, "internal_error", "internal server error")
+    return error_response(500, "internal_error", _in(request, Msg("internal server error")))
 
 
-def install_error_handlers(app: FastAPI) -> None:
-    """Route every error of the app through the JSON error shape."""
+# Pydantic's words for the commonest request errors, worded again for a German or Polish
+# reader (English keeps pydantic's own text); the rest stay pydantic's English.
+VALIDATION_WORDS: dict[str, str] = {
+    "missing": N_("Field required"),
+    "string_too_short": N_("String should have at least {min_length} characters"),
+    "string_too_long": N_("String should have at most {max_length} characters"),
+    "string_pattern_mismatch": N_("String should match pattern '{pattern}'"),
+    "greater_than": N_("Input should be greater than {gt}"),
+    "greater_than_equal": N_("Input should be greater than or equal to {ge}"),
+    "less_than": N_("Input should be less than {lt}"),
+    "less_than_equal": N_("Input should be less than or equal to {le}"),
+    "int_parsing": N_("Input should be a valid integer, unable to parse string as an integer"),
+    "float_parsing": N_("Input should be a valid number, unable to parse string as a number"),
+    "bool_parsing": N_("Input should be a valid boolean, unable to interpret input"),
+    "string_type": N_("Input should be a valid string"),
+    "int_type": N_("Input should be a valid integer"),
+    "json_invalid": N_("JSON decode error"),
+    "extra_forbidden": N_("Extra inputs are not permitted"),
+    "literal_error": N_("Input should be {expected}"),
+    "enum": N_("Input should be {expected}"),
+    "model_attributes_type": N_(
+        "Input should be a valid dictionary or object to extract fields from"
+    ),
+}
+
+
+def validation_message(error: Any, language: Language) -> str:
+    """One pydantic error's message in `language` (pydantic's own text in English)."""
+    template = VALIDATION_WORDS.get(error["type"])
+    if language == DEFAULT_LANGUAGE or template is None:
+        return str(error["msg"])
+    ctx = {
+        k: v if isinstance(v, int | float) else str(v) for k, v in (error.get("ctx") or {}).items()
+    }
+    try:
+        return Msg(template, **ctx).render(language)
+    except (KeyError, IndexError, ValueError):
+        return str(error["msg"])
+
+
+def install_error_handlers(app: FastAPI, language_of: LanguageOf | None = None) -> None:
+    """Route every error of the app through the JSON error shape, the messages in the
+    request's language (`language_of`; backend.api.language.request_language)."""
+    app.state.error_language = language_of
     app.add_exception_handler(ApiError, _api_error)
     app.add_exception_handler(StarletteHTTPException, _http_error)
     app.add_exception_handler(RequestValidationError, _validation_error)

@@ -3,16 +3,45 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import TYPE_CHECKING, Any, NoReturn
+from typing import TYPE_CHECKING, Annotated, Any, NoReturn
 
 import typer
 
 if TYPE_CHECKING:  # imported inside the functions: `shocklab --help` stays fast
+    from backend.i18n import Language
     from backend.settings import Settings
     from models.vehicle import ModelLibrary
+
+
+LangOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--lang",
+        help="language of the words for people: en, de or pl (default: LC_ALL, LC_MESSAGES "
+        "or LANG, else en); codes stay the same",
+    ),
+]
+
+
+def cli_language(option: str | None) -> Language:
+    """The language of the output: --lang, else the environment's (LC_ALL, LC_MESSAGES,
+    LANG, as gettext reads them), else English. An unsupported --lang exits 1."""
+    from backend.i18n import DEFAULT_LANGUAGE, LANGUAGES, parse_language
+
+    if option is not None:
+        language = parse_language(option)
+        if language is None or option.strip().lower() != language:
+            fail(f"--lang must be one of {', '.join(LANGUAGES)}, got {option!r}")
+        return language
+    for name in ("LC_ALL", "LC_MESSAGES", "LANG"):
+        value = os.environ.get(name)
+        if value:  # the first one set decides, as in gettext
+            return parse_language(value) or DEFAULT_LANGUAGE
+    return DEFAULT_LANGUAGE
 
 
 def print_json(obj: Any) -> None:

@@ -6,6 +6,7 @@ from pydantic import BaseModel, ConfigDict
 
 from backend.diagnostics.grading import EGEA, relative_difference_pct
 from backend.diagnostics.result import AnalysisResult
+from backend.i18n import DEFAULT_LANGUAGE, Language, Msg, gettext
 
 
 class AxleCriteria(BaseModel):
@@ -32,25 +33,42 @@ class AxleCriteria(BaseModel):
         }
 
 
-def skipped_note(left: AnalysisResult, right: AnalysisResult) -> str | None:
+def skipped_note(
+    left: AnalysisResult, right: AnalysisResult, language: Language = DEFAULT_LANGUAGE
+) -> str | None:
     """Why the relative criteria do not apply to two wheels, or None when they do.
 
     They compare phase-angle results; a joint-play test (lateral mode) has none.
     """
-    joint_play = [r.wheel or "a wheel" for r in (left, right) if r.test_kind == "joint_play"]
+    a_wheel = gettext(language, "a wheel")
+    joint_play = [r.wheel or a_wheel for r in (left, right) if r.test_kind == "joint_play"]
     if not joint_play:
-        no_phi = [r.wheel or "a wheel" for r in (left, right) if r.phi_min_deg is None]
+        no_phi = [r.wheel or a_wheel for r in (left, right) if r.phi_min_deg is None]
         if no_phi:
-            return (
-                f"left/right criteria not applied: {' and '.join(no_phi)} "
-                f"{'has' if len(no_phi) == 1 else 'have'} no Phi_min (see data quality)"
-            )
+            if len(no_phi) == 1:
+                return Msg(
+                    "left/right criteria not applied: {wheel} has no Phi_min (see data quality)",
+                    wheel=no_phi[0],
+                ).render(language)
+            return Msg(
+                "left/right criteria not applied: {wheel} and {other} have no Phi_min (see "
+                "data quality)",
+                wheel=no_phi[0],
+                other=no_phi[1],
+            ).render(language)
         return None
-    return (
-        f"left/right criteria not applied: {' and '.join(joint_play)} "
-        f"{'was' if len(joint_play) == 1 else 'were'} tested in the lateral mode "
-        "(joint-play test, no phase-angle grade)"
-    )
+    if len(joint_play) == 1:
+        return Msg(
+            "left/right criteria not applied: {wheel} was tested in the lateral mode "
+            "(joint-play test, no phase-angle grade)",
+            wheel=joint_play[0],
+        ).render(language)
+    return Msg(
+        "left/right criteria not applied: {wheel} and {other} were tested in the lateral mode "
+        "(joint-play test, no phase-angle grade)",
+        wheel=joint_play[0],
+        other=joint_play[1],
+    ).render(language)
 
 
 def axle_criteria(left: AnalysisResult, right: AnalysisResult) -> AxleCriteria | None:

@@ -9,6 +9,7 @@ from numpy.typing import NDArray
 from scipy.signal import sosfiltfilt
 
 from backend.diagnostics.signals import AnalysisError, StandSignals, lowpass_sos
+from backend.i18n import Msg
 from models.harmonics import CycleFit, rundown_fit
 from models.phase import phase_angle_deg, uncorrected_phase_angle_deg
 
@@ -74,7 +75,10 @@ def sweep_curves(sig: StandSignals) -> SweepCurves:
     if down.f_hz.size < 10:
         raise AnalysisError(
             "no_rundown",
-            f"found {down.f_hz.size} plate cycles after the hold: the recording has no run-down",
+            Msg(
+                "found {size} plate cycles after the hold: the recording has no run-down",
+                size=down.f_hz.size,
+            ),
         )
     z1 = down.fundamental(0)
     ratio_dz = down.fundamental(1) / z1
@@ -121,7 +125,7 @@ def _hold(full: CycleFit, down: CycleFit) -> tuple[float, float, float]:
     top = full.f_hz.max()
     hold = (full.f_hz >= 0.97 * top) & (full.t_end_s <= down.t_start_s[0] + 1e-9)
     if hold.sum() < 3:
-        raise AnalysisError("no_hold", "the recording has no steady hold at the top frequency")
+        raise AnalysisError("no_hold", Msg("the recording has no steady hold at the top frequency"))
     # Skip the first cycles of the hold: the car is still settling from the spin-up.
     idx = np.nonzero(hold)[0]
     idx = idx[len(idx) // 3 :]

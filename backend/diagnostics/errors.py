@@ -4,20 +4,29 @@ from __future__ import annotations
 
 from typing import Any
 
+from backend.i18n import DEFAULT_LANGUAGE, Language, Msg, text
+
 
 class CodedError(Exception):
     """An expected error of the domain: `code` is the contract, `message` is for a person.
 
     `details` (JSON-ready) say where and what; the HTTP and CLI edges show `to_dict()` and
-    choose their own status or exit code from the code.
+    choose their own status or exit code from the code. The message is given as a `Msg`
+    (`words`), so an edge can word it in its reader's language; `message` is the English.
     """
 
-    def __init__(self, code: str, message: str, **details: Any) -> None:
-        super().__init__(message)
+    def __init__(self, code: str, message: Msg | str, **details: Any) -> None:
+        english = text(message)
+        super().__init__(english)
         self.code = code
-        self.message = message
+        self.message = english
+        self.words = message
         self.details = details
 
-    def to_dict(self) -> dict[str, Any]:
+    def message_in(self, language: Language) -> str:
+        """The message in `language`."""
+        return self.message if language == DEFAULT_LANGUAGE else text(self.words, language)
+
+    def to_dict(self, language: Language = DEFAULT_LANGUAGE) -> dict[str, Any]:
         """The error as a JSON-ready dict (details after code and message)."""
-        return {"code": self.code, "message": self.message, **self.details}
+        return {"code": self.code, "message": self.message_in(language), **self.details}

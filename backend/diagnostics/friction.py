@@ -47,7 +47,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from backend.diagnostics.grading import grade_phi_min
+from backend.diagnostics.grading import GRADE_SHORT, grade_phi_min
 from backend.diagnostics.prepared import PreparedRecording, ProgressFn
 from backend.diagnostics.replay_fit import (
     ATS1_BOUNDS_N,
@@ -60,6 +60,7 @@ from backend.diagnostics.replay_fit import (
     fit_on_replay,
 )
 from backend.diagnostics.result import AnalysisResult, FrictionResult
+from backend.i18n import Msg
 from models.calibration import REFINE_HALFWIDTH_HZ
 from models.damping import scale_for_theta1
 from models.phase import find_phi_min
@@ -121,20 +122,36 @@ def warning_text(
     ats1_n: float, contribution_deg: float, damper_only_deg: float, grade: str, measured: str
 ) -> str | None:
     """One plain sentence for the technician when friction matters, else None."""
+    words = warning_words(ats1_n, contribution_deg, damper_only_deg, grade, measured)
+    return None if words is None else str(words)
+
+
+def warning_words(
+    ats1_n: float, contribution_deg: float, damper_only_deg: float, grade: str, measured: str
+) -> Msg | None:
+    """`warning_text` as a message for any language."""
     if contribution_deg < WARN_CONTRIBUTION_DEG and grade == measured:
         return None
-    words = grade.replace("_", " ")
-    still = "still " if grade == measured else ""
-    return (
-        f"Suspension friction (about {ats1_n:.0f} N) adds {contribution_deg:.0f} deg to the "
-        f"phase angle: the shock absorber alone would {still}grade {words} "
-        f"({damper_only_deg:.0f} deg)"
+    words = Msg(GRADE_SHORT.get(grade, grade))  # type: ignore[call-overload]
+    params = {"ats1_n": ats1_n, "deg": contribution_deg, "alone_deg": damper_only_deg}
+    if grade == measured:
+        return Msg(
+            "Suspension friction (about {ats1_n:.0f} N) adds {deg:.0f} deg to the phase angle: "
+            "the shock absorber alone would still grade {grade} ({alone_deg:.0f} deg)",
+            grade=words,
+            **params,
+        )
+    return Msg(
+        "Suspension friction (about {ats1_n:.0f} N) adds {deg:.0f} deg to the phase angle: "
+        "the shock absorber alone would grade {grade} ({alone_deg:.0f} deg)",
+        grade=words,
+        **params,
     )
 
 
 def _undetermined(
     x: NDArray, residual_variance: float, contribution_deg: float, result: AnalysisResult
-) -> str | None:
+) -> Msg | None:
     """Why the fit does not separate friction from damping, or None when it does.
 
     A parameter at its bound is no estimate (the car differs from the model in a way the
@@ -142,42 +159,68 @@ def _undetermined(
     misses the curves by far explains something else (unsprung mass, tyre, sensors).
     """
     bounds = [SCALE_BOUNDS, ATS1_BOUNDS_N, K2_SCALE_BOUNDS, M2_SCALE_BOUNDS]
-    names = ["the damper scale", "the friction", "the tyre stiffness", "the unsprung mass"]
+    names = [
+        Msg("the damper scale"),
+        Msg("the friction"),
+        Msg("the tyre stiffness"),
+        Msg("the unsprung mass"),
+    ]
     for value, (lo, hi), name in zip(x, bounds, names, strict=False):
         margin = BOUND_MARGIN * (hi - lo)
         if (value <= lo + margin and lo > 0) or value >= hi - margin:
-            return (
-                f"{name} ends at its bound ({float(value):.3g}): the car differs from its "
-                "vehicle model (unsprung mass, tyre) more than the fit can follow"
+            return Msg(
+                "{name} ends at its bound ({value:.3g}): the car differs from its vehicle "
+                "model (unsprung mass, tyre) more than the fit can follow",
+                name=name,
+                value=float(value),
             )
     tol = result.phi_min_uncertainty_deg or 0.0
     if contribution_deg < -max(tol, NEGATIVE_CONTRIBUTION_DEG):
-        return (
-            f"the fit would have friction lower Phi_min by {-contribution_deg:.1f} deg, "
-            "which friction cannot do: the car differs from its vehicle model"
+        return Msg(
+            "the fit would have friction lower Phi_min by {deg:.1f} deg, which friction "
+            "cannot do: the car differs from its vehicle model",
+            deg=-contribution_deg,
         )
     if residual_variance > UNDETERMINED_VARIANCE:
-        return (
-            f"the vehicle model misses the measured curves by "
-            f"{np.sqrt(residual_variance):.0f} times their scatter"
+        return Msg(
+            "the vehicle model misses the measured curves by {times:.0f} times their scatter",
+            times=float(np.sqrt(residual_variance)),
         )
     return None
 
 
-def _mismatch_notes(k2_scale: float, m2_scale: float) -> list[str]:
+def _mismatch_notes(k2_scale: float, m2_scale: float) -> list[Msg]:
     """What the mismatch fit found different from the vehicle model, in words."""
     notes = []
     if abs(k2_scale - 1.0) >= MISMATCH_NOTE:
+        pct = abs(k2_scale - 1) * 100
         notes.append(
-            f"the tyre fitted {abs(k2_scale - 1) * 100:.0f} % "
-            f"{'softer' if k2_scale < 1 else 'stiffer'} than the vehicle model's "
-            "(check the inflation pressure)"
+            Msg(
+                "the tyre fitted {pct:.0f} % softer than the vehicle model's (check the "
+                "inflation pressure)",
+                pct=pct,
+            )
+            if k2_scale < 1
+            else Msg(
+                "the tyre fitted {pct:.0f} % stiffer than the vehicle model's (check the "
+                "inflation pressure)",
+                pct=pct,
+            )
         )
     if abs(m2_scale - 1.0) >= MISMATCH_NOTE:
+        pct = abs(m2_scale - 1) * 100
         notes.append(
-            f"the unsprung mass fitted {abs(m2_scale - 1) * 100:.0f} % "
-            f"{'lighter' if m2_scale < 1 else 'heavier'} than the vehicle model's "
-            "(other rims or tyres?)"
+            Msg(
+                "the unsprung mass fitted {pct:.0f} % lighter than the vehicle model's (other "
+                "rims or tyres?)",
+                pct=pct,
+            )
+            if m2_scale < 1
+            else Msg(
+                "the unsprung mass fitted {pct:.0f} % heavier than the vehicle model's (other "
+                "rims or tyres?)",
+                pct=pct,
+            )
         )
     return notes
 
@@ -211,7 +254,9 @@ def separate_friction(
     try:
         return _separate(prep, vehicle, result, progress)
     except Exception as exc:  # a valid recording must get a result, not an exception
-        return FrictionResult(status="failed", message=f"friction fit failed: {exc}")
+        return FrictionResult(
+            status="failed", message=Msg("friction fit failed: {error}", error=str(exc))
+        )
 
 
 def _separate(
@@ -224,8 +269,13 @@ def _separate(
     if model.target.f_hz.size < 20:
         return FrictionResult(
             status="failed",
-            message=f"only {model.target.f_hz.size} run-down cycles in "
-            f"{FIT_BAND_HZ[0]:g}-{FIT_BAND_HZ[1]:g} Hz: too few to fit friction",
+            message=Msg(
+                "only {cycles} run-down cycles in {low_hz:g}-{high_hz:g} Hz: too few to fit "
+                "friction",
+                cycles=int(model.target.f_hz.size),
+                low_hz=FIT_BAND_HZ[0],
+                high_hz=FIT_BAND_HZ[1],
+            ),
         )
     base = _base_car(prep, vehicle)
 
@@ -264,7 +314,7 @@ def _separate(
         progress,
         "friction fit",
     )
-    notes = []
+    notes: list[Msg] = []
     if fit.residual_variance > POOR_FIT_VARIANCE and not result.model.identified:
         # The model misses the recording by more than the noise: most often the tyre
         # (inflation pressure) or the unsprung mass (rims, tyres) differs from the
@@ -294,14 +344,19 @@ def _separate(
             notes += _mismatch_notes(float(fit.x[2]), float(fit.x[3]))
     if fit.residual_variance > POOR_FIT_VARIANCE:
         notes.append(
-            f"the vehicle model misses the measured curves by {np.sqrt(fit.residual_variance):.0f}"
-            " times their scatter: treat the friction estimate with care"
+            Msg(
+                "the vehicle model misses the measured curves by {times:.0f} times their "
+                "scatter: treat the friction estimate with care",
+                times=float(np.sqrt(fit.residual_variance)),
+            )
         )
     if not fit.success:
-        notes.append(f"fit stopped early: {fit.message}")
+        notes.append(Msg("fit stopped early: {reason}", reason=str(fit.message)))
     fitted = fit.curves[0]
     if fitted is None:
-        return FrictionResult(status="failed", message="the fitted model could not be simulated")
+        return FrictionResult(
+            status="failed", message=Msg("the fitted model could not be simulated")
+        )
     scale, ats1 = float(fit.x[0]), float(fit.x[1])
     band = result.band_hz
     x_zero = fit.x.copy()
@@ -316,7 +371,7 @@ def _separate(
     if m_fit is None or m_zero is None:
         return FrictionResult(
             status="failed",
-            message="the fitted model has no phase minimum in the search band",
+            message=Msg("the fitted model has no phase minimum in the search band"),
             estimate_n=ats1,
             damper_scale=scale,
         )
@@ -333,7 +388,7 @@ def _separate(
         return FrictionResult(
             status="undetermined",
             damper_scale=None,
-            message=f"friction not determined: {why}",
+            message=Msg("friction not determined: {why}", why=why),
             warning=None,
         )
     grade = grade_phi_min(damper_only)
@@ -345,6 +400,6 @@ def _separate(
         phi_min_contribution_deg=contribution,
         damper_only_phi_min_deg=damper_only,
         damper_only_grade=grade,
-        warning=warning_text(ats1, contribution, damper_only, grade, result.grade),
-        message="; ".join(notes) or None,
+        warning=warning_words(ats1, contribution, damper_only, grade, result.grade),
+        message=Msg("{notes}", notes=notes) if notes else None,
     )

@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+from backend.i18n import DEFAULT_LANGUAGE, N_, Language, gettext
+
 Grade = Literal["fail", "acceptable", "strong", "very_good"]
 
 # Lower bounds, highest first; a value on a boundary belongs to the higher grade.
@@ -14,12 +16,30 @@ PHASE_GRADES: tuple[tuple[float, Grade], ...] = (
     (30.0, "acceptable"),
 )
 
+# The English words (msgids): a headline or label, and inside a sentence.
 GRADE_WORDS: dict[Grade, str] = {
-    "fail": "Fail: damping insufficient",
-    "acceptable": "Acceptable",
-    "strong": "Strong (good)",
-    "very_good": "Very good",
+    "fail": N_("Fail: damping insufficient"),
+    "acceptable": N_("Acceptable"),
+    "strong": N_("Strong (good)"),
+    "very_good": N_("Very good"),
 }
+GRADE_SHORT: dict[Grade, str] = {
+    "fail": N_("fail"),
+    "acceptable": N_("acceptable"),
+    "strong": N_("strong"),
+    "very_good": N_("very good"),
+}
+
+
+def grade_words(grade: Grade, language: Language = DEFAULT_LANGUAGE) -> str:
+    """A grade's headline words in `language`."""
+    return gettext(language, GRADE_WORDS[grade])
+
+
+def grade_short(grade: Grade, language: Language = DEFAULT_LANGUAGE) -> str:
+    """A grade's word inside a sentence in `language` ("very good")."""
+    return gettext(language, GRADE_SHORT[grade])
+
 
 PHASE_SCHEME_SOURCE = "phase-angle method, grading of its proposers (30/60/90 deg)"
 

@@ -43,6 +43,7 @@ from backend.diagnostics.replay_fit import (
 )
 from backend.diagnostics.signals import AnalysisError
 from backend.diagnostics.templates import load_template
+from backend.i18n import Msg
 from models.damping import equivalent_c1_n_s_per_m
 from models.linear import critical_damping_n_s_per_m, h_fdz
 from models.quarter_car import QuarterCar
@@ -331,7 +332,7 @@ def identify_model(prep: PreparedRecording, progress: ProgressFn | None = None) 
         raise
     except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
         raise AnalysisError(
-            "identification_failed", f"no quarter-car model could be identified: {exc}"
+            "identification_failed", Msg("no quarter-car model could be identified: {exc}", exc=exc)
         ) from exc
 
 

@@ -68,6 +68,7 @@ from backend.diagnostics.lateral_references import (
 from backend.diagnostics.result import LateralCurve, LateralReference, LateralResult, Notice
 from backend.diagnostics.signals import AnalysisError, lowpass_sos
 from backend.diagnostics.stats import integrated_autocorrelation, robust_scatter
+from backend.i18n import DEFAULT_LANGUAGE, N_, Language, Msg
 from models.excitation import StandardTest
 from models.harmonics import rundown_fit
 from models.macpherson import MacPhersonCorner
@@ -124,30 +125,40 @@ MIN_CYCLES = 10
 LOWPASS_HZ = 60.0  # 4th order, zero phase: passes the 25 Hz fundamental within 0.1 %
 # A condition in the technician's words (the dashboard's grades.ts uses the same).
 CONDITION_WORDS = {
-    "good": "no joint play",
-    "ball_joint_backlash": "play at the ball joint",
-    "bush_damage": "damaged arm bushes",
-    "strut_mount_backlash": "play at the strut top mount",
-    "inconclusive": "inconclusive: joint play neither confirmed nor ruled out",
+    "good": N_("no joint play"),
+    "ball_joint_backlash": N_("play at the ball joint"),
+    "bush_damage": N_("damaged arm bushes"),
+    "strut_mount_backlash": N_("play at the strut top mount"),
+    "inconclusive": N_("inconclusive: joint play neither confirmed nor ruled out"),
 }
 # What each platform mode does to the wheel, for a retest recommendation.
 MODE_WORDS = {
-    "vertical": "the vertical platform mode (the wheel moved up and down only)",
-    "lateral": "the lateral platform mode (the wheel moved sideways only)",
-    "mixed": "the mixed platform mode (up and down and sideways at once)",
+    "vertical": N_("the vertical platform mode (the wheel moved up and down only)"),
+    "lateral": N_("the lateral platform mode (the wheel moved sideways only)"),
+    "mixed": N_("the mixed platform mode (up and down and sideways at once)"),
 }
 
 
-def condition_words(condition: str) -> str:
+def condition_msg(condition: str) -> Msg:
+    """A condition name as a message ("bush_damage" -> "damaged arm bushes")."""
+    return Msg(CONDITION_WORDS.get(condition, condition.replace("_", " ")))
+
+
+def condition_words(condition: str, language: Language = DEFAULT_LANGUAGE) -> str:
     """A condition name in words ("bush_damage" -> "damaged arm bushes")."""
-    return CONDITION_WORDS.get(condition, condition.replace("_", " "))
+    return condition_msg(condition).render(language)
 
 
-def retest_words(mode: str | None) -> str:
-    """What settles an inconclusive case, in words (the result's recommended_mode)."""
+def retest_msg(mode: str | None) -> Msg:
+    """What settles an inconclusive case, as a message (the result's recommended_mode)."""
     if mode is None:
-        return "no platform mode tells the likely conditions apart: inspect the joints by hand"
-    return f"test the wheel again in {MODE_WORDS.get(mode, mode)}"
+        return Msg("no platform mode tells the likely conditions apart: inspect the joints by hand")
+    return Msg("test the wheel again in {mode}", mode=Msg(MODE_WORDS.get(mode, mode)))
+
+
+def retest_words(mode: str | None, language: Language = DEFAULT_LANGUAGE) -> str:
+    """What settles an inconclusive case, in words (the result's recommended_mode)."""
+    return retest_msg(mode).render(language)
 
 
 @dataclass(frozen=True)
@@ -209,8 +220,11 @@ def w_y_curve(rec: Recording, f_z0_n: float, force_delay_s: float = 0.0) -> WyCu
     if down.f_hz.size < MIN_CYCLES:
         raise AnalysisError(
             "no_rundown",
-            f"found {down.f_hz.size} platform cycles after the hold: the recording has no "
-            "run-down for the lateral index",
+            Msg(
+                "found {size} platform cycles after the hold: the recording has no "
+                "run-down for the lateral index",
+                size=down.f_hz.size,
+            ),
         )
     return WyCurve(
         f_hz=down.f_hz,
@@ -231,7 +245,12 @@ def band_cycles(curve: WyCurve, band_hz: tuple[float, float]) -> NDArray[np.bool
     if m.sum() < MIN_CYCLES:
         raise AnalysisError(
             "band_not_covered",
-            f"only {int(m.sum())} platform cycles in the band {band_hz[0]:g}-{band_hz[1]:g} Hz",
+            Msg(
+                "only {value} platform cycles in the band {value2:g}-{value3:g} Hz",
+                value=int(m.sum()),
+                value2=band_hz[0],
+                value3=band_hz[1],
+            ),
         )
     return m
 
@@ -558,17 +577,27 @@ def lateral_result(
             notices.append(
                 Notice(
                     code="lateral_load_out_of_range",
-                    message=f"the measured static load {f_z0_n:.0f} N is outside the "
-                    f"{lo:.0f}-{hi:.0f} N the corner model {corner.name!r} covers: joint "
-                    "play is not assessed (is it the right vehicle model?)",
+                    message=Msg(
+                        "the measured static load {load_n:.0f} N is outside the "
+                        "{lo_n:.0f}-{hi_n:.0f} N the corner model {model!r} covers: joint play "
+                        "is not assessed (is it the right vehicle model?)",
+                        load_n=f_z0_n,
+                        lo_n=lo,
+                        hi_n=hi,
+                        model=corner.name,
+                    ),
                 )
             )
     elif vehicle is not None:
         notices.append(
             Notice(
                 code="lateral_model_unavailable",
-                message=f"vehicle model {vehicle.name!r} is a {vehicle.kind} model: comparing "
-                "W_y with the joint conditions needs a MacPherson model; curve and level only",
+                message=Msg(
+                    "vehicle model {model!r} is a {kind} model: comparing W_y with the joint "
+                    "conditions needs a MacPherson model; curve and level only",
+                    model=vehicle.name,
+                    kind=vehicle.kind,
+                ),
             )
         )
     warning = None
@@ -578,18 +607,23 @@ def lateral_result(
         and c.departure_sigma > WARN_SIGMA[curve.mode]
     ):
         where = (
-            condition_words(c.condition)
+            condition_msg(c.condition)
             if c.condition != "inconclusive"
-            else " or ".join(condition_words(r.condition) for r in _likely_defects(c))
+            else _joined([condition_msg(r.condition) for r in _likely_defects(c)], "or")
         )
-        warning = (
-            f"joint play suspected ({c.play_probability:.0%}): W_y departs from the sound "
-            f"corner beyond this measurement's scatter and the car's ordinary variation "
-            f"({c.departure_sigma:.1f} sigma); most likely {where}"
+        warning = Msg(
+            "joint play suspected ({probability:.0%}): W_y departs from the sound corner beyond "
+            "this measurement's scatter and the car's ordinary variation ({sigma:.1f} sigma); "
+            "most likely {where}",
+            probability=c.play_probability,
+            sigma=c.departure_sigma,
+            where=where,
         )
-        notices.append(Notice(code="joint_play_suspected", message=warning))
+        notices.append(Notice(code="joint_play_suspected", message=warning))  # type: ignore[arg-type]
     if c is not None and c.condition == "inconclusive":
-        notices.append(Notice(code="joint_play_inconclusive", message=inconclusive_words(c)))
+        notices.append(
+            Notice(code="joint_play_inconclusive", message=inconclusive_msg(c))  # type: ignore[arg-type]
+        )
     w_band = curve.w_y[m]
     k = int(np.argmax(w_band))
     result = LateralResult(
@@ -608,7 +642,7 @@ def lateral_result(
         play_probability=None if c is None else c.play_probability,
         recommended_mode=None if c is None else c.recommended_mode,
         departure_from_good_sigma=None if c is None else c.departure_sigma,
-        warning=warning,
+        warning=warning,  # type: ignore[arg-type]  # a Msg: worded, template kept
         references=None if c is None else c.references,
     )
     return result, notices
@@ -628,11 +662,40 @@ def _likely_defects(c: Classification) -> list[LateralReference]:
     return out
 
 
-def inconclusive_words(c: Classification) -> str:
-    """Why an inconclusive case is one, and what would settle it, in plain words."""
+def _joined(items: list[Msg], word: str) -> Msg:
+    """Messages joined with "or" / "and" (one message for any language)."""
+    out = items[0]
+    for item in items[1:]:
+        out = (
+            Msg("{first} or {second}", first=out, second=item)
+            if word == "or"
+            else Msg("{first} and {second}", first=out, second=item)
+        )
+    return out
+
+
+def inconclusive_msg(c: Classification) -> Msg:
+    """Why an inconclusive case is one, and what would settle it, as a message."""
     top = sorted(c.references, key=lambda r: -r.probability)[:2]
-    which = " and ".join(f"{condition_words(r.condition)} ({r.probability:.0%})" for r in top)
-    return (
-        f"joint play inconclusive: within this car's ordinary variation (load, tyre, unsprung "
-        f"mass, damper) the curve fits {which} about as well; {retest_words(c.recommended_mode)}"
+    which = _joined(
+        [
+            Msg(
+                "{condition} ({probability:.0%})",
+                condition=condition_msg(r.condition),
+                probability=r.probability,
+            )
+            for r in top
+        ],
+        "and",
     )
+    return Msg(
+        "joint play inconclusive: within this car's ordinary variation (load, tyre, unsprung "
+        "mass, damper) the curve fits {which} about as well; {retest}",
+        which=which,
+        retest=retest_msg(c.recommended_mode),
+    )
+
+
+def inconclusive_words(c: Classification, language: Language = DEFAULT_LANGUAGE) -> str:
+    """Why an inconclusive case is one, and what would settle it, in plain words."""
+    return inconclusive_msg(c).render(language)

@@ -24,6 +24,7 @@ from backend.diagnostics.result import (
 )
 from backend.diagnostics.signals import AnalysisError
 from backend.diagnostics.verdict import judged
+from backend.i18n import Msg
 from models.calibration import REFINE_HALFWIDTH_HZ
 from models.phase import DEFAULT_BAND_HZ, PhaseMinimum, find_phi_min
 from models.vehicle import Vehicle, VehicleModel
@@ -44,7 +45,10 @@ def _minimum(curves: SweepCurves, phi: np.ndarray, band: tuple[float, float]) ->
     m = find_phi_min(curves.f_hz, phi, band, REFINE_HALFWIDTH_HZ)
     if m is None:
         raise AnalysisError(
-            "band_not_covered", f"no plate cycle in the band {band[0]:g}-{band[1]:g} Hz"
+            "band_not_covered",
+            Msg(
+                "no plate cycle in the band {value:g}-{value2:g} Hz", value=band[0], value2=band[1]
+            ),
         )
     return m
 
@@ -102,8 +106,11 @@ def analyze_prepared(
         notices.append(
             Notice(
                 code="vertical_model_unavailable",
-                message=f"vehicle model {kind.corner.name!r} is a MacPherson front corner: theta1 "
-                "and the friction separation need a quarter-car model",
+                message=Msg(
+                    "vehicle model {name!r} is a MacPherson front corner: theta1 and the "
+                    "friction separation need a quarter-car model",
+                    name=kind.corner.name,
+                ),
             )
         )
     notices += lateral_notices
@@ -113,9 +120,13 @@ def analyze_prepared(
         notices.append(
             Notice(
                 code="band_edge_minimum",
-                message=f"the smallest phase angle lies on the edge of the search band "
-                f"({corr.f_hz:.1f} Hz): the true minimum may be outside {band_hz[0]:g}-"
-                f"{band_hz[1]:g} Hz",
+                message=Msg(
+                    "the smallest phase angle lies on the edge of the search band "
+                    "({f_hz:.1f} Hz): the true minimum may be outside {low_hz:g}-{high_hz:g} Hz",
+                    f_hz=corr.f_hz,
+                    low_hz=band_hz[0],
+                    high_hz=band_hz[1],
+                ),
             )
         )
     egea_min = find_phi_min(c.f_hz, c.phi_deg, grading.EGEA.band_hz, REFINE_HALFWIDTH_HZ)
@@ -139,8 +150,11 @@ def analyze_prepared(
         notices.append(
             Notice(
                 code="tyre_rigidity_low",
-                message=f"tyre rigidity {rigidity:.0f} N/mm is below 160 N/mm: check for "
-                "under-inflation",
+                message=Msg(
+                    "tyre rigidity {rigidity:.0f} N/mm is below 160 N/mm: check for "
+                    "under-inflation",
+                    rigidity=rigidity,
+                ),
             )
         )
     elif rigidity > RIGIDITY_RANGE_N_PER_MM[1]:
@@ -148,8 +162,10 @@ def analyze_prepared(
         notices.append(
             Notice(
                 code="tyre_rigidity_high",
-                message=f"tyre rigidity {rigidity:.0f} N/mm is above 400 N/mm: check for "
-                "over-inflation",
+                message=Msg(
+                    "tyre rigidity {rigidity:.0f} N/mm is above 400 N/mm: check for over-inflation",
+                    rigidity=rigidity,
+                ),
             )
         )
     grade: grading.Grade | None = grading.grade_phi_min(corr.phi_min_deg)
@@ -246,8 +262,10 @@ def _joint_play_result(
     if lateral is None:
         raise AnalysisError(
             "no_lateral_channel",
-            "a lateral-mode recording needs the lateral_force_N channel: the joint-play test "
-            "divides the lateral force by the static load",
+            Msg(
+                "a lateral-mode recording needs the lateral_force_N channel: the "
+                "joint-play test divides the lateral force by the static load"
+            ),
         )
     result = AnalysisResult(
         test_kind="joint_play",

@@ -12,8 +12,15 @@ from backend.diagnostics.friction import separate_friction
 from backend.diagnostics.identification import identify_model
 from backend.diagnostics.phase import analyze_prepared, theta1_estimates
 from backend.diagnostics.prepared import PreparedRecording, ProgressFn, prepare
-from backend.diagnostics.result import AnalysisResult, FrictionResult, ModelRef, Notice
+from backend.diagnostics.result import (
+    AnalysisResult,
+    FrictionResult,
+    ModelRef,
+    Notice,
+    words_of,
+)
 from backend.diagnostics.verdict import judged
+from backend.i18n import Msg
 from models.calibration import REFINE_HALFWIDTH_HZ
 from models.phase import DEFAULT_BAND_HZ, find_phi_min
 from models.recording import Recording
@@ -55,14 +62,19 @@ def complete_analysis(
         # No quarter car to separate friction on (the fast part's notice says so).
         unavailable = FrictionResult(
             status="unavailable",
-            message=f"{kind.corner.name} is a MacPherson corner model: friction separation needs a "
-            "quarter-car model",
+            message=Msg(
+                "{name} is a MacPherson corner model: friction separation needs a quarter-car "
+                "model",
+                name=kind.corner.name,
+            ),
         )
         return judged(fast.model_copy(update={"friction": unavailable if friction else None}))
     if fast.phi_min_deg is None or fast.grade is None:
         # Unusable data or a tyre off the plate: no phase minimum to model or separate.
-        reason = "; ".join(c.message for c in fast.data_quality.failed) or "no Phi_min"
-        unusable = FrictionResult(status="unavailable", message=f"friction not separated: {reason}")
+        reasons = [c.words for c in fast.data_quality.failed] or [Msg("no Phi_min")]
+        unusable = FrictionResult(
+            status="unavailable", message=Msg("friction not separated: {reason}", reason=reasons)
+        )
         return judged(fast.model_copy(update={"friction": unusable if friction else None}))
     update: dict[str, object] = {}
     model = kind.quarter_car
@@ -89,12 +101,18 @@ def complete_analysis(
         if fr.warning:
             update["warnings"] = [
                 *fast.warnings,
-                Notice(code="friction_masks_damper", message=fr.warning),
+                Notice(
+                    code="friction_masks_damper",
+                    message=words_of(fr.warning_template, fr.warning_params, fr.warning),  # type: ignore[arg-type]
+                ),
             ]
         elif fr.status == "undetermined":
             update["warnings"] = [
                 *fast.warnings,
-                Notice(code="friction_undetermined", message=fr.message or ""),
+                Notice(
+                    code="friction_undetermined",
+                    message=words_of(fr.message_template, fr.message_params, fr.message),  # type: ignore[arg-type]
+                ),
             ]
     return judged(fast.model_copy(update=update))
 

@@ -20,6 +20,7 @@ from backend.diagnostics.recording import rest_end_index
 from backend.diagnostics.result import Notice, TestKind
 from backend.diagnostics.signals import AnalysisError, StandSignals, stand_signals
 from backend.diagnostics.templates import template_linear
+from backend.i18n import Msg
 from models.recording import Recording
 from models.vehicle import G, LinearParams, Vehicle, VehicleModel
 from models.vehicle_kind import kind_of
@@ -52,8 +53,10 @@ class PreparedRecording:
         if self.curves is None:
             raise AnalysisError(
                 "lateral_mode",
-                "a lateral-mode recording has no vertical excitation: the phase-angle "
-                "diagnosis needs a vertical or mixed-mode test",
+                Msg(
+                    "a lateral-mode recording has no vertical excitation: the "
+                    "phase-angle diagnosis needs a vertical or mixed-mode test"
+                ),
             )
         return self.curves
 
@@ -119,8 +122,10 @@ def prepare(
         out.append(
             Notice(
                 code="acceleration_derived",
-                message="no plate accelerometer channel: the plate acceleration for the "
-                "inertia correction was derived from the displacement",
+                message=Msg(
+                    "no plate accelerometer channel: the plate acceleration for the inertia "
+                    "correction was derived from the displacement"
+                ),
             )
         )
     return PreparedRecording(rec, sig, curves, (*out, *_stand_notices(rec, sig)), tuple(findings))
@@ -132,7 +137,10 @@ def _stand_notices(rec: Recording, sig: StandSignals) -> list[Notice]:
     return [
         Notice(
             code="plate_mass_from_stand",
-            message=f"plate mass {sig.plate_mass_kg:.2f} kg taken from the stand's self-test",
+            message=Msg(
+                "plate mass {plate_mass_kg:.2f} kg taken from the stand's self-test",
+                plate_mass_kg=sig.plate_mass_kg,
+            ),
         )
     ]
 
@@ -157,12 +165,13 @@ def _check_stand(
     The stand's self-test stays the first source: a lag or a plate mass that disagrees
     with it is only reported (run the self-test again), never silently replaced.
     """
+    self_test = Msg("stand's self-test")
     if rec.meta.force_delay_s is not None:
-        source = "recording's force_delay_s"
+        source = Msg("recording's force_delay_s")
     elif stand_delay_s is not None:
-        source = "stand's self-test"
+        source = self_test
     else:
-        source = "recording (no force_delay_s)"
+        source = Msg("recording (no force_delay_s)")
     stand = None
     quarter_car = kind_of(vehicle).quarter_car
     if quarter_car is not None:
@@ -176,12 +185,12 @@ def _check_stand(
             guess = estimate_stand(curves, typical, sig.plate_mass_kg, "template")
             est = None if guess is None else guess.delay
     assumed = sig.force_delay_s
-    fix_delay = est is not None and est.correctable and source != "stand's self-test"
+    fix_delay = est is not None and est.correctable and source is not self_test
     plate_from_file = rec.meta.plate_mass_kg is not None
     fix_plate = stand is not None and plate_from_file and stand.plate.correctable
     findings = [delay_finding(est, assumed, fix_delay, source)]
     if stand is not None:
-        plate_source = "recording's plate_mass_kg" if plate_from_file else "stand's self-test"
+        plate_source = Msg("recording's plate_mass_kg") if plate_from_file else self_test
         findings.append(plate_mass_finding(stand.plate, fix_plate, plate_source))
     if fix_delay or fix_plate:
         meta = rec.meta

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
-from typing import Literal
+from typing import TYPE_CHECKING, Any, Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from backend.diagnostics.grading import Grade
 from backend.diagnostics.recording import RecordingIssue
+from backend.i18n import DEFAULT_LANGUAGE, Language, Msg, text
 
 TestKind = Literal["phase", "joint_play"]
 Severity = Literal["ok", "advisory", "retest", "fail"]
@@ -21,19 +22,81 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", json_schema_serialization_defaults_required=True)
 
 
-class Notice(_Model):
+def _template_field(of: str = "message") -> Any:
+    return Field(
+        None,
+        description=f"the {of}'s English template (the catalogue's msgid), so a stored result "
+        "can be worded in any language later; null in results stored before languages",
+    )
+
+
+def _params_field() -> Any:
+    return Field(None, description="the template's parameters")
+
+
+def words_of(template: str | None, params: dict[str, Any] | None, english: str | None) -> Msg | str:
+    """A stored message: its template and parameters, or (stored before) the English text."""
+    if template is None:
+        return english or ""
+    return Msg(template, **(params or {}))
+
+
+def split_words(data: Any, field: str, prefix: str) -> Any:
+    """`field` given as a Msg: the English text there, its template and parameters beside."""
+    if isinstance(data, dict) and isinstance(data.get(field), Msg):
+        m: Msg = data[field]
+        data = {
+            **data,
+            field: m.render(DEFAULT_LANGUAGE),
+            f"{prefix}template": m.template,
+            f"{prefix}params": m.params_json(),
+        }
+    return data
+
+
+class _Worded:
+    """A model with a `message` for a person, kept with its template and parameters."""
+
+    if TYPE_CHECKING:
+        message: str
+        template: str | None
+        params: dict[str, Any] | None
+
+        def model_copy(self, *, update: dict[str, Any] | None = None) -> Self: ...
+
+    @model_validator(mode="before")
+    @classmethod
+    def _message_of_msg(cls, data: Any) -> Any:
+        # Built with message=Msg(...): the English text, and the template to word it later.
+        return split_words(data, "message", "")
+
+    @property
+    def words(self) -> Msg | str:
+        """The message to render: its template and parameters, else the stored text."""
+        return words_of(self.template, self.params, self.message)
+
+    def in_language(self, language: Language) -> Self:
+        """The same with `message` in `language` (English, or stored without one: unchanged)."""
+        if language == DEFAULT_LANGUAGE or self.template is None:
+            return self
+        return self.model_copy(update={"message": text(self.words, language)})
+
+
+class Notice(_Worded, _Model):
     """A warning about the recording or the diagnosis, with a stable code."""
 
     code: str
     message: str
+    template: str | None = _template_field()
+    params: dict[str, Any] | None = _params_field()
 
     @classmethod
     def of_issues(cls, issues: Iterable[RecordingIssue]) -> list[Notice]:
         """The reader's warnings about a recording as notices of its diagnosis."""
-        return [cls(code=i.code, message=i.message) for i in issues]
+        return [cls(code=i.code, message=i.message) for i in issues]  # type: ignore[arg-type]
 
 
-class DataCheck(_Model):
+class DataCheck(_Worded, _Model):
     """One data-quality check of a recording: what was measured against which limit."""
 
     code: str
@@ -41,6 +104,8 @@ class DataCheck(_Model):
     value: float | None = Field(description="the measured quantity, in the unit the message says")
     limit: str | float | None = Field(description="the limit it was held against")
     message: str
+    template: str | None = _template_field()
+    params: dict[str, Any] | None = _params_field()
 
 
 DataStatus = Literal["ok", "doubtful", "unusable"]
@@ -110,6 +175,30 @@ class FrictionResult(_Model):
     warning: str | None = None
     message: str | None = None
     job_id: int | None = None
+    warning_template: str | None = _template_field("warning")
+    warning_params: dict[str, Any] | None = _params_field()
+    message_template: str | None = _template_field()
+    message_params: dict[str, Any] | None = _params_field()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _words_of_msg(cls, data: Any) -> Any:
+        return split_words(split_words(data, "warning", "warning_"), "message", "message_")
+
+    def in_language(self, language: Language) -> FrictionResult:
+        """The same with `warning` and `message` in `language` (English: unchanged)."""
+        update: dict[str, Any] = {}
+        if self.warning_template is not None:
+            update["warning"] = text(
+                words_of(self.warning_template, self.warning_params, self.warning), language
+            )
+        if self.message_template is not None:
+            update["message"] = text(
+                words_of(self.message_template, self.message_params, self.message), language
+            )
+        return (
+            self if language == DEFAULT_LANGUAGE or not update else self.model_copy(update=update)
+        )
 
 
 class EgeaResult(_Model):
@@ -189,6 +278,20 @@ class LateralResult(_Model):
     )
     warning: str | None
     references: list[LateralReference] | None = None
+    warning_template: str | None = _template_field("warning")
+    warning_params: dict[str, Any] | None = _params_field()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _words_of_msg(cls, data: Any) -> Any:
+        return split_words(data, "warning", "warning_")
+
+    def in_language(self, language: Language) -> LateralResult:
+        """The same with `warning` in `language` (English: unchanged)."""
+        if language == DEFAULT_LANGUAGE or self.warning_template is None:
+            return self
+        words = words_of(self.warning_template, self.warning_params, self.warning)
+        return self.model_copy(update={"warning": text(words, language)})
 
 
 class Verdict(_Model):

@@ -11,6 +11,7 @@ from scipy.signal import butter, sosfiltfilt
 
 from backend.diagnostics.errors import CodedError
 from backend.diagnostics.recording import static_reaction_n
+from backend.i18n import Msg
 from models.recording import Recording
 from models.vehicle import G
 
@@ -87,8 +88,10 @@ def stand_signals(
     if m3 is None:
         raise AnalysisError(
             "missing_plate_mass",
-            "the recording has no plate_mass_kg and the stand has no self-test result: the "
-            "plate-inertia correction needs the plate's moving mass",
+            Msg(
+                "the recording has no plate_mass_kg and the stand has no self-test "
+                "result: the plate-inertia correction needs the plate's moving mass"
+            ),
         )
     delay = rec.meta.force_delay_s if rec.meta.force_delay_s is not None else force_delay_s
     delay = float(delay or 0.0)
@@ -109,8 +112,13 @@ def stand_signals(
     if n_st <= 0:
         raise AnalysisError(
             "no_wheel_load",
-            f"static reaction {n_stm:.0f} N is not more than the plate's weight "
-            f"{m3 * G:.0f} N: no wheel on the plate (an empty-plate run is a stand self-test)",
+            Msg(
+                "static reaction {n_stm:.0f} N is not more than the plate's weight "
+                "{value:.0f} N: no wheel on the plate (an empty-plate run is a stand "
+                "self-test)",
+                n_stm=n_stm,
+                value=m3 * G,
+            ),
         )
     return StandSignals(
         t_s=t,

@@ -24,6 +24,7 @@ from backend.diagnostics.recording import (
     static_reaction_n,
 )
 from backend.diagnostics.signals import AnalysisError
+from backend.i18n import Msg
 from models.harmonics import cycle_edges_s, fit_cycles, rundown_mask
 from models.recording import Recording
 from models.vehicle import G
@@ -133,16 +134,23 @@ def calibrate_stand(rec: Recording) -> StandCalibration:
     if static_mass_kg > MAX_EMPTY_PLATE_MASS_KG:
         raise AnalysisError(
             "wheel_on_plate",
-            f"the plate carries {static_mass_kg:.0f} kg at rest (more than "
-            f"{MAX_EMPTY_PLATE_MASS_KG:.0f} kg): a wheel is on it; the self-test needs an "
-            "empty plate",
+            Msg(
+                "the plate carries {static_mass_kg:.0f} kg at rest (more than "
+                "{MAX_EMPTY_PLATE_MASS_KG:.0f} kg): a wheel is on it; the self-test "
+                "needs an empty plate",
+                static_mass_kg=static_mass_kg,
+                MAX_EMPTY_PLATE_MASS_KG=MAX_EMPTY_PLATE_MASS_KG,
+            ),
         )
     lo, hi = np.percentile(zeta, [0.5, 99.5])
     if 0.5 * (hi - lo) < MIN_EXCITATION_AMPLITUDE_M:
         raise AnalysisError(
             "no_excitation",
-            f"the plate moves only {0.5e3 * (hi - lo):.2f} mm (half peak-to-peak): no "
-            "excitation to measure the plate mass from",
+            Msg(
+                "the plate moves only {value:.2f} mm (half peak-to-peak): no "
+                "excitation to measure the plate mass from",
+                value=0.5e3 * (hi - lo),
+            ),
         )
 
     acc = rec.plate_acceleration_m_s2
@@ -160,8 +168,14 @@ def calibrate_stand(rec: Recording) -> StandCalibration:
     if n < MIN_CYCLES:
         raise AnalysisError(
             "no_excitation",
-            f"only {n} plate cycles of the hold and run-down lie in "
-            f"{FIT_BAND_HZ[0]:g}-{FIT_BAND_HZ[1]:g} Hz (at least {MIN_CYCLES} needed)",
+            Msg(
+                "only {n} plate cycles of the hold and run-down lie in "
+                "{value:g}-{value2:g} Hz (at least {MIN_CYCLES} needed)",
+                n=n,
+                value=FIT_BAND_HZ[0],
+                value2=FIT_BAND_HZ[1],
+                MIN_CYCLES=MIN_CYCLES,
+            ),
         )
     # zeta''_1 = -omega^2 zeta_1 holds for a steady sine. In a sweep the cycle's amplitude
     # omega^2 grows or shrinks across the cycle and zeta'' has an omega_dot term; each
@@ -181,8 +195,11 @@ def calibrate_stand(rec: Recording) -> StandCalibration:
         if abs(scale - 1) > ACCELEROMETER_SCALE_REFUSE:
             raise AnalysisError(
                 "accelerometer_mismatch",
-                f"the plate accelerometer reads {scale:.2f} times the acceleration of the "
-                "plate displacement: the channel is dead, clipped or not in m/s^2",
+                Msg(
+                    "the plate accelerometer reads {scale:.2f} times the acceleration of "
+                    "the plate displacement: the channel is dead, clipped or not in m/s^2",
+                    scale=scale,
+                ),
             )
         if abs(scale - 1) > ACCELEROMETER_SCALE_WARN:
             warnings.append(
@@ -196,8 +213,10 @@ def calibrate_stand(rec: Recording) -> StandCalibration:
     if np.sum(amp2 * np.cos(phase)) <= 0:
         raise AnalysisError(
             "force_inverted",
-            "the plate force is in anti-phase with the plate acceleration: the force "
-            "channel's sign (or the displacement's) is inverted",
+            Msg(
+                "the plate force is in anti-phase with the plate acceleration: the "
+                "force channel's sign (or the displacement's) is inverted"
+            ),
         )
     # Unwrap along frequency from the lowest one, whose phase -omega delay is the smallest.
     order = np.argsort(w)

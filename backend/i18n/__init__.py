@@ -4,7 +4,7 @@ One mechanism: gettext catalogues (Babel) under `locale/`, compiled `.mo` files 
 the package; `make messages` extracts the marked strings, updates and compiles the catalogues.
 """
 
-from backend.i18n.catalog import DOMAINS, N_, Msg, gettext, ngettext, render
+from backend.i18n.catalog import DOMAINS, N_, Msg, gettext, ngettext, render, text
 from backend.i18n.formatting import format_date, format_datetime, format_decimal
 from backend.i18n.languages import DEFAULT_LANGUAGE, LANGUAGES, Language, negotiate, parse_language
 
@@ -23,4 +23,5 @@ __all__ = [
     "ngettext",
     "parse_language",
     "render",
+    "text",
 ]

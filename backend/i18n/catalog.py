@@ -15,6 +15,7 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+from babel.numbers import get_decimal_symbol
 from babel.support import NullTranslations, Translations
 
 from backend.i18n.formatting import format_decimal
@@ -55,10 +56,22 @@ class _LocaleFormatter(string.Formatter):
         self.language = language
 
     def format_field(self, value: Any, format_spec: str) -> str:
+        # A message inside a message (a stored one is its dict) is rendered in the language
+        # too; a list of them is joined with "; " (`{items:,}`: with ", ").
+        if isinstance(value, Msg):
+            return value.render(self.language)
+        if isinstance(value, dict) and "template" in value:
+            return Msg.from_dict(value).render(self.language)
+        if isinstance(value, list | tuple):
+            separator = f"{format_spec} " if format_spec else "; "
+            return separator.join(self.format_field(v, "") for v in value)
         fixed = _FIXED.match(format_spec)
         if isinstance(value, float | int) and not isinstance(value, bool):
-            if fixed is not None:
-                return format_decimal(value, self.language, int(fixed.group(1)))
+            if fixed is not None or (format_spec and format_spec[-1] in "fFgGeE%"):
+                # Python's own digits (the English text is exactly the f-string's), with the
+                # language's decimal sign.
+                written = super().format_field(value, format_spec)
+                return written.replace(".", get_decimal_symbol(self.language))
             if isinstance(value, float) and not format_spec:
                 return format_decimal(value, self.language, 2).rstrip("0").rstrip(",.")
         return super().format_field(value, format_spec)
@@ -88,3 +101,33 @@ class Msg:
 
     def __str__(self) -> str:
         return self.render(DEFAULT_LANGUAGE)
+
+    def params_json(self) -> dict[str, Any]:
+        """The parameters as JSON can store them (a nested message as its dict)."""
+        return {k: _json(v) for k, v in self.params.items()}
+
+    def as_dict(self) -> dict[str, Any]:
+        """The message as JSON can store it: {"template": ..., "params": {...}}."""
+        return {"template": self.template, "params": self.params_json()}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Msg:
+        """A stored message (what `as_dict` gave) back."""
+        return cls(data["template"], **dict(data.get("params") or {}))
+
+
+def _json(value: Any) -> Any:
+    if isinstance(value, Msg):
+        return value.as_dict()
+    if isinstance(value, list | tuple):
+        return [_json(v) for v in value]
+    if hasattr(value, "item") and callable(value.item):  # a numpy scalar
+        return value.item()
+    return value
+
+
+def text(message: Msg | str, language: Language = DEFAULT_LANGUAGE) -> str:
+    """A message in `language`; a plain string is looked up as a msgid (else kept as is)."""
+    if isinstance(message, Msg):
+        return message.render(language)
+    return gettext(language, message) if message else message

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from sqlalchemy.orm import Session
 
+from backend.i18n import Msg
 from backend.services.sign_in import PASSWORD_CHECKS, LoginThrottle, TooManyAttemptsError
 from backend.services.workshop_settings import check_language
 from backend.storage.credentials import hash_password, verify_password
@@ -15,7 +16,8 @@ class WrongPasswordError(Exception):
     """The current password given to confirm a change is not the user's."""
 
     def __init__(self) -> None:
-        super().__init__("the current password is wrong")
+        self.words = Msg("the current password is wrong")
+        super().__init__(str(self.words))
 
 
 def new_password_hash(password: str) -> str:

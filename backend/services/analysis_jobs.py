@@ -11,6 +11,7 @@ from backend.diagnostics.pipeline import complete_analysis
 from backend.diagnostics.prepared import PreparedRecording, prepare
 from backend.diagnostics.recording import read_recording
 from backend.diagnostics.result import AnalysisResult, Notice
+from backend.i18n import Msg
 from backend.jobs import JobContext, job_kind
 from backend.services.view_models import (
     COMPLETE_ANALYSIS,
@@ -56,9 +57,11 @@ def selftest_notices(stand: Stand | None, now: datetime | None = None) -> list[N
         return [
             Notice(
                 code="stand_selftest_recommended",
-                message=f"stand {stand.name} has no self-test: run one (an empty-plate run) so "
-                "its plate mass and force delay are measured and every test is checked against "
-                "them",
+                message=Msg(
+                    "stand {stand} has no self-test: run one (an empty-plate run) so its plate "
+                    "mass and force delay are measured and every test is checked against them",
+                    stand=stand.name,
+                ),
             )
         ]
     done = stand.calibrated_at
@@ -70,8 +73,13 @@ def selftest_notices(stand: Stand | None, now: datetime | None = None) -> list[N
     return [
         Notice(
             code="stand_selftest_recommended",
-            message=f"stand {stand.name}'s last self-test is {age_days} days old: run it again "
-            f"(recommended at least every {SELFTEST_MAX_AGE_DAYS} days)",
+            message=Msg(
+                "stand {stand}'s last self-test is {age_days} days old: run it again "
+                "(recommended at least every {max_days} days)",
+                stand=stand.name,
+                age_days=age_days,
+                max_days=SELFTEST_MAX_AGE_DAYS,
+            ),
         )
     ]
 

@@ -6,14 +6,17 @@ import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 
+from backend.i18n import Msg, text
+
 RETRY_AFTER_S = 5
 
 
 class ServiceBusyError(Exception):
     """The service cannot take this request now; the client should retry after a while."""
 
-    def __init__(self, message: str, retry_after_s: int = RETRY_AFTER_S) -> None:
-        super().__init__(message)
+    def __init__(self, message: Msg | str, retry_after_s: int = RETRY_AFTER_S) -> None:
+        super().__init__(text(message))
+        self.words = message
         self.retry_after_s = retry_after_s
 
 
@@ -30,7 +33,9 @@ class Slots:
     def hold(self) -> Iterator[None]:
         """A slot for the duration of the block; ServiceBusyError if none frees in time."""
         if not self.semaphore.acquire(timeout=self.wait_s):
-            raise ServiceBusyError(f"too many {self.what} at once; try again shortly")
+            raise ServiceBusyError(
+                Msg("too many {what} at once; try again shortly", what=Msg(self.what))
+            )
         try:
             yield
         finally:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from sqlalchemy.orm import Session
 
+from backend.i18n import Msg
 from backend.jobs import enqueue
 from backend.services.view_models import COMPLETE_ANALYSIS, REANALYSIS
 from backend.storage.models import Job
@@ -23,10 +24,11 @@ class TooManyReanalysesError(Exception):
     retry_after_s = REANALYSIS_RETRY_AFTER_S
 
     def __init__(self) -> None:
-        super().__init__(
-            f"this workshop has {MAX_PENDING_REANALYSES} re-analyses pending; try again when "
-            "one is done"
+        self.words = Msg(
+            "this workshop has {pending} re-analyses pending; try again when one is done",
+            pending=MAX_PENDING_REANALYSES,
         )
+        super().__init__(str(self.words))
 
 
 def request_reanalysis(session: Session, workshop_id: int, measurement_id: int) -> Job:

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from backend.diagnostics.recording import RecordingIssue, read_recording
+from backend.i18n import N_
 from backend.services.capacity import Slots
 from models.recording import Recording
 
 # A parse holds up to a few times the decompressed file in memory: two at once (one per
 # core) bound the upload path's memory; more would only queue for the CPU.
-PARSING = Slots(2, wait_s=60.0, what="recordings being read")
+PARSING = Slots(2, wait_s=60.0, what=N_("recordings being read"))
 
 
 def read_upload(

@@ -8,6 +8,7 @@ from datetime import timedelta
 
 from sqlalchemy.orm import Session
 
+from backend.i18n import N_, Msg
 from backend.services.capacity import Slots
 from backend.storage.credentials import verify_password
 from backend.storage.database import Database
@@ -23,14 +24,17 @@ from backend.storage.types import utcnow
 MAX_FAILURES = 10
 WINDOW_S = 15 * 60.0
 # An argon2 check costs 64 MiB and about 0.4 s of a core: two at once, one per core.
-PASSWORD_CHECKS = Slots(2, wait_s=30.0, what="sign-ins")
+PASSWORD_CHECKS = Slots(2, wait_s=30.0, what=N_("sign-ins"))
 
 
 class TooManyAttemptsError(Exception):
     """Sign-in refused without checking the password: too many recent failures."""
 
     def __init__(self, retry_after_s: int) -> None:
-        super().__init__(f"too many failed sign-ins; try again in {retry_after_s} s")
+        self.words = Msg(
+            "too many failed sign-ins; try again in {retry_after_s} s", retry_after_s=retry_after_s
+        )
+        super().__init__(str(self.words))
         self.retry_after_s = retry_after_s
 
 
@@ -87,10 +91,11 @@ class AmbiguousAccountError(Exception):
     """The email and password open accounts in several workshops: the caller must name one."""
 
     def __init__(self) -> None:
-        super().__init__(
+        self.words = Msg(
             "this email and password open accounts in several workshops: give the workshop's "
             "name in the `workshop` field"
         )
+        super().__init__(str(self.words))
 
 
 def sign_in(

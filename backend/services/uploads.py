@@ -19,6 +19,7 @@ from backend.diagnostics.prepared import prepare
 from backend.diagnostics.recording import RecordingError, RecordingIssue
 from backend.diagnostics.result import AnalysisResult, Notice
 from backend.diagnostics.signals import AnalysisError
+from backend.i18n import Msg
 from backend.jobs import enqueue
 from backend.services.analysis_jobs import (
     COMPLETE_ANALYSIS,
@@ -162,7 +163,7 @@ def _replay(session: Session, caller: Caller, up: Upload) -> Outcome | None:
     if m.request_hash != up.request_hash:
         raise UploadError(
             "idempotency_key_reused",
-            "this Idempotency-Key was used for a different upload; use a new key",
+            Msg("this Idempotency-Key was used for a different upload; use a new key"),
         )
     return Outcome(answer(session, caller.workshop_id, m), created=False)
 
@@ -183,7 +184,7 @@ def _stand(session: Session, caller: Caller, stand_name: str | None) -> Stand | 
         try:
             return stands.get_or_create(stand_name)
         except ValueError as exc:
-            raise UploadError("bad_stand_id", str(exc)) from None
+            raise UploadError("bad_stand_id", getattr(exc, "words", None) or str(exc)) from None
     return None
 
 
@@ -202,7 +203,11 @@ def _test_session(
         if ts.vehicle_id != vehicle.id:
             raise UploadError(
                 "test_session_mismatch",
-                f"test session {ts.id} belongs to another vehicle than VIN {up.vin}",
+                Msg(
+                    "test session {id} belongs to another vehicle than VIN {vin}",
+                    id=ts.id,
+                    vin=up.vin,
+                ),
             )
         return ts
     now = utcnow()
@@ -257,7 +262,7 @@ def file_vehicle_model(rec: Recording, models: ModelLibrary) -> str | None:
         models.load(name)
     except VehicleModelError as exc:
         raise UploadError(
-            "unknown_vehicle_model", f"metadata vehicle_model: {exc.reason}"
+            "unknown_vehicle_model", Msg("metadata vehicle_model: {reason}", reason=exc.reason)
         ) from None
     return name
 
@@ -276,8 +281,13 @@ def assigned_model(models: ModelLibrary, name: str | None) -> VehicleSpec | None
         why = exc.reason if name in models.files() else "its file is no longer there"
         raise UploadError(
             "vehicle_model_unavailable",
-            f"the vehicle's model {name!r} cannot be used ({why}): assign another vehicle "
-            "model to the vehicle, or ask the admin to restore the model's file",
+            Msg(
+                "the vehicle's model {name!r} cannot be used ({why}): assign another "
+                "vehicle model to the vehicle, or ask the admin to restore the "
+                "model's file",
+                name=name,
+                why=why,
+            ),
             vehicle_model=name,
         ) from None
 
@@ -287,18 +297,26 @@ def _parse(up: Upload) -> tuple[Recording, list[RecordingIssue], str]:
     try:
         rec, issues = read_upload(up.data, up.filename, up.max_bytes)
     except RecordingError as exc:
-        raise UploadError("invalid_recording", exc.message, detail=exc.to_dict()) from None
+        raise UploadError("invalid_recording", exc.words, detail=exc.to_dict()) from None
     file_wheel = rec.meta.wheel
     wheel = up.wheel or file_wheel
     if up.wheel is not None and up.wheel != file_wheel:
         raise UploadError(
             "wheel_mismatch",
-            f"the form says wheel {up.wheel} but the recording's metadata says {file_wheel}",
+            Msg(
+                "the form says wheel {wheel} but the recording's metadata says {file_wheel}",
+                wheel=up.wheel,
+                file_wheel=file_wheel,
+            ),
         )
     if rec.meta.vehicle_vin and rec.meta.vehicle_vin.upper() != up.vin:
         raise UploadError(
             "vin_mismatch",
-            f"the form says VIN {up.vin} but the recording's metadata says {rec.meta.vehicle_vin}",
+            Msg(
+                "the form says VIN {vin} but the recording's metadata says {vehicle_vin}",
+                vin=up.vin,
+                vehicle_vin=rec.meta.vehicle_vin,
+            ),
         )
     assert wheel is not None  # the reader requires it
     return rec, issues, wheel
@@ -372,7 +390,7 @@ class _Parsed:
             prep = prepare(self.rec, known.plate_mass_kg, known.force_delay_s, self.notices, model)
             return analyze_prepared(prep, model)
         except AnalysisError as exc:
-            raise UploadError("invalid_recording", exc.message, detail=exc.to_dict()) from None
+            raise UploadError("invalid_recording", exc.words, detail=exc.to_dict()) from None
 
 
 def _ingest(session: Session, caller: Caller, up: Upload) -> Outcome:

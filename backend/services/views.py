@@ -16,10 +16,10 @@ from sqlalchemy.orm import Session
 from backend.diagnostics.axle import axle_criteria, skipped_note
 from backend.diagnostics.grading import (
     EGEA,
-    GRADE_WORDS,
     PHASE_GRADES,
     PHASE_SCHEME_SOURCE,
     Grade,
+    grade_words,
 )
 from backend.diagnostics.result import AnalysisResult
 from backend.diagnostics.verdict import (
@@ -27,9 +27,10 @@ from backend.diagnostics.verdict import (
     AxleVerdict,
     VehicleVerdict,
     axle_verdict,
-    judged,
+    in_language,
     vehicle_verdict,
 )
+from backend.i18n import DEFAULT_LANGUAGE, N_, Language
 from backend.services.view_models import (
     AnalysisInfo,
     AxleView,
@@ -65,8 +66,11 @@ def _iso(value: object) -> str | None:
     return None if value is None else value.isoformat()  # type: ignore[attr-defined]
 
 
-def _result(analysis: Analysis | None, failed_jobs: dict[int, str]) -> AnalysisResult | None:
-    """The stored result judged now; a friction job that failed is no longer "pending"."""
+def _result(
+    analysis: Analysis | None, failed_jobs: dict[int, str], language: Language = DEFAULT_LANGUAGE
+) -> AnalysisResult | None:
+    """The stored result judged now, worded in `language`; a friction job that failed is no
+    longer "pending"."""
     if analysis is None:
         return None
     r = AnalysisResult.model_validate(analysis.result)
@@ -74,7 +78,7 @@ def _result(analysis: Analysis | None, failed_jobs: dict[int, str]) -> AnalysisR
     if fr is not None and fr.status == "pending" and fr.job_id in failed_jobs:
         failed = fr.model_copy(update={"status": "failed", "message": failed_jobs[fr.job_id]})
         r = r.model_copy(update={"friction": failed})
-    return judged(r)
+    return in_language(r, language)
 
 
 def failed_friction_jobs(
@@ -93,13 +97,14 @@ def failed_friction_jobs(
             Job.workshop_id == workshop_id, Job.id.in_(waiting), Job.status == JobStatus.failed
         )
     )
-    return {job_id: error or "the friction job failed" for job_id, error in rows}
+    return {job_id: error or N_("the friction job failed") for job_id, error in rows}
 
 
 def measurement_views(
     ms: Sequence[Measurement],
     current: dict[int, Analysis],
     failed_jobs: dict[int, str] | None = None,
+    language: Language = DEFAULT_LANGUAGE,
 ) -> list[MeasurementView]:
     """The measurements of visits, each with its status (current, superseded, void)."""
     newest: dict[tuple[int, str], int] = {}
@@ -125,7 +130,7 @@ def measurement_views(
                 duration_s=m.duration_s,
                 created_at=m.created_at.isoformat(),
                 code_version=None if analysis is None else analysis.code_version,
-                result=_result(analysis, failed_jobs or {}),
+                result=_result(analysis, failed_jobs or {}, language),
                 status=status,
                 superseded_by=latest if status == "superseded" else None,
                 note=m.note,
@@ -137,17 +142,20 @@ def measurement_views(
 
 
 def _judged_views(
-    session: Session, workshop_id: int, ms: Sequence[Measurement]
+    session: Session,
+    workshop_id: int,
+    ms: Sequence[Measurement],
+    language: Language = DEFAULT_LANGUAGE,
 ) -> list[MeasurementView]:
-    """The views of measurements with their current results, judged."""
+    """The views of measurements with their current results, judged (words in `language`)."""
     analyses = AnalysisRepository(session, workshop_id).for_measurements([m.id for m in ms])
     current = {a.measurement_id: a for a in analyses if a.is_current}
     failed = failed_friction_jobs(session, workshop_id, current.values())
-    return measurement_views(ms, current, failed)
+    return measurement_views(ms, current, failed, language)
 
 
 def axles_of(
-    items: Sequence[MeasurementView],
+    items: Sequence[MeasurementView], language: Language = DEFAULT_LANGUAGE
 ) -> tuple[list[AxleView], list[AxleVerdict], VehicleVerdict | None]:
     """Per tested axle: its current wheels, the EGEA criteria and the verdict; the vehicle's."""
     wheels = {m.wheel: m for m in items if m.status == "current"}
@@ -162,7 +170,7 @@ def axles_of(
         crit = note = None
         if lres is not None and rres is not None:
             crit = axle_criteria(lres, rres)
-            note = skipped_note(lres, rres)
+            note = skipped_note(lres, rres, language)
         axles.append(
             AxleView(
                 axle=name,
@@ -173,17 +181,23 @@ def axles_of(
             )
         )
         if lres is not None or rres is not None:
-            verdicts.append(axle_verdict(name, lres, rres, crit))
+            verdicts.append(axle_verdict(name, lres, rres, crit, language))
     return axles, verdicts, vehicle_verdict(verdicts)
 
 
-def session_view(session: Session, workshop_id: int, test_session_id: int) -> SessionView:
-    """A test session with its vehicle, every measurement, the axle criteria and verdicts."""
+def session_view(
+    session: Session,
+    workshop_id: int,
+    test_session_id: int,
+    language: Language = DEFAULT_LANGUAGE,
+) -> SessionView:
+    """A test session with its vehicle, every measurement, the axle criteria and verdicts
+    (the words in `language`)."""
     ts = TestSessionRepository(session, workshop_id).get(test_session_id)
     vehicle = VehicleRepository(session, workshop_id).get(ts.vehicle_id)
     ms = MeasurementRepository(session, workshop_id).for_sessions([ts.id])
-    items = _judged_views(session, workshop_id, ms)
-    axles, verdicts, overall = axles_of(items)
+    items = _judged_views(session, workshop_id, ms, language)
+    axles, verdicts, overall = axles_of(items, language)
     technician = session.get(User, ts.technician_id) if ts.technician_id else None
     stand = session.get(Stand, ts.stand_id) if ts.stand_id else None
     return SessionView(
@@ -213,18 +227,23 @@ def session_view(session: Session, workshop_id: int, test_session_id: int) -> Se
 
 
 def _visits(
-    session: Session, workshop_id: int, vehicle_ids: Sequence[int]
+    session: Session,
+    workshop_id: int,
+    vehicle_ids: Sequence[int],
+    language: Language = DEFAULT_LANGUAGE,
 ) -> tuple[dict[int, TestSession], list[MeasurementView]]:
     """The vehicles' visits and their measurements, in three queries for all of them."""
     sessions = TestSessionRepository(session, workshop_id).for_vehicles(vehicle_ids)
     by_id: dict[int, TestSession] = {s.id: s for s in sessions}
     ms = MeasurementRepository(session, workshop_id).for_sessions(list(by_id))
-    return by_id, _judged_views(session, workshop_id, ms)
+    return by_id, _judged_views(session, workshop_id, ms, language)
 
 
-def vehicle_history(session: Session, workshop_id: int, vehicle_id: int) -> list[HistoryPoint]:
+def vehicle_history(
+    session: Session, workshop_id: int, vehicle_id: int, language: Language = DEFAULT_LANGUAGE
+) -> list[HistoryPoint]:
     """Phi_min per wheel over time: one point per current measurement, oldest first."""
-    by_id, items = _visits(session, workshop_id, [vehicle_id])
+    by_id, items = _visits(session, workshop_id, [vehicle_id], language)
     return _history(by_id, items)[vehicle_id] if by_id else []
 
 
@@ -266,17 +285,20 @@ def _history(
 
 
 def last_visits(
-    session: Session, workshop_id: int, vehicle_ids: Sequence[int]
+    session: Session,
+    workshop_id: int,
+    vehicle_ids: Sequence[int],
+    language: Language = DEFAULT_LANGUAGE,
 ) -> dict[int, LastVisit | None]:
     """Each vehicle's last visit with a result, with its axle and vehicle verdicts."""
-    by_id, items = _visits(session, workshop_id, vehicle_ids)
+    by_id, items = _visits(session, workshop_id, vehicle_ids, language)
     out: dict[int, LastVisit | None] = dict.fromkeys(vehicle_ids)
     per_visit: dict[int, list[MeasurementView]] = {}
     for m in items:
         per_visit.setdefault(m.test_session_id, []).append(m)
     for ts in sorted(by_id.values(), key=lambda s: (s.started_at, s.id)):
         of_visit = per_visit.get(ts.id, [])
-        _, verdicts, overall = axles_of(of_visit)
+        _, verdicts, overall = axles_of(of_visit, language)
         if overall is None:
             continue  # nothing judged in this visit (all void or not analysed)
         out[ts.vehicle_id] = LastVisit(
@@ -289,13 +311,15 @@ def last_visits(
     return out
 
 
-def measurement_detail(session: Session, workshop_id: int, m: Measurement) -> MeasurementDetail:
+def measurement_detail(
+    session: Session, workshop_id: int, m: Measurement, language: Language = DEFAULT_LANGUAGE
+) -> MeasurementDetail:
     """One measurement as its page shows it: status among its visit's, result, analyses."""
     history = AnalysisRepository(session, workshop_id).for_measurements([m.id])
     siblings = MeasurementRepository(session, workshop_id).for_sessions([m.test_session_id])
     current = {a.measurement_id: a for a in history if a.is_current}
     failed = failed_friction_jobs(session, workshop_id, current.values())
-    view = next(v for v in measurement_views(siblings, current, failed) if v.id == m.id)
+    view = next(v for v in measurement_views(siblings, current, failed, language) if v.id == m.id)
     return MeasurementDetail(
         **dict(view),
         analyses=[
@@ -310,14 +334,15 @@ def measurement_detail(session: Session, workshop_id: int, m: Measurement) -> Me
     )
 
 
-def grading_scheme() -> GradingScheme:
-    """The grading rules of diagnostics/grading.py as the dashboard draws and words them."""
+def grading_scheme(language: Language = DEFAULT_LANGUAGE) -> GradingScheme:
+    """The grading rules of diagnostics/grading.py as the dashboard draws and words them
+    (the words in `language`)."""
     bounds = sorted(PHASE_GRADES)  # ascending: the band of each grade ends at the next bound
     lows: list[tuple[float | None, Grade]] = [(None, "fail"), *bounds]
     grades = [
         GradeBand(
             grade=grade,
-            words=GRADE_WORDS[grade],
+            words=grade_words(grade, language),
             from_deg=low,
             to_deg=lows[i + 1][0] if i + 1 < len(lows) else None,
         )

@@ -8,7 +8,7 @@ from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
 from PIL import Image, UnidentifiedImageError
 from sqlalchemy.orm import Session
 
-from backend.i18n import LANGUAGES, parse_language
+from backend.i18n import LANGUAGES, Msg, parse_language, text
 from backend.storage.errors import NotFoundError
 from backend.storage.models import Workshop
 
@@ -19,9 +19,10 @@ LOGO_MAX_PIXELS = 2000
 class SettingsError(ValueError):
     """A setting the service refuses; code names the reason."""
 
-    def __init__(self, code: str, message: str) -> None:
-        super().__init__(message)
+    def __init__(self, code: str, message: Msg | str) -> None:
+        super().__init__(text(message))
         self.code = code
+        self.words = message
 
 
 def workshop(session: Session, workshop_id: int) -> Workshop:
@@ -38,7 +39,8 @@ def check_time_zone(name: str) -> str:
         ZoneInfo(name)
     except (ZoneInfoNotFoundError, ValueError):
         raise SettingsError(
-            "unknown_time_zone", f"{name!r} is not a time zone name such as Europe/Warsaw"
+            "unknown_time_zone",
+            Msg("{name!r} is not a time zone name such as Europe/Warsaw", name=name),
         ) from None
     return name
 
@@ -48,7 +50,12 @@ def check_language(language: str | None) -> str:
     known = parse_language(language)
     if known is None or known != language:
         raise SettingsError(
-            "unknown_language", f"{language!r} is not one of the languages {', '.join(LANGUAGES)}"
+            "unknown_language",
+            Msg(
+                "{language!r} is not one of the languages {value}",
+                language=language,
+                value=", ".join(LANGUAGES),
+            ),
         )
     return known
 
@@ -72,19 +79,26 @@ def set_logo(session: Session, workshop_id: int, data: bytes | None) -> Workshop
     if data is not None:
         if len(data) > LOGO_MAX_BYTES:
             raise SettingsError(
-                "logo_too_large", f"the logo must be at most {LOGO_MAX_BYTES // 1024} KB"
+                "logo_too_large",
+                Msg("the logo must be at most {value} KB", value=LOGO_MAX_BYTES // 1024),
             )
         try:
             with Image.open(io.BytesIO(data)) as img:
                 fmt, size = img.format, img.size
                 img.verify()
         except (UnidentifiedImageError, OSError, SyntaxError):
-            raise SettingsError("logo_not_png", "the logo must be a PNG image") from None
+            raise SettingsError("logo_not_png", Msg("the logo must be a PNG image")) from None
         if fmt != "PNG":
-            raise SettingsError("logo_not_png", f"the logo must be a PNG image, not {fmt}")
+            raise SettingsError(
+                "logo_not_png", Msg("the logo must be a PNG image, not {fmt}", fmt=fmt)
+            )
         if max(size) > LOGO_MAX_PIXELS:
             raise SettingsError(
-                "logo_too_large", f"the logo must be at most {LOGO_MAX_PIXELS} pixels wide and high"
+                "logo_too_large",
+                Msg(
+                    "the logo must be at most {LOGO_MAX_PIXELS} pixels wide and high",
+                    LOGO_MAX_PIXELS=LOGO_MAX_PIXELS,
+                ),
             )
     w.logo_png = data
     session.commit()

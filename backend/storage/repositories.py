@@ -17,6 +17,7 @@ from sqlalchemy import Select, delete, false, func, or_, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import InstrumentedAttribute, Session
 
+from backend.i18n import Msg
 from backend.storage.credentials import (
     STAND_KEY_SHOWN,
     hash_password,
@@ -311,7 +312,10 @@ class StandKeyRepository(Scoped[StandKey]):
         if not keys:
             raise NotFoundError(self.resource, repr(prefix))
         if len(keys) > 1:
-            raise ConflictError("ambiguous_prefix", f"{len(keys)} stand keys start with {prefix!r}")
+            raise ConflictError(
+                "ambiguous_prefix",
+                Msg("{value} stand keys start with {prefix!r}", value=len(keys), prefix=prefix),
+            )
         return keys[0]
 
     @staticmethod
@@ -709,8 +713,11 @@ class JobRepository(Scoped[Job]):
         if job.status is not JobStatus.failed:
             raise ConflictError(
                 "job_not_failed",
-                f"job {job_id} is {job.status.value}; only failed jobs and jobs queued for a "
-                "while retry",
+                Msg(
+                    "job {job_id} is {value}; only failed jobs and jobs queued for a while retry",
+                    job_id=job_id,
+                    value=job.status.value,
+                ),
             )
         job.status = JobStatus.queued
         job.progress = 0.0

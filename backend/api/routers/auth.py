@@ -9,7 +9,7 @@ from fastapi import APIRouter, Depends, Form, Request
 from fastapi.security import OAuth2PasswordRequestForm
 
 from backend.api.deps import ReadSessionDep, SessionDep, SettingsDep, UserPrincipal
-from backend.api.errors import ApiError
+from backend.api.errors import ApiError, words
 from backend.api.schemas import (
     ERROR_RESPONSES,
     AccountUpdate,
@@ -18,6 +18,7 @@ from backend.api.schemas import (
     UserOut,
 )
 from backend.api.tokens import issue_token
+from backend.i18n import Msg
 from backend.services.accounts import WrongPasswordError, change_password, set_language
 from backend.services.sign_in import AmbiguousAccountError, TooManyAttemptsError, sign_in
 from backend.settings import Settings
@@ -38,7 +39,7 @@ def _too_many(exc: TooManyAttemptsError) -> ApiError:
     return ApiError(
         429,
         "too_many_attempts",
-        str(exc),
+        words(exc),
         headers={"Retry-After": str(exc.retry_after_s)},
         retry_after_s=exc.retry_after_s,
     )
@@ -82,12 +83,12 @@ def issue_access_token(
     except TooManyAttemptsError as exc:
         raise _too_many(exc) from None
     except AmbiguousAccountError as exc:
-        raise ApiError(409, "workshop_required", str(exc)) from None
+        raise ApiError(409, "workshop_required", words(exc)) from None
     if user is None:
         raise ApiError(
             401,
             "invalid_credentials",
-            "wrong email or password",
+            Msg("wrong email or password"),
             headers={"WWW-Authenticate": "Bearer"},
         )
     return _token(request, settings, user)
@@ -135,5 +136,5 @@ def change_own_password(
     except TooManyAttemptsError as exc:
         raise _too_many(exc) from None
     except WrongPasswordError as exc:
-        raise ApiError(403, "wrong_password", str(exc)) from None
+        raise ApiError(403, "wrong_password", words(exc)) from None
     return _token(request, settings, user)

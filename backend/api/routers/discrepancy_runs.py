@@ -12,6 +12,7 @@ from backend.api.deps import Models, SessionDep, UserPrincipal, repository
 from backend.api.errors import ApiError
 from backend.api.schemas import ERROR_RESPONSES, MAX_DB_INT, DbId
 from backend.diagnostics.discrepancy.result import DiscrepancyResult
+from backend.i18n import Msg
 from backend.jobs import enqueue
 from backend.services.discrepancy_jobs import DISCREPANCY_RUN, request_problem
 from backend.storage.models import DiscrepancyRun, JobStatus
@@ -94,7 +95,10 @@ def _vehicle_of(session: SessionDep, workshop_id: int, ids: list[int]) -> int:
         raise ApiError(
             422,
             "several_vehicles",
-            f"the measurements belong to {len(vehicles)} vehicles; a run compares one vehicle's",
+            Msg(
+                "the measurements belong to {count} vehicles; a run compares one vehicle's",
+                count=len(vehicles),
+            ),
         )
     return vehicles.pop()
 
@@ -107,8 +111,12 @@ def _require_lateral(session: SessionDep, workshop_id: int, ids: list[int], mode
         raise ApiError(
             422,
             "no_lateral_channel",
-            f"measurement(s) {', '.join(map(str, without))} have no lateral_force_N channel: "
-            f"the joint-play model {model!r} is compared with the lateral index W_y",
+            Msg(
+                "measurement(s) {ids} have no lateral_force_N channel: the "
+                "joint-play model {model!r} is compared with the lateral index W_y",
+                ids=", ".join(map(str, without)),
+                model=model,
+            ),
         )
 
 
@@ -125,7 +133,9 @@ def create_discrepancy_run(
     vehicle = VehicleRepository(session, principal.workshop_id).get(vehicle_id)
     if not vehicle.vehicle_model_name:
         raise ApiError(
-            422, "no_vehicle_model", f"vehicle {vehicle.vin} has no vehicle model to compare with"
+            422,
+            "no_vehicle_model",
+            Msg("vehicle {vin} has no vehicle model to compare with", vin=vehicle.vin),
         )
     try:
         model = models.load(vehicle.vehicle_model_name)

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 
+from backend.api.language import request_language
 from backend.api.schemas import ERROR_RESPONSES
 from backend.services.view_models import GradingScheme
 from backend.services.views import grading_scheme
@@ -16,6 +17,7 @@ router = APIRouter(
 
 
 @router.get("")
-def get_grading() -> GradingScheme:
-    """How results are graded, so that clients draw and word grades as the service does."""
-    return grading_scheme()
+def get_grading(request: Request) -> GradingScheme:
+    """How results are graded, so that clients draw and word grades as the service does
+    (the words in the request's language)."""
+    return grading_scheme(request_language(request))

@@ -8,6 +8,7 @@ from sqlalchemy.exc import SQLAlchemyError
 from backend.api.errors import ApiError
 from backend.api.schemas import Liveness, Readiness
 from backend.api.storage_health import RETRY_AFTER_S
+from backend.i18n import Msg
 from backend.storage.database import Database
 from backend.storage.migrations import current_revision, head_revision
 
@@ -30,14 +31,17 @@ def readyz(request: Request) -> Readiness:
         raise ApiError(
             503,
             "database_unreachable",
-            f"database unreachable: {type(getattr(exc, 'orig', None) or exc).__name__}",
+            Msg(
+                "database unreachable: {error}",
+                error=type(getattr(exc, "orig", None) or exc).__name__,
+            ),
         ) from None
     problem = request.app.state.storage_health.problem()
     if problem is not None:
         raise ApiError(
             503,
             "storage_unavailable",
-            f"storage not ready: {problem}",
+            Msg("storage not ready: {problem}", problem=problem),
             headers={"Retry-After": str(RETRY_AFTER_S)},
             reason=problem,
         )
@@ -46,7 +50,11 @@ def readyz(request: Request) -> Readiness:
         raise ApiError(
             503,
             "migrations_pending",
-            f"database schema at {current or 'no revision'}, code expects {head}",
+            Msg(
+                "database schema at {current}, code expects {head}",
+                current=current or Msg("no revision"),
+                head=head,
+            ),
             current=current,
             head=head,
         )
@@ -54,7 +62,7 @@ def readyz(request: Request) -> Readiness:
         raise ApiError(
             503,
             "warming_up",
-            "compiling the analysis before the first upload; ready shortly",
+            Msg("compiling the analysis before the first upload; ready shortly"),
             headers={"Retry-After": "5"},
         )
     return Readiness(status="ready", revision=head)

@@ -18,8 +18,9 @@ from backend.api.deps import (
     repository,
     require_user,
 )
-from backend.api.errors import ApiError
+from backend.api.errors import ApiError, words
 from backend.api.headers import content_disposition
+from backend.api.language import LanguageDep
 from backend.api.schemas import (
     ERROR_RESPONSES,
     MAX_DB_INT,
@@ -31,6 +32,8 @@ from backend.api.schemas import (
     job_out,
 )
 from backend.api.tokens import issue_replay_token
+from backend.diagnostics.verdict import in_language
+from backend.i18n import DEFAULT_LANGUAGE
 from backend.services.reanalysis import TooManyReanalysesError, request_reanalysis
 from backend.services.test_records import set_note, void_measurement
 from backend.services.uploads import Caller, Upload, ingest, stored_content_type
@@ -63,6 +66,7 @@ def upload_measurement(
     session: SessionDep,
     settings: SettingsDep,
     models: Models,
+    language: LanguageDep,
     file: Annotated[UploadFile, File(description="stand-recording/1, CSV or JSON, maybe gzip")],
     vin: Annotated[
         str, Form(min_length=17, max_length=17, pattern=r"^[A-HJ-NPR-Za-hj-npr-z0-9]+$")
@@ -90,35 +94,49 @@ def upload_measurement(
     )
     caller = Caller(principal.workshop_id, principal.user_id, principal.stand_id, models)
     outcome = ingest(session, caller, up)
-    body = outcome.body.model_copy(update={"already_stored": not outcome.created})
+    update: dict[str, object] = {"already_stored": not outcome.created}
+    if language != DEFAULT_LANGUAGE:  # stored and judged in English: worded for the reader
+        update["result"] = in_language(outcome.body.result, language)
+    body = outcome.body.model_copy(update=update)
     return JSONResponse(body.model_dump(mode="json"), status_code=201 if outcome.created else 200)
 
 
 @router.get("/{measurement_id}")
 def get_measurement(
-    measurement_id: DbId, measurements: Measurements, principal: CurrentPrincipal
+    measurement_id: DbId,
+    measurements: Measurements,
+    principal: CurrentPrincipal,
+    language: LanguageDep,
 ) -> MeasurementDetail:
     """A measurement with its current result and curves, its status and its analyses."""
     # Visible to the caller (a stand sees its own uploads), so its analyses are too.
     m = measurements.get(measurement_id)
-    return measurement_detail(measurements.session, principal.workshop_id, m)
+    return measurement_detail(measurements.session, principal.workshop_id, m, language)
 
 
 @router.put("/{measurement_id}/note")
 def put_note(
-    measurement_id: DbId, body: MeasurementNote, principal: UserPrincipal, session: SessionDep
+    measurement_id: DbId,
+    body: MeasurementNote,
+    principal: UserPrincipal,
+    session: SessionDep,
+    language: LanguageDep,
 ) -> MeasurementDetail:
     """The technician's note on a test (an empty note removes it)."""
-    return set_note(session, principal.workshop_id, measurement_id, body.note)
+    return set_note(session, principal.workshop_id, measurement_id, body.note, language)
 
 
 @router.post("/{measurement_id}/void")
 def post_void(
-    measurement_id: DbId, body: MeasurementVoid, principal: AdminPrincipal, session: SessionDep
+    measurement_id: DbId,
+    body: MeasurementVoid,
+    principal: AdminPrincipal,
+    session: SessionDep,
+    language: LanguageDep,
 ) -> MeasurementDetail:
     """Declare a wrong test void (admin): kept and shown, excluded from every verdict."""
     return void_measurement(
-        session, principal.workshop_id, measurement_id, body.reason, principal.user_id
+        session, principal.workshop_id, measurement_id, body.reason, principal.user_id, language
     )
 
 
@@ -175,7 +193,7 @@ def reanalyze_measurement(
         raise ApiError(
             429,
             "too_many_reanalyses",
-            str(exc),
+            words(exc),
             headers={"Retry-After": str(exc.retry_after_s)},
             retry_after_s=exc.retry_after_s,
         ) from None

@@ -11,6 +11,7 @@ from backend.api.deps import SessionDep, SettingsDep
 from backend.api.errors import ApiError
 from backend.api.schemas import JSON_ERROR_RESPONSES
 from backend.api.tokens import ReplayClaims, read_replay_token
+from backend.i18n import Msg
 from backend.services.replays import measurement_replay_html
 from backend.storage.errors import NotFoundError
 from backend.storage.models import StandKey
@@ -50,12 +51,12 @@ def replay_page(
     try:
         claims = read_replay_token(request.app.state.signing_key, token)
     except jwt.ExpiredSignatureError:
-        raise ApiError(401, "replay_link_expired", "this replay link has expired") from None
+        raise ApiError(401, "replay_link_expired", Msg("this replay link has expired")) from None
     except jwt.InvalidTokenError:
-        raise ApiError(401, "invalid_replay_link", "this replay link is not valid") from None
+        raise ApiError(401, "invalid_replay_link", Msg("this replay link is not valid")) from None
     if not _issuer_active(session, claims):
         raise ApiError(
-            401, "replay_link_revoked", "the user or stand key of this replay link lost access"
+            401, "replay_link_revoked", Msg("the user or stand key of this replay link lost access")
         )
     models = settings.model_library(claims.workshop_id)
     html = measurement_replay_html(session, models, claims.workshop_id, claims.measurement_id)

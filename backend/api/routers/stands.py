@@ -8,7 +8,7 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, File, UploadFile
 
 from backend.api.deps import AdminPrincipal, SessionDep, SettingsDep, UserPrincipal, require_user
-from backend.api.errors import ApiError
+from backend.api.errors import ApiError, words
 from backend.api.schemas import ERROR_RESPONSES, StandCalibrationOut, StandOut, StandSelfTest
 from backend.diagnostics.recording import RecordingError
 from backend.diagnostics.signals import AnalysisError
@@ -52,11 +52,11 @@ def stand_self_test(
         )
         cal = calibrate_stand(rec)
     except (RecordingError, AnalysisError) as exc:
-        raise ApiError(422, "invalid_recording", exc.message, detail=exc.to_dict()) from None
+        raise ApiError(422, "invalid_recording", exc.words, detail=exc.to_dict()) from None
     try:
         stand = StandRepository(session, principal.workshop_id).get_or_create(name)
     except ValueError as exc:
-        raise ApiError(422, "bad_stand_id", str(exc)) from None
+        raise ApiError(422, "bad_stand_id", words(exc)) from None
     before = (stand.plate_mass_kg, stand.force_delay_s)
     stand.plate_mass_kg = cal.plate_mass_kg
     stand.force_delay_s = cal.force_delay_s

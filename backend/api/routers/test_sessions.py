@@ -6,6 +6,7 @@ from fastapi import APIRouter, Depends, Response
 
 from backend.api.deps import SessionDep, UserPrincipal, require_user
 from backend.api.headers import content_disposition
+from backend.api.language import LanguageDep
 from backend.api.schemas import ERROR_RESPONSES, DbId
 from backend.services.reports import session_report
 from backend.services.view_models import SessionView
@@ -21,10 +22,10 @@ router = APIRouter(
 
 @router.get("/{test_session_id}")
 def get_test_session(
-    test_session_id: DbId, principal: UserPrincipal, session: SessionDep
+    test_session_id: DbId, principal: UserPrincipal, session: SessionDep, language: LanguageDep
 ) -> SessionView:
     """A visit: every measurement (current, superseded, void), the axles and the verdicts."""
-    return session_view(session, principal.workshop_id, test_session_id)
+    return session_view(session, principal.workshop_id, test_session_id, language)
 
 
 @router.get(

@@ -7,6 +7,7 @@ from fastapi import APIRouter, Depends
 from backend.api.deps import AdminPrincipal, SessionDep, Users, require_admin
 from backend.api.errors import ApiError
 from backend.api.schemas import ERROR_RESPONSES, DbId, PasswordReset, UserCreate, UserOut
+from backend.i18n import Msg
 from backend.services.accounts import reset_password
 
 router = APIRouter(
@@ -37,7 +38,7 @@ def revoke_user(
 ) -> UserOut:
     """Disable a user: their tokens stop working at once. The row is kept."""
     if user_id == principal.user_id:
-        raise ApiError(409, "cannot_revoke_self", "an admin cannot revoke their own access")
+        raise ApiError(409, "cannot_revoke_self", Msg("an admin cannot revoke their own access"))
     user = users.disable(user_id)
     session.commit()
     return UserOut.model_validate(user)

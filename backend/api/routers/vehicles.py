@@ -19,6 +19,7 @@ from backend.api.deps import (
 )
 from backend.api.errors import ApiError
 from backend.api.headers import content_disposition
+from backend.api.language import LanguageDep
 from backend.api.schemas import (
     ERROR_RESPONSES,
     MAX_DB_INT,
@@ -61,6 +62,7 @@ def _check_vehicle_model(models: ModelLibrary, name: str | None) -> None:
 @router.get("")
 def list_vehicles(
     vehicles: Vehicles,
+    language: LanguageDep,
     q: Annotated[
         str | None,
         Query(
@@ -74,7 +76,7 @@ def list_vehicles(
 ) -> Page[VehicleListItem]:
     """Vehicles whose VIN or registration contains q, a page at a time."""
     items, total = vehicles.search(q.strip() if q else None, limit, offset)
-    last = last_visits(vehicles.session, vehicles.workshop_id, [v.id for v in items])
+    last = last_visits(vehicles.session, vehicles.workshop_id, [v.id for v in items], language)
     return Page(
         items=[
             VehicleListItem(**VehicleOut.model_validate(v).model_dump(), last_test=last[v.id])
@@ -99,7 +101,11 @@ def create_vehicle(
 
 @router.get("/{vehicle_id}")
 def get_vehicle(
-    vehicle_id: DbId, vehicles: Vehicles, principal: UserPrincipal, session: SessionDep
+    vehicle_id: DbId,
+    vehicles: Vehicles,
+    principal: UserPrincipal,
+    session: SessionDep,
+    language: LanguageDep,
 ) -> VehicleDetail:
     """One vehicle with its test sessions and the history of Phi_min per wheel."""
     vehicle = vehicles.get(vehicle_id)
@@ -110,7 +116,7 @@ def get_vehicle(
             SessionRef(id=s.id, started_at=s.started_at, odometer_km=s.odometer_km)
             for s in sessions
         ],
-        history=vehicle_history(session, principal.workshop_id, vehicle_id),
+        history=vehicle_history(session, principal.workshop_id, vehicle_id, language),
     )
 
 

@@ -13,10 +13,10 @@ from backend.api.deps import (
     UserPrincipal,
     require_user,
 )
-from backend.api.errors import ApiError
+from backend.api.errors import ApiError, words
 from backend.api.principal import Principal
 from backend.api.schemas import ERROR_RESPONSES, LiveRigOut, WorkshopOut, WorkshopUpdate
-from backend.i18n import DEFAULT_LANGUAGE, parse_language
+from backend.i18n import DEFAULT_LANGUAGE, Msg, parse_language
 from backend.services import workshop_settings
 from backend.services.workshop_settings import SettingsError
 from backend.settings import Settings
@@ -63,7 +63,7 @@ def update_workshop(
             session, principal.workshop_id, **body.model_dump(exclude_unset=True)
         )
     except SettingsError as exc:
-        raise ApiError(422, exc.code, str(exc)) from None
+        raise ApiError(422, exc.code, words(exc)) from None
     return _out(w, principal, settings)
 
 
@@ -76,7 +76,7 @@ def get_logo(principal: UserPrincipal, session: SessionDep) -> Response:
     """The logo the reports print (404 logo_not_set when there is none)."""
     logo = workshop_settings.workshop(session, principal.workshop_id).logo_png
     if logo is None:
-        raise ApiError(404, "logo_not_set", "the workshop has no logo")
+        raise ApiError(404, "logo_not_set", Msg("the workshop has no logo"))
     return Response(logo, media_type="image/png", headers={"Cache-Control": "no-store"})
 
 
@@ -91,7 +91,7 @@ def put_logo(
     try:
         w = workshop_settings.set_logo(session, principal.workshop_id, file.file.read())
     except SettingsError as exc:
-        raise ApiError(422, exc.code, str(exc)) from None
+        raise ApiError(422, exc.code, words(exc)) from None
     return _out(w, principal, settings)
 
 

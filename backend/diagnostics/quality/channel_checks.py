@@ -8,6 +8,7 @@ import numpy as np
 
 from backend.diagnostics.curves import SweepCurves
 from backend.diagnostics.quality.findings import Finding, plain
+from backend.i18n import Msg
 from models.recording import Recording
 
 # The MEMS accelerometer is good to 0.5 % of full scale; the derived acceleration to a
@@ -80,25 +81,34 @@ def check_accelerometer(
             "accelerometer_agrees",
             plain(fit.gain, 3),
             limit,
-            f"the plate accelerometer agrees with the displacement (gain {fit.gain:.3f}, "
-            f"lag {fit.lag_s * 1e3:.2f} ms)",
+            Msg(
+                "the plate accelerometer agrees with the displacement (gain {gain:.3f}, "
+                "lag {lag_ms:.2f} ms)",
+                gain=fit.gain,
+                lag_ms=fit.lag_s * 1e3,
+            ),
         )
     if fit.gain < 0:
-        what = "is inverted (wrong sign)"
+        what = Msg("is inverted (wrong sign)")
     elif abs(fit.gain) < 0.2:
-        what = "is dead or disconnected"
+        what = Msg("is dead or disconnected")
     elif abs(fit.gain - 1.0) > ACCELEROMETER_GAIN_TOLERANCE:
-        what = "reads in the wrong unit or scale"
+        what = Msg("reads in the wrong unit or scale")
     else:
-        what = f"lags the displacement by {fit.lag_s * 1e3:.2f} ms"
+        what = Msg("lags the displacement by {lag_ms:.2f} ms", lag_ms=fit.lag_s * 1e3)
     channels = {k: v for k, v in rec.channels.items() if k != "plate_acceleration_m_s2"}
     return dataclasses.replace(rec, channels=channels), Finding.fail(
         "accelerometer_disagrees",
         plain(fit.gain, 3),
         limit,
-        f"the plate accelerometer {what}: gain {fit.gain:.3f} and lag {fit.lag_s * 1e3:.2f} ms "
-        "against the second derivative of the displacement; the derived acceleration was "
-        "used instead - check the accelerometer's wiring and units",
+        Msg(
+            "the plate accelerometer {what}: gain {gain:.3f} and lag {lag_ms:.2f} ms "
+            "against the second derivative of the displacement; the derived acceleration was "
+            "used instead - check the accelerometer's wiring and units",
+            what=what,
+            gain=fit.gain,
+            lag_ms=fit.lag_s * 1e3,
+        ),
     )
 
 
@@ -117,14 +127,16 @@ def check_displacement_sign(rec: Recording, rest_end: int) -> Finding | None:
             "displacement_sign",
             plain(rise_m * 1e3, 3),
             0.0,
-            "the plate moves up from its rest at the bottom of the stroke, as it should",
+            Msg("the plate moves up from its rest at the bottom of the stroke, as it should"),
         )
     return Finding.fail(
         "displacement_inverted",
         plain(rise_m * 1e3, 3),
         0.0,
-        "re-test: the displacement signal is inverted (the plate seems to move down from its "
-        "rest) - check the displacement sensor's sign; no grade from this recording",
+        Msg(
+            "re-test: the displacement signal is inverted (the plate seems to move down from "
+            "its rest) - check the displacement sensor's sign; no grade from this recording"
+        ),
         "unusable",
     )
 
@@ -139,13 +151,20 @@ def check_plate_mass(recorded_kg: float | None, stand_kg: float | None) -> Findi
             "plate_mass",
             plain(diff, 2),
             PLATE_MASS_AGREEMENT_KG,
-            f"the recording's plate mass agrees with the stand's self-test ({stand_kg:.2f} kg)",
+            Msg(
+                "the recording's plate mass agrees with the stand's self-test ({stand_kg:.2f} kg)",
+                stand_kg=stand_kg,
+            ),
         )
     return Finding.fail(
         "plate_mass_suspect",
         plain(diff, 2),
         PLATE_MASS_AGREEMENT_KG,
-        f"the recording says plate_mass_kg {recorded_kg:.2f} kg, the stand's self-test "
-        f"measured {stand_kg:.2f} kg: the inertia correction may be off by a few degrees - "
-        "check the stand's configuration and run the self-test again",
+        Msg(
+            "the recording says plate_mass_kg {recorded_kg:.2f} kg, the stand's self-test "
+            "measured {stand_kg:.2f} kg: the inertia correction may be off by a few degrees - "
+            "check the stand's configuration and run the self-test again",
+            recorded_kg=recorded_kg,
+            stand_kg=stand_kg,
+        ),
     )

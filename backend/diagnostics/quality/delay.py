@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from backend.diagnostics.curves import SweepCurves
 from backend.diagnostics.quality.findings import Finding, Severity, plain
+from backend.i18n import Msg
 
 LOW_HZ = 4.0
 # Candidate lags of the passivity check (every COARSE_EVERY-th is tried).
@@ -105,7 +106,7 @@ def estimate_from_passivity(c: SweepCurves) -> DelayEstimate | None:
 
 
 def delay_finding(
-    est: DelayEstimate | None, assumed_s: float, corrected: bool, source: str
+    est: DelayEstimate | None, assumed_s: float, corrected: bool, source: Msg | str
 ) -> Finding:
     """The channel-delay check as a finding: passed, suspected, or corrected."""
     limit = "max(0.3 ms, 3 sigma of the estimate)"
@@ -115,34 +116,48 @@ def delay_finding(
             "channel_delay",
             value,
             limit,
-            f"the force channel's timing agrees with the {source} "
-            f"({assumed_s * 1e3:.2f} ms removed)",
+            Msg(
+                "the force channel's timing agrees with the {source} ({removed_ms:.2f} ms removed)",
+                source=source,
+                removed_ms=assumed_s * 1e3,
+            ),
         )
     lag_ms, stated_ms = est.lag_s * 1e3, assumed_s * 1e3
-    about = (
-        f"about {stated_ms + lag_ms:.1f} ms (+/- {est.sigma_s * 1e3:.1f} ms), not the "
-        f"{stated_ms:.2f} ms of the {source}"
+    about = Msg(
+        "about {total_ms:.1f} ms (+/- {sigma_ms:.1f} ms), not the {stated_ms:.2f} ms of the "
+        "{source}",
+        total_ms=stated_ms + lag_ms,
+        sigma_ms=est.sigma_s * 1e3,
+        stated_ms=stated_ms,
+        source=source,
     )
     if est.basis == "passivity":
-        message = (
-            f"re-test: the force signal lags the plate by at least {lag_ms:.1f} ms more than "
-            f"the {stated_ms:.2f} ms of the {source} (the phase angle leaves 0-180 deg, which "
-            "no wheel can produce) - run the stand self-test; no grade from this recording"
+        message = Msg(
+            "re-test: the force signal lags the plate by at least {lag_ms:.1f} ms more than "
+            "the {stated_ms:.2f} ms of the {source} (the phase angle leaves 0-180 deg, which "
+            "no wheel can produce) - run the stand self-test; no grade from this recording",
+            lag_ms=lag_ms,
+            stated_ms=stated_ms,
+            source=source,
         )
     elif corrected:
-        message = (
-            f"the force signal lags the plate by {about}: the analysis removed the estimated "
-            "lag - run the stand self-test to confirm"
+        message = Msg(
+            "the force signal lags the plate by {about}: the analysis removed the estimated "
+            "lag - run the stand self-test to confirm",
+            about=about,
+        )
+    elif est.basis == "template":
+        message = Msg(
+            "re-test: the force signal lags the plate by {about} (judged against a typical "
+            "car of its class: it has no vehicle model) - run the stand self-test; the phase "
+            "angle may be off by several degrees",
+            about=about,
         )
     else:
-        judged = (
-            " (judged against a typical car of its class: it has no vehicle model)"
-            if est.basis == "template"
-            else ""
-        )
-        message = (
-            f"re-test: the force signal lags the plate by {about}{judged} - run the stand "
-            "self-test; the phase angle may be off by several degrees"
+        message = Msg(
+            "re-test: the force signal lags the plate by {about} - run the stand self-test; "
+            "the phase angle may be off by several degrees",
+            about=about,
         )
     severity: Severity = "unusable" if est.basis == "passivity" else "doubtful"
     return Finding.fail("channel_delay_suspected", plain(lag_ms, 2), limit, message, severity)

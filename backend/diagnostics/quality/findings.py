@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from backend.diagnostics.result import DataCheck, DataQuality, Notice
+from backend.i18n import Msg
 
 # note: said in the warnings, the result stays trustworthy (e.g. hum removed);
 # doubtful: graded, but the technician should check what the message says;
@@ -23,11 +24,11 @@ class Finding:
     passed: bool
     value: float | None
     limit: str | float | None
-    message: str
+    message: Msg  # the words for people (the catalogue's template and its parameters)
     severity: Severity = "doubtful"
 
     @classmethod
-    def ok(cls, code: str, value: float | None, limit: str | float | None, message: str) -> Finding:
+    def ok(cls, code: str, value: float | None, limit: str | float | None, message: Msg) -> Finding:
         """A passed check."""
         return cls(code, True, value, limit, message)
 
@@ -37,7 +38,7 @@ class Finding:
         code: str,
         value: float | None,
         limit: str | float | None,
-        message: str,
+        message: Msg,
         severity: Severity = "doubtful",
     ) -> Finding:
         """A failed check: said in the warnings; `severity` sets what it does to the status."""
@@ -55,7 +56,13 @@ def data_quality(findings: Iterable[Finding]) -> DataQuality:
     worst = max((_RANK[f.severity] for f in items if not f.passed), default=0)
     status = {0: "ok", 1: "doubtful", 2: "unusable"}[worst]
     checks = [
-        DataCheck(code=f.code, passed=f.passed, value=f.value, limit=f.limit, message=f.message)
+        DataCheck(
+            code=f.code,
+            passed=f.passed,
+            value=f.value,
+            limit=f.limit,
+            message=f.message,  # type: ignore[arg-type]  # a Msg: worded, template kept
+        )
         for f in items
     ]
     return DataQuality(status=status, checks=checks)  # type: ignore[arg-type]
@@ -63,4 +70,8 @@ def data_quality(findings: Iterable[Finding]) -> DataQuality:
 
 def warnings_of(findings: Iterable[Finding]) -> list[Notice]:
     """Every failed check as a warning with its own code."""
-    return [Notice(code=f.code, message=f.message) for f in findings if not f.passed]
+    return [
+        Notice(code=f.code, message=f.message)  # type: ignore[arg-type]
+        for f in findings
+        if not f.passed
+    ]

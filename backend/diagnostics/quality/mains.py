@@ -9,6 +9,7 @@ from numpy.typing import NDArray
 from scipy.signal import filtfilt, iirnotch
 
 from backend.diagnostics.quality.findings import Finding, plain
+from backend.i18n import Msg
 from models.recording import Recording
 
 MAINS_HZ = (50.0, 60.0)
@@ -84,7 +85,7 @@ def remove_mains(rec: Recording, rest_end: int) -> tuple[Recording, Finding | No
             "mains_interference",
             None,
             limit,
-            "no 50/60 Hz mains interference in the force or acceleration",
+            Msg("no 50/60 Hz mains interference in the force or acceleration"),
         )
     fs = rec.sample_rate_hz
     channels = dict(rec.channels)
@@ -96,16 +97,30 @@ def remove_mains(rec: Recording, rest_end: int) -> tuple[Recording, Finding | No
         default=lines[0],
         key=lambda ln: ln.amplitude,
     )
-    said = ", ".join(
-        f"{ln.amplitude:.1f} {UNITS[ln.channel]} at {ln.f_hz:.1f} Hz "
-        f"({'force' if ln.channel == 'plate_force_N' else 'acceleration'})"
+    said = [
+        Msg(
+            "{amplitude:.1f} {unit} at {f_hz:.1f} Hz (force)",
+            amplitude=ln.amplitude,
+            unit=UNITS[ln.channel],
+            f_hz=ln.f_hz,
+        )
+        if ln.channel == "plate_force_N"
+        else Msg(
+            "{amplitude:.1f} {unit} at {f_hz:.1f} Hz (acceleration)",
+            amplitude=ln.amplitude,
+            unit=UNITS[ln.channel],
+            f_hz=ln.f_hz,
+        )
         for ln in lines
-    )
+    ]
     return dataclasses.replace(rec, channels=channels), Finding.fail(
         "mains_interference_removed",
         plain(worst.amplitude, 1),
         limit,
-        f"mains interference removed with a zero-phase notch before the per-cycle fit: {said}; "
-        "check the stand's earthing and cable shielding",
+        Msg(
+            "mains interference removed with a zero-phase notch before the per-cycle fit: "
+            "{said:,}; check the stand's earthing and cable shielding",
+            said=said,
+        ),
         "note",
     )

@@ -6,6 +6,7 @@ import numpy as np
 
 from backend.diagnostics.curves import SweepCurves
 from backend.diagnostics.quality.findings import Finding, plain
+from backend.i18n import Msg
 from models.phase import PhaseMinimum
 from models.vehicle import VehicleModel
 
@@ -41,16 +42,20 @@ def contact_loss(c: SweepCurves, band_hz: tuple[float, float], minimum: PhaseMin
             "contact",
             plain(worst, 3),
             limit,
-            "the tyre stayed on the plate where the phase angle is measured",
+            Msg("the tyre stayed on the plate where the phase angle is measured"),
         )
     f_worst = float(c.f_hz[int(np.nanargmax(loss))])
     return Finding.fail(
         "contact_loss",
         plain(worst, 3),
         limit,
-        f"the tyre left the plate for up to {worst:.0%} of a cycle around {f_worst:.1f} Hz: "
-        "the phase angle is not defined there, so no Phi_min is given; damping insufficient "
-        "(grade fail) - check the shock absorber",
+        Msg(
+            "the tyre left the plate for up to {worst:.0%} of a cycle around {f_hz:.1f} Hz: "
+            "the phase angle is not defined there, so no Phi_min is given; damping "
+            "insufficient (grade fail) - check the shock absorber",
+            worst=worst,
+            f_hz=f_worst,
+        ),
     )
 
 
@@ -66,8 +71,12 @@ def passivity(c: SweepCurves, band_hz: tuple[float, float], displacement_ok: boo
             "phase_plausible",
             plain(out, 2),
             limit,
-            f"the phase angle stays within what a passive wheel produces ({lo:.1f} to "
-            f"{hi:.1f} deg)",
+            Msg(
+                "the phase angle stays within what a passive wheel produces ({lo:.1f} to "
+                "{hi:.1f} deg)",
+                lo=lo,
+                hi=hi,
+            ),
         )
     shifted = np.mod(phi + 180.0, 360.0)
     if displacement_ok and shifted.min() >= -PASSIVITY_MARGIN_DEG and shifted.max() <= 183.0:
@@ -75,18 +84,26 @@ def passivity(c: SweepCurves, band_hz: tuple[float, float], displacement_ok: boo
             "force_inverted",
             plain(out, 2),
             limit,
-            f"re-test: the phase angle runs from {lo:.1f} to {hi:.1f} deg, half a turn from "
-            "what a wheel can produce - the force signal looks inverted; check the force "
-            "sensor's sign; no grade from this recording",
+            Msg(
+                "re-test: the phase angle runs from {lo:.1f} to {hi:.1f} deg, half a turn from "
+                "what a wheel can produce - the force signal looks inverted; check the force "
+                "sensor's sign; no grade from this recording",
+                lo=lo,
+                hi=hi,
+            ),
             "unusable",
         )
     return Finding.fail(
         "phase_implausible",
         plain(out, 2),
         limit,
-        f"re-test: the phase angle runs from {lo:.1f} to {hi:.1f} deg, outside the 0 to 180 "
-        "deg a passive wheel on a plate can produce - check the sensors' signs, units and "
-        "the stand's force_delay_s; no grade from this recording",
+        Msg(
+            "re-test: the phase angle runs from {lo:.1f} to {hi:.1f} deg, outside the 0 to 180 "
+            "deg a passive wheel on a plate can produce - check the sensors' signs, units and "
+            "the stand's force_delay_s; no grade from this recording",
+            lo=lo,
+            hi=hi,
+        ),
         "unusable",
     )
 
@@ -98,14 +115,17 @@ def rundown_slope(slope_hz_per_s: float) -> Finding:
             "rundown_slope",
             plain(slope_hz_per_s, 2),
             MAX_RUNDOWN_HZ_PER_S,
-            f"run-down {slope_hz_per_s:.2f} Hz/s (EGEA allows at most 3 Hz/s)",
+            Msg("run-down {slope:.2f} Hz/s (EGEA allows at most 3 Hz/s)", slope=slope_hz_per_s),
         )
     return Finding.fail(
         "rundown_too_steep",
         plain(slope_hz_per_s, 2),
         MAX_RUNDOWN_HZ_PER_S,
-        f"the run-down falls {slope_hz_per_s:.2f} Hz/s, steeper than the 3 Hz/s EGEA allows: "
-        "the cycles near the minimum are few and not steady - re-test with a slower run-down",
+        Msg(
+            "the run-down falls {slope:.2f} Hz/s, steeper than the 3 Hz/s EGEA allows: the "
+            "cycles near the minimum are few and not steady - re-test with a slower run-down",
+            slope=slope_hz_per_s,
+        ),
     )
 
 
@@ -118,14 +138,34 @@ def theta1_in_table(vehicle: VehicleModel, theta1: float | None) -> Finding | No
     limit = f"{lo:.3f} to {hi:.3f}"
     if lo * (1 - THETA1_TABLE_TOLERANCE) <= theta1 <= hi * (1 + THETA1_TABLE_TOLERANCE):
         return Finding.ok(
-            "theta1_in_table", plain(theta1, 3), limit, "theta1 lies within the settings table"
+            "theta1_in_table",
+            plain(theta1, 3),
+            limit,
+            Msg("theta1 lies within the settings table"),
         )
-    side = "below" if theta1 < lo else "above"
+    message = (
+        Msg(
+            "theta1 {theta1:.3f} (non-linear model) lies below the settings table of "
+            "{vehicle} ({lo:.3f} to {hi:.3f}): it is extrapolated, treat it as approximate",
+            theta1=theta1,
+            vehicle=vehicle.name,
+            lo=lo,
+            hi=hi,
+        )
+        if theta1 < lo
+        else Msg(
+            "theta1 {theta1:.3f} (non-linear model) lies above the settings table of "
+            "{vehicle} ({lo:.3f} to {hi:.3f}): it is extrapolated, treat it as approximate",
+            theta1=theta1,
+            vehicle=vehicle.name,
+            lo=lo,
+            hi=hi,
+        )
+    )
     return Finding.fail(
         "theta1_extrapolated",
         plain(theta1, 3),
         limit,
-        f"theta1 {theta1:.3f} (non-linear model) lies {side} the settings table of "
-        f"{vehicle.name} ({lo:.3f} to {hi:.3f}): it is extrapolated, treat it as approximate",
+        message,
         "note",
     )

@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 from backend.diagnostics.curves import SweepCurves
 from backend.diagnostics.quality.delay import Basis, DelayEstimate
 from backend.diagnostics.quality.findings import Finding, plain
+from backend.i18n import Msg
 from models.linear import critical_damping_n_s_per_m, h_fdz
 from models.vehicle import LinearParams
 
@@ -264,29 +265,39 @@ def estimate_stand(
     )
 
 
-def plate_mass_finding(est: PlateMassEstimate, corrected: bool, source: str) -> Finding:
+def plate_mass_finding(est: PlateMassEstimate, corrected: bool, source: Msg | str) -> Finding:
     """The plate-mass check against the recording's own estimate, as a finding."""
     limit = f"max({FLAG_MIN_KG:g} kg, 3 sigma of the estimate)"
     diff = plain(est.difference_kg, 2)
-    implied = (
-        f"the recording implies a plate mass of {est.plate_mass_kg:.1f} kg (+/- "
-        f"{est.sigma_kg:.1f} kg), not the {est.stated_kg:.2f} kg of the {source}"
+    implied = Msg(
+        "the recording implies a plate mass of {mass_kg:.1f} kg (+/- {sigma_kg:.1f} kg), not "
+        "the {stated_kg:.2f} kg of the {source}",
+        mass_kg=est.plate_mass_kg,
+        sigma_kg=est.sigma_kg,
+        stated_kg=est.stated_kg,
+        source=source,
     )
     if not est.suspected:
         return Finding.ok(
             "plate_mass_consistent",
             diff,
             limit,
-            f"the recording agrees with the {source}'s plate mass ({est.stated_kg:.2f} kg)",
+            Msg(
+                "the recording agrees with the {source}'s plate mass ({stated_kg:.2f} kg)",
+                source=source,
+                stated_kg=est.stated_kg,
+            ),
         )
     if corrected:
-        message = (
-            f"{implied}: the analysis corrected the plate inertia with the estimate - check "
-            "the stand's plate_mass_kg setting and run the stand self-test"
+        message = Msg(
+            "{implied}: the analysis corrected the plate inertia with the estimate - check "
+            "the stand's plate_mass_kg setting and run the stand self-test",
+            implied=implied,
         )
     else:
-        message = (
-            f"re-test: {implied} - run the stand self-test; the phase angle may be off by "
-            "a few degrees"
+        message = Msg(
+            "re-test: {implied} - run the stand self-test; the phase angle may be off by "
+            "a few degrees",
+            implied=implied,
         )
     return Finding.fail("plate_mass_inconsistent", diff, limit, message)

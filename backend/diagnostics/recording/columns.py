@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from backend.diagnostics.recording.errors import RecordingError
+from backend.i18n import Msg
 from models.recording import ALL_COLUMNS, OPTIONAL_COLUMNS, REQUIRED_COLUMNS
 
 # Column names without their unit suffix: a known stem with another suffix is a unit slip.
@@ -42,7 +43,10 @@ def check_columns(names: list[str], mode: str, line: int | None, json_path: bool
         col = f"channels.{name}" if json_path else name
         if name in seen:
             raise RecordingError(
-                "duplicate_column", f"column {name!r} appears twice", line=line, column=col
+                "duplicate_column",
+                Msg("column {name!r} appears twice", name=name),
+                line=line,
+                column=col,
             )
         seen.add(name)
         if name not in ALL_COLUMNS:
@@ -54,10 +58,14 @@ def check_columns(names: list[str], mode: str, line: int | None, json_path: bool
         required.append("plate_lateral_displacement_m")
     for name in required:
         if name not in seen:
-            why = " (mode lateral: it carries the excitation)" if name in OPTIONAL_COLUMNS else ""
+            why = (
+                Msg(" (mode lateral: it carries the excitation)")
+                if name in OPTIONAL_COLUMNS
+                else ""
+            )
             raise RecordingError(
                 "missing_column",
-                f"the required column {name} is missing{why}",
+                Msg("the required column {name} is missing{why}", name=name, why=why),
                 line=line,
                 column=f"channels.{name}" if json_path else name,
             )

@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from backend.diagnostics.recording.errors import RecordingError
 from backend.diagnostics.recording.limits import MAX_SAMPLES
+from backend.i18n import Msg
 
 _NON_FINITE = re.compile(r"\s*[+-]?(nan|inf|infinity)\s*", re.IGNORECASE)
 _POW10 = np.array([10.0**i for i in range(23)])
@@ -138,14 +139,18 @@ def read_block(block: bytes, first_line: int, names: list[str]) -> NDArray[np.fl
     if n_rows > MAX_SAMPLES:
         raise RecordingError(
             "too_long",
-            f"{n_rows} samples: a recording has at most {MAX_SAMPLES}",
+            Msg(
+                "{n_rows} samples: a recording has at most {MAX_SAMPLES}",
+                n_rows=n_rows,
+                MAX_SAMPLES=MAX_SAMPLES,
+            ),
             found=f"{n_rows} rows",
         )
     out, slow, n_slow, status, row, col, err_pos = _parse_block(buf, len(names), n_rows, _POW10)
     if status != 0:
         raise _csv_row_error(block, first_line, names, int(row), int(col), int(err_pos))
     if row != n_rows:  # cannot happen (the kernel reads every counted line); never silently
-        raise RecordingError("ragged_row", "the data rows could not be counted consistently")
+        raise RecordingError("ragged_row", Msg("the data rows could not be counted consistently"))
     flat = out.reshape(-1)
     for j in range(int(n_slow)):
         flat[slow[0, j]] = float(block[slow[1, j] : slow[2, j]])
@@ -165,19 +170,28 @@ def _csv_row_error(
     if text.lstrip().startswith("#"):
         return RecordingError(
             "bad_metadata",
-            f"line {line}: metadata lines must come before the column header",
+            Msg("line {line}: metadata lines must come before the column header", line=line),
             line=line,
             found=text,
         )
     if not text.strip():
         return RecordingError(
-            "ragged_row", f"line {line}: empty line inside the data", line=line, found=text
+            "ragged_row",
+            Msg("line {line}: empty line inside the data", line=line),
+            line=line,
+            found=text,
         )
     if len(fields) != len(names):
-        hint = " (decimal comma? the decimal point is '.')" if len(fields) > len(names) else ""
+        hint = Msg(" (decimal comma? the decimal point is '.')") if len(fields) > len(names) else ""
         return RecordingError(
             "ragged_row",
-            f"line {line}: {len(fields)} fields, but the header has {len(names)}{hint}",
+            Msg(
+                "line {line}: {value} fields, but the header has {value2}{hint}",
+                line=line,
+                value=len(fields),
+                value2=len(names),
+                hint=hint,
+            ),
             line=line,
             found=text,
         )
@@ -185,14 +199,24 @@ def _csv_row_error(
     if _NON_FINITE.fullmatch(field):
         return RecordingError(
             "non_finite",
-            f"line {line}, column {names[col]}: {field!r} is not a finite number",
+            Msg(
+                "line {line}, column {value}: {field!r} is not a finite number",
+                line=line,
+                value=names[col],
+                field=field,
+            ),
             line=line,
             column=names[col],
             found=field,
         )
     return RecordingError(
         "non_numeric",
-        f"line {line}, column {names[col]}: {field!r} is not a decimal number",
+        Msg(
+            "line {line}, column {value}: {field!r} is not a decimal number",
+            line=line,
+            value=names[col],
+            field=field,
+        ),
         line=line,
         column=names[col],
         found=field,

@@ -11,6 +11,7 @@ from backend.diagnostics.recording.errors import RecordingError
 from backend.diagnostics.recording.limits import MAX_META_LINES
 from backend.diagnostics.recording.locate import CsvWhere
 from backend.diagnostics.recording.metadata import META_LINE, MetaEntry, build_meta
+from backend.i18n import Msg
 from models.recording import ALL_COLUMNS, FORMAT_ID, RecordingMeta
 
 
@@ -36,14 +37,18 @@ def parse_csv(
             if len(entries) >= MAX_META_LINES:
                 raise RecordingError(
                     "bad_metadata",
-                    f"line {line_no}: more than {MAX_META_LINES} metadata lines",
+                    Msg(
+                        "line {line_no}: more than {MAX_META_LINES} metadata lines",
+                        line_no=line_no,
+                        MAX_META_LINES=MAX_META_LINES,
+                    ),
                     line=line_no,
                 )
             m = META_LINE.fullmatch(line.strip())
             if m is None or not m.group(2).strip():
                 raise RecordingError(
                     "bad_metadata",
-                    f"line {line_no}: metadata lines must read '# key: value'",
+                    Msg("line {line_no}: metadata lines must read '# key: value'", line_no=line_no),
                     line=line_no,
                     found=line,
                 )
@@ -51,8 +56,12 @@ def parse_csv(
             if key in entries:
                 raise RecordingError(
                     "duplicate_metadata",
-                    f"line {line_no}: metadata key {key} appears twice "
-                    f"(first on line {entries[key].line})",
+                    Msg(
+                        "line {line_no}: metadata key {key} appears twice (first on line {line})",
+                        line_no=line_no,
+                        key=key,
+                        line=entries[key].line,
+                    ),
                     line=line_no,
                     found=line,
                 )
@@ -66,14 +75,14 @@ def parse_csv(
     meta = build_meta(entries, is_json=False, self_test=self_test)
     if header is None:
         raise RecordingError(
-            "missing_column", "the file has no column header line after the metadata"
+            "missing_column", Msg("the file has no column header line after the metadata")
         )
     names = [s.strip() for s in header.split(",")]
     check_columns(names, meta.mode, line_no, json_path=False)
     header_line = line_no
     block = raw[pos:].rstrip(b" \t\r\n")
     if not block:
-        raise RecordingError("too_short", "the file has a header but no data rows")
+        raise RecordingError("too_short", Msg("the file has a header but no data rows"))
     out = read_block(block, header_line + 1, names)
     channels = {c: out[names.index(c)] for c in ALL_COLUMNS if c in names}
     return meta, channels, CsvWhere(block, header_line + 1, names)
@@ -85,9 +94,16 @@ def _check_format_line(line: str) -> None:
     if m is not None and m.group(1) == "format" and m.group(2).strip() == FORMAT_ID:
         return
     if m is not None and m.group(1) == "format":
-        why = f"unsupported format {m.group(2).strip()!r}; this reader reads {FORMAT_ID}"
+        why = Msg(
+            "unsupported format {found!r}; this reader reads {format}",
+            found=m.group(2).strip(),
+            format=FORMAT_ID,
+        )
     elif "time_s" in line:
-        why = f"the file starts with the column header; add '# format: {FORMAT_ID}' first"
+        why = Msg(
+            "the file starts with the column header; add '# format: {format}' first",
+            format=FORMAT_ID,
+        )
     else:
-        why = f"the first line must be '# format: {FORMAT_ID}'"
-    raise RecordingError("bad_format_line", f"line 1: {why}", line=1, found=line)
+        why = Msg("the first line must be '# format: {format}'", format=FORMAT_ID)
+    raise RecordingError("bad_format_line", Msg("line 1: {why}", why=why), line=1, found=line)

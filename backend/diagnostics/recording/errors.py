@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 from backend.diagnostics.errors import CodedError
 from backend.diagnostics.recording.limits import MAX_FOUND_CHARS
+from backend.i18n import Msg
 
 ERROR_CODES: dict[str, str] = {
     "empty_file": "the file (after decompression) is empty or only whitespace",
@@ -51,7 +52,7 @@ class RecordingIssue:
     """A finding that does not reject the recording (a warning for the operator)."""
 
     code: str
-    message: str
+    message: Msg | str
 
 
 class RecordingError(CodedError, ValueError):
@@ -60,7 +61,7 @@ class RecordingError(CodedError, ValueError):
     def __init__(
         self,
         code: str,
-        message: str,
+        message: Msg | str,
         *,
         line: int | None = None,
         column: str | None = None,

@@ -18,6 +18,7 @@ from backend.diagnostics.recording.limits import (
 )
 from backend.diagnostics.recording.locate import JsonWhere, sample_error
 from backend.diagnostics.recording.metadata import META_KEY, MetaEntry, build_meta
+from backend.i18n import Msg
 from models.recording import ALL_COLUMNS, FORMAT_ID, RecordingMeta
 
 
@@ -54,7 +55,11 @@ def _check_json_size(raw: bytes) -> None:
     if strings > MAX_JSON_STRINGS:
         raise RecordingError(
             "json_too_complex",
-            f"the document has {strings} strings; a recording has at most {MAX_JSON_STRINGS}",
+            Msg(
+                "the document has {strings} strings; a recording has at most {MAX_JSON_STRINGS}",
+                strings=strings,
+                MAX_JSON_STRINGS=MAX_JSON_STRINGS,
+            ),
             found=f"{strings} strings",
         )
     outside = text.split(b'"')[0::2]
@@ -63,8 +68,12 @@ def _check_json_size(raw: bytes) -> None:
     if max(opened, closed) > MAX_JSON_CONTAINERS:
         raise RecordingError(
             "json_too_complex",
-            f"the document has {max(opened, closed)} objects and arrays; a recording has "
-            f"at most {MAX_JSON_CONTAINERS}",
+            Msg(
+                "the document has {value} objects and arrays; a recording has at "
+                "most {MAX_JSON_CONTAINERS}",
+                value=max(opened, closed),
+                MAX_JSON_CONTAINERS=MAX_JSON_CONTAINERS,
+            ),
             found=f"{max(opened, closed)} objects and arrays",
         )
     depth = deepest = 0
@@ -74,8 +83,12 @@ def _check_json_size(raw: bytes) -> None:
     if deepest > MAX_JSON_DEPTH:
         raise RecordingError(
             "json_too_complex",
-            f"objects and arrays are nested {deepest} deep; a recording needs at most "
-            f"{MAX_JSON_DEPTH}",
+            Msg(
+                "objects and arrays are nested {deepest} deep; a recording needs at "
+                "most {MAX_JSON_DEPTH}",
+                deepest=deepest,
+                MAX_JSON_DEPTH=MAX_JSON_DEPTH,
+            ),
             found=f"depth {deepest}",
         )
 
@@ -90,69 +103,86 @@ def parse_json(
     except json.JSONDecodeError as exc:
         raise RecordingError(
             "bad_json",
-            f"line {exc.lineno}: not valid JSON: {exc.msg} (column {exc.colno})",
+            Msg(
+                "line {lineno}: not valid JSON: {msg} (column {colno})",
+                lineno=exc.lineno,
+                msg=exc.msg,
+                colno=exc.colno,
+            ),
             line=exc.lineno,
             found=exc.doc[max(0, exc.pos - 20) : exc.pos + 20],
         ) from None
     except ValueError as exc:
         # Python refuses to convert an integer literal of more than 4300 digits (the
         # conversion is quadratic); no float64 needs a tenth of that.
-        raise RecordingError("number_too_long", f"not a recording: {exc}") from None
+        raise RecordingError("number_too_long", Msg("not a recording: {exc}", exc=exc)) from None
     except RecursionError:
-        raise RecordingError("bad_json", "not valid JSON: nested too deeply") from None
+        raise RecordingError("bad_json", Msg("not valid JSON: nested too deeply")) from None
     if not isinstance(doc, dict):
-        raise RecordingError("bad_structure", "the JSON document must be an object")
+        raise RecordingError("bad_structure", Msg("the JSON document must be an object"))
     _no_duplicates(doc, "", "bad_structure")
     for key in doc:
         if key not in ("format", "meta", "channels"):
             raise RecordingError(
                 "bad_structure",
-                f"unknown top-level key {key!r}; a recording has format, meta and channels",
+                Msg(
+                    "unknown top-level key {key!r}; a recording has format, meta and channels",
+                    key=key,
+                ),
                 column=key,
             )
     if doc.get("format") != FORMAT_ID:
         found = json.dumps(doc.get("format"))
         raise RecordingError(
             "bad_format_line",
-            f'format: the document\'s "format" must be {FORMAT_ID!r}',
+            Msg('format: the document\'s "format" must be {FORMAT_ID!r}', FORMAT_ID=FORMAT_ID),
             column="format",
             found=found,
         )
     meta_doc = doc.get("meta", {})
     if not isinstance(meta_doc, dict):
-        raise RecordingError("bad_structure", "meta must be an object", column="meta")
+        raise RecordingError("bad_structure", Msg("meta must be an object"), column="meta")
     _no_duplicates(meta_doc, "meta.", "duplicate_metadata")
     entries: dict[str, MetaEntry] = {}
     for key, value in meta_doc.items():
         if not META_KEY.fullmatch(key):
             raise RecordingError(
-                "bad_metadata", f"meta: {key!r} is not a metadata key name", column=f"meta.{key}"
+                "bad_metadata",
+                Msg("meta: {key!r} is not a metadata key name", key=key),
+                column=f"meta.{key}",
             )
         entries[key] = MetaEntry(value, None, f"meta.{key}", True)
     meta = build_meta(entries, is_json=True, self_test=self_test)
     chans = doc.get("channels")
     if not isinstance(chans, dict):
-        raise RecordingError("bad_structure", "channels must be an object", column="channels")
+        raise RecordingError("bad_structure", Msg("channels must be an object"), column="channels")
     _no_duplicates(chans, "channels.", "duplicate_column")
     check_columns(list(chans), meta.mode, None, json_path=True)
     for name, values in chans.items():
         if not isinstance(values, list):
             raise RecordingError(
-                "bad_structure", f"channels.{name} must be an array", column=f"channels.{name}"
+                "bad_structure",
+                Msg("channels.{name} must be an array", name=name),
+                column=f"channels.{name}",
             )
     n = len(chans["time_s"])
     for name, values in chans.items():
         if len(values) != n:
             raise RecordingError(
                 "channel_length_mismatch",
-                f"channels.{name} has {len(values)} values, channels.time_s has {n}",
+                Msg(
+                    "channels.{name} has {value} values, channels.time_s has {n}",
+                    name=name,
+                    value=len(values),
+                    n=n,
+                ),
                 column=f"channels.{name}",
                 found=f"{len(values)} values",
             )
     if n > MAX_SAMPLES:
         raise RecordingError(
             "too_long",
-            f"{n} samples: a recording has at most {MAX_SAMPLES}",
+            Msg("{n} samples: a recording has at most {MAX_SAMPLES}", n=n, MAX_SAMPLES=MAX_SAMPLES),
             found=f"{n} samples",
         )
     where = JsonWhere(chans)
@@ -165,7 +195,9 @@ def _no_duplicates(obj: dict[str, Any], prefix: str, code: str) -> None:
     dups = getattr(obj, "duplicates", [])
     if dups:
         raise RecordingError(
-            code, f"{prefix}{dups[0]}: the key appears twice", column=f"{prefix}{dups[0]}"
+            code,
+            Msg("{prefix}{value}: the key appears twice", prefix=prefix, value=dups[0]),
+            column=f"{prefix}{dups[0]}",
         )
 
 
@@ -181,7 +213,9 @@ def _json_channel(name: str, values: list[Any], where: JsonWhere) -> NDArray[np.
         if isinstance(v, bool) or not isinstance(v, int | float):
             kind = {str: "a string (numbers must not be quoted)", bool: "a boolean"}
             what = "null" if v is None else kind.get(type(v), type(v).__name__)
-            raise sample_error("non_numeric", where, name, i, f"{what}, not a number")
+            raise sample_error(
+                "non_numeric", where, name, i, Msg("{what}, not a number", what=what)
+            )
         if isinstance(v, int) and abs(v) > 1.7e308:
-            raise sample_error("non_finite", where, name, i, "beyond the float range")
+            raise sample_error("non_finite", where, name, i, Msg("beyond the float range"))
     raise AssertionError("unreachable: every element was a finite-range number")

@@ -6,6 +6,7 @@ import json
 from typing import Any
 
 from backend.diagnostics.recording.errors import RecordingError
+from backend.i18n import Msg
 
 
 class CsvWhere:
@@ -30,9 +31,9 @@ class CsvWhere:
         fields = row.rstrip(b"\r").split(b",")
         return fields[self.columns.index(column)].strip().decode("utf-8", "replace")
 
-    def at(self, column: str, index: int) -> str:
+    def at(self, column: str, index: int) -> Msg | str:
         """'line N, column C' for messages."""
-        return f"line {self.line(index)}, column {column}"
+        return Msg("line {line}, column {column}", line=self.line(index), column=column)
 
 
 class JsonWhere:
@@ -53,7 +54,7 @@ class JsonWhere:
         """The sample's JSON text."""
         return json.dumps(self.channels[column][index])
 
-    def at(self, column: str, index: int) -> str:
+    def at(self, column: str, index: int) -> Msg | str:
         """The JSON path for messages."""
         return self.label(column, index)
 
@@ -62,12 +63,12 @@ Where = CsvWhere | JsonWhere
 
 
 def sample_error(
-    code: str, where: Where, column: str, index: int, message: str, found: str | None = None
+    code: str, where: Where, column: str, index: int, message: Msg | str, found: str | None = None
 ) -> RecordingError:
     """A RecordingError located at one sample (line/column for CSV, path for JSON)."""
     return RecordingError(
         code,
-        f"{where.at(column, index)}: {message}",
+        Msg("{value}: {message}", value=where.at(column, index), message=message),
         line=where.line(index),
         column=where.label(column, index),
         found=where.text(column, index) if found is None else found,

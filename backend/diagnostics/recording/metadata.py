@@ -19,6 +19,7 @@ from pydantic_core import ErrorDetails
 
 from backend.diagnostics.recording.errors import RecordingError
 from backend.diagnostics.recording.limits import MAX_FORCE_DELAY_S, PLATE_MASS_RANGE_KG
+from backend.i18n import Msg
 from models.recording import SOURCE, RecordingMeta, meta_key
 
 META_LINE = re.compile(r"#\s*([A-Za-z][A-Za-z0-9_.\-]*)\s*:(.*)")
@@ -41,16 +42,20 @@ class MetaEntry:
     column: str | None
     is_json: bool
 
-    def at(self, key: str) -> str:
+    def at(self, key: str) -> Msg | str:
         """'line N' or the JSON path, for messages."""
-        return f"line {self.line}" if self.line is not None else str(self.column)
+        return Msg("line {line}", line=self.line) if self.line is not None else str(self.column)
 
 
-def _meta_error(code: str, key: str, entry: MetaEntry, message: str) -> RecordingError:
+def _meta_error(code: str, key: str, entry: MetaEntry, message: Msg | str) -> RecordingError:
     """A RecordingError located at a metadata entry."""
     found = entry.value if isinstance(entry.value, str) else json.dumps(entry.value)
     return RecordingError(
-        code, f"{entry.at(key)}: {message}", line=entry.line, column=entry.column, found=found
+        code,
+        Msg("{value}: {message}", value=entry.at(key), message=message),
+        line=entry.line,
+        column=entry.column,
+        found=found,
     )
 
 
@@ -106,7 +111,10 @@ def build_meta(entries: dict[str, MetaEntry], is_json: bool, self_test: bool) ->
             known[key] = v
         elif isinstance(v, dict | list):
             raise _meta_error(
-                "bad_metadata_value", key, entry, f"{key}: metadata values must be scalars"
+                "bad_metadata_value",
+                key,
+                entry,
+                Msg("{key}: metadata values must be scalars", key=key),
             )
         else:
             extra[key] = v if isinstance(v, str) else json.dumps(v)
@@ -129,17 +137,23 @@ def _check_physics(
             "force_delay_implausible",
             "force_delay_s",
             entries["force_delay_s"],
-            f"force_delay_s = {meta.force_delay_s:g} s is beyond the plausible "
-            f"{MAX_FORCE_DELAY_S * 1e3:g} ms: a wrong unit (seconds expected) or a "
-            "stand fault - run the stand self-test",
+            Msg(
+                "force_delay_s = {force_delay_s:g} s is beyond the plausible "
+                "{value:g} ms: a wrong unit (seconds expected) or a stand fault - "
+                "run the stand self-test",
+                force_delay_s=meta.force_delay_s,
+                value=MAX_FORCE_DELAY_S * 1e3,
+            ),
         )
     for key in () if self_test else _REQUIRED:
         if getattr(meta, _FIELD_OF_KEY[key]) is None:
             near = [k for k in entries if k.lower() == key.lower() and k != key]
-            hint = f" (found {near[0]!r}: key names are case-sensitive)" if near else ""
+            hint = (
+                Msg(" (found {near!r}: key names are case-sensitive)", near=near[0]) if near else ""
+            )
             raise RecordingError(
                 "missing_metadata",
-                f"the required metadata key {key} is missing{hint}",
+                Msg("the required metadata key {key} is missing{hint}", key=key, hint=hint),
                 column=f"meta.{key}" if is_json else None,
             )
     m3 = meta.plate_mass_kg
@@ -151,6 +165,12 @@ def _check_physics(
                 "plate_mass_implausible",
                 "plate_mass_kg",
                 entries["plate_mass_kg"],
-                f"plate_mass_kg = {m3:g} kg is outside the {lo:g}-{hi:g} kg of a stand "
-                "plate's moving mass: a wrong value or unit - run the stand self-test",
+                Msg(
+                    "plate_mass_kg = {m3:g} kg is outside the {lo:g}-{hi:g} kg of a "
+                    "stand plate's moving mass: a wrong value or unit - run the stand "
+                    "self-test",
+                    m3=m3,
+                    lo=lo,
+                    hi=hi,
+                ),
             )

@@ -10,6 +10,7 @@ from backend.diagnostics.recording.errors import RecordingError, RecordingIssue
 from backend.diagnostics.recording.json_document import parse_json
 from backend.diagnostics.recording.text import BOM, GZIP_MAGIC, check_text, gunzip
 from backend.diagnostics.recording.validation import validate_signals
+from backend.i18n import Msg
 from models.recording import Recording
 
 
@@ -45,7 +46,11 @@ def read_recording(
     if max_bytes is not None and len(raw) > max_bytes:
         raise RecordingError(
             "too_large",
-            f"the file has {len(raw)} bytes, more than the limit of {max_bytes}",
+            Msg(
+                "the file has {value} bytes, more than the limit of {max_bytes}",
+                value=len(raw),
+                max_bytes=max_bytes,
+            ),
             found=f"{len(raw)} bytes",
         )
     if raw[:2] == GZIP_MAGIC:
@@ -54,7 +59,7 @@ def read_recording(
     if raw.startswith(BOM):
         raw = raw[len(BOM) :]
     if not raw.strip():
-        raise RecordingError("empty_file", "the file is empty")
+        raise RecordingError("empty_file", Msg("the file is empty"))
     check_text(raw)
     start = raw.lstrip()[:1]
     name = (filename or "").lower().removesuffix(".gz")

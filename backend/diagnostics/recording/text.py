@@ -6,6 +6,7 @@ import re
 import zlib
 
 from backend.diagnostics.recording.errors import RecordingError
+from backend.i18n import Msg
 
 GZIP_MAGIC = b"\x1f\x8b"
 BOM = b"\xef\xbb\xbf"
@@ -27,26 +28,26 @@ def gunzip(data: bytes, limit: int) -> bytes:
             chunk = d.decompress(rest, limit + 1 - total)
         except zlib.error as exc:
             raise RecordingError(
-                "decompression_failed", f"the gzip data are corrupt: {exc}"
+                "decompression_failed", Msg("the gzip data are corrupt: {exc}", exc=exc)
             ) from None
         total += len(chunk)
         if total > limit:
             raise RecordingError(
                 "too_large",
-                f"the decompressed data exceed the limit of {limit} bytes",
+                Msg("the decompressed data exceed the limit of {limit} bytes", limit=limit),
                 found=f"> {limit} bytes",
             )
         out.append(chunk)
         if not d.eof:
             raise RecordingError(
-                "decompression_failed", "the gzip data are truncated (the stream does not end)"
+                "decompression_failed", Msg("the gzip data are truncated (the stream does not end)")
             )
         rest = d.unused_data
         if rest.strip(b"\x00") == b"":  # zero padding after the last member is legal
             break
         if rest[:2] != GZIP_MAGIC:
             raise RecordingError(
-                "decompression_failed", "unexpected bytes after the end of the gzip data"
+                "decompression_failed", Msg("unexpected bytes after the end of the gzip data")
             )
     return b"".join(out)
 
@@ -56,11 +57,11 @@ def check_text(raw: bytes) -> None:
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        hint = " (it looks like UTF-16)" if raw[:2] in (b"\xff\xfe", b"\xfe\xff") else ""
+        hint = Msg(" (it looks like UTF-16)") if raw[:2] in (b"\xff\xfe", b"\xfe\xff") else ""
         line = raw.count(b"\n", 0, exc.start) + 1
         raise RecordingError(
             "not_text",
-            f"line {line}: the file is not UTF-8 text{hint}",
+            Msg("line {line}: the file is not UTF-8 text{hint}", line=line, hint=hint),
             line=line,
             found=raw[exc.start : exc.start + 8].hex(" "),
         ) from None
@@ -71,7 +72,11 @@ def check_text(raw: bytes) -> None:
         line = text.count("\n", 0, m.start()) + 1
         raise RecordingError(
             "not_text",
-            f"line {line}: binary data (control character {m.group()!r}), not a text recording",
+            Msg(
+                "line {line}: binary data (control character {value!r}), not a text recording",
+                line=line,
+                value=m.group(),
+            ),
             line=line,
             found=repr(m.group()),
         )

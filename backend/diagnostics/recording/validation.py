@@ -26,6 +26,7 @@ from backend.diagnostics.recording.limits import (
     SWEEP_TOLERANCE,
 )
 from backend.diagnostics.recording.locate import Where, sample_error
+from backend.i18n import Msg
 from models.harmonics import cycle_edges_s
 from models.recording import MAX_DISPLACEMENT_P2P_M, RecordingMeta
 from models.vehicle import G
@@ -41,12 +42,12 @@ def validate_signals(
     t = ch["time_s"]
     n = t.shape[0]
     if n < 2:
-        raise RecordingError("too_short", f"{n} sample(s): not a recording", found=f"{n}")
+        raise RecordingError("too_short", Msg("{n} sample(s): not a recording", n=n), found=f"{n}")
     for name, x in ch.items():
         bad = ~np.isfinite(x)
         if bad.any():
             i = int(np.argmax(bad))
-            raise sample_error("non_finite", where, name, i, "not a finite number")
+            raise sample_error("non_finite", where, name, i, Msg("not a finite number"))
 
     dt = np.diff(t)
     if (dt <= 0).any():
@@ -56,15 +57,23 @@ def validate_signals(
             where,
             "time_s",
             i,
-            f"time {t[i]!r} s does not follow {t[i - 1]!r} s (time must strictly increase)",
+            Msg(
+                "time {value!r} s does not follow {value2!r} s (time must strictly increase)",
+                value=t[i],
+                value2=t[i - 1],
+            ),
         )
     step = float(np.median(dt))
     rate = 1.0 / step
     if rate < MIN_SAMPLE_RATE_HZ * (1 - SAMPLE_RATE_RTOL):
         raise RecordingError(
             "sample_rate_too_low",
-            f"sample rate {rate:.1f} Hz: at least {MIN_SAMPLE_RATE_HZ:.0f} Hz is required "
-            f"(1 kHz recommended)",
+            Msg(
+                "sample rate {rate:.1f} Hz: at least {MIN_SAMPLE_RATE_HZ:.0f} Hz is "
+                "required (1 kHz recommended)",
+                rate=rate,
+                MIN_SAMPLE_RATE_HZ=MIN_SAMPLE_RATE_HZ,
+            ),
             column="time_s",
             found=f"{rate:.1f} Hz",
         )
@@ -72,8 +81,12 @@ def validate_signals(
         issues.append(
             RecordingIssue(
                 "low_sample_rate",
-                f"sample rate {rate:.1f} Hz is below the 1 kHz the EGEA specification asks "
-                "for phase measurement; accepted, but the phase angle is less precise",
+                Msg(
+                    "sample rate {rate:.1f} Hz is below the 1 kHz the EGEA specification "
+                    "asks for phase measurement; accepted, but the phase angle is less "
+                    "precise",
+                    rate=rate,
+                ),
             )
         )
     off = np.abs(dt - step) > MAX_INTERVAL_DEVIATION * step
@@ -84,25 +97,38 @@ def validate_signals(
             where,
             "time_s",
             i,
-            f"sampling interval {dt[i - 1] * 1e3:.4g} ms differs by more than "
-            f"{MAX_INTERVAL_DEVIATION:.0%} from the median {step * 1e3:.4g} ms "
-            "(dropped or repeated samples?)",
+            Msg(
+                "sampling interval {interval_ms:.4g} ms differs by more than {deviation:.0%} "
+                "from the median {median_ms:.4g} ms (dropped or repeated samples?)",
+                interval_ms=dt[i - 1] * 1e3,
+                deviation=MAX_INTERVAL_DEVIATION,
+                median_ms=step * 1e3,
+            ),
         )
     duration = float(t[-1] - t[0])
     if duration < MIN_DURATION_S:
         # Before the amplitude: a few samples have none worth reporting.
         raise RecordingError(
             "too_short",
-            f"the recording lasts {duration:.2f} s ({n} samples): a stand test runs for about "
-            f"10-20 s, from 25 Hz down through the resonances; at least {MIN_DURATION_S:g} s "
-            "is needed",
+            Msg(
+                "the recording lasts {duration:.2f} s ({n} samples): a stand test "
+                "runs for about 10-20 s, from 25 Hz down through the resonances; at "
+                "least {MIN_DURATION_S:g} s is needed",
+                duration=duration,
+                n=n,
+                MIN_DURATION_S=MIN_DURATION_S,
+            ),
             column="time_s",
             found=f"{duration:.2f} s",
         )
     if duration > MAX_DURATION_S:
         raise RecordingError(
             "too_long",
-            f"the recording lasts {duration:.1f} s, at most {MAX_DURATION_S:.0f} s is allowed",
+            Msg(
+                "the recording lasts {duration:.1f} s, at most {MAX_DURATION_S:.0f} s is allowed",
+                duration=duration,
+                MAX_DURATION_S=MAX_DURATION_S,
+            ),
             column="time_s",
             found=f"{duration:.1f} s",
         )
@@ -115,8 +141,12 @@ def validate_signals(
             if hi - lo > MAX_DISPLACEMENT_P2P_M:
                 raise RecordingError(
                     "displacement_in_mm",
-                    f"column {name}: peak-to-peak {hi - lo:.4g} looks like millimetres; "
-                    f"displacements are in metres (3 mm = 0.003)",
+                    Msg(
+                        "column {name}: peak-to-peak {value:.4g} looks like millimetres; "
+                        "displacements are in metres (3 mm = 0.003)",
+                        name=name,
+                        value=hi - lo,
+                    ),
                     column=name,
                     found=f"peak-to-peak {hi - lo:.4g}",
                 )
@@ -128,9 +158,14 @@ def validate_signals(
     if meta.mode != "lateral" and off_mm > round(AMPLITUDE_TOLERANCE_M * 1e3, 2):
         raise RecordingError(
             "amplitude_out_of_range",
-            f"excitation amplitude {amplitude * 1e3:.2f} mm (half peak-to-peak of "
-            f"{exc_name}); the test requires {AMPLITUDE_NOMINAL_M * 1e3:g} mm "
-            f"+/- {AMPLITUDE_TOLERANCE_M * 1e3:g} mm",
+            Msg(
+                "excitation amplitude {value:.2f} mm (half peak-to-peak of "
+                "{exc_name}); the test requires {value2:g} mm +/- {value3:g} mm",
+                value=amplitude * 1e3,
+                exc_name=exc_name,
+                value2=AMPLITUDE_NOMINAL_M * 1e3,
+                value3=AMPLITUDE_TOLERANCE_M * 1e3,
+            ),
             column=exc_name,
             found=f"{amplitude * 1e3:.2f} mm",
         )
@@ -150,8 +185,13 @@ def _check_sweep(t: NDArray[np.float64], x: NDArray[np.float64], amp: float, nam
     if f.shape[0] == 0:
         raise RecordingError(
             "too_short",
-            f"no excitation cycles found in {name}: the run-down must cover "
-            f"{SWEEP_HIGH_HZ:g} Hz down to {SWEEP_LOW_HZ:g} Hz",
+            Msg(
+                "no excitation cycles found in {name}: the run-down must cover "
+                "{SWEEP_HIGH_HZ:g} Hz down to {SWEEP_LOW_HZ:g} Hz",
+                name=name,
+                SWEEP_HIGH_HZ=SWEEP_HIGH_HZ,
+                SWEEP_LOW_HZ=SWEEP_LOW_HZ,
+            ),
             column=name,
             found="0 cycles",
         )
@@ -159,8 +199,12 @@ def _check_sweep(t: NDArray[np.float64], x: NDArray[np.float64], amp: float, nam
     if high.shape[0] == 0:
         raise RecordingError(
             "too_short",
-            f"the excitation reaches only {f.max():.1f} Hz; the run-down must start at "
-            f"{SWEEP_HIGH_HZ:g} Hz or above",
+            Msg(
+                "the excitation reaches only {value:.1f} Hz; the run-down must start "
+                "at {SWEEP_HIGH_HZ:g} Hz or above",
+                value=f.max(),
+                SWEEP_HIGH_HZ=SWEEP_HIGH_HZ,
+            ),
             column=name,
             found=f"max {f.max():.1f} Hz",
         )
@@ -170,7 +214,11 @@ def _check_sweep(t: NDArray[np.float64], x: NDArray[np.float64], amp: float, nam
         lowest = f"{after.min():.1f} Hz" if after.shape[0] else f"{f[high[-1]]:.1f} Hz"
         raise RecordingError(
             "too_short",
-            f"the run-down ends at {lowest}; it must continue down to {SWEEP_LOW_HZ:g} Hz",
+            Msg(
+                "the run-down ends at {lowest}; it must continue down to {SWEEP_LOW_HZ:g} Hz",
+                lowest=lowest,
+                SWEEP_LOW_HZ=SWEEP_LOW_HZ,
+            ),
             column=name,
             found=f"min {lowest}",
         )
@@ -188,7 +236,7 @@ def _longest_run(mask: NDArray[np.bool_]) -> tuple[int, int]:
 
 def _check_clipping(force: NDArray[np.float64], where: Where) -> None:
     """Reject a force channel that sits at its maximum or minimum: a saturated sensor."""
-    for extreme, word in ((force.max(), "maximum"), (force.min(), "minimum")):
+    for extreme, word in ((force.max(), Msg("maximum")), (force.min(), Msg("minimum"))):
         mask = force == extreme
         if np.count_nonzero(mask) < CLIP_MIN_RUN:
             continue
@@ -199,8 +247,13 @@ def _check_clipping(force: NDArray[np.float64], where: Where) -> None:
                 where,
                 "plate_force_N",
                 start,
-                f"the force stays at its {word} {extreme:g} N for {run} consecutive samples "
-                "(sensor saturated or channel flat)",
+                Msg(
+                    "the force stays at its {word} {extreme:g} N for {run} consecutive "
+                    "samples (sensor saturated or channel flat)",
+                    word=word,
+                    extreme=extreme,
+                    run=run,
+                ),
                 found=f"{extreme:g} N x {run}",
             )
 
@@ -234,8 +287,13 @@ def static_reaction_n(
     if still_s < REST_MIN_S:
         raise RecordingError(
             "no_rest_period",
-            f"no static_force_N and the plate is still for only {still_s:.2f} s at the "
-            f"start; at least {REST_MIN_S:g} s are needed to measure the static load",
+            Msg(
+                "no static_force_N and the plate is still for only {still_s:.2f} s "
+                "at the start; at least {REST_MIN_S:g} s are needed to measure the "
+                "static load",
+                still_s=still_s,
+                REST_MIN_S=REST_MIN_S,
+            ),
             column="plate_displacement_m",
             found=f"{still_s:.3f} s still",
         )
@@ -246,13 +304,22 @@ def _check_static_load(meta: RecordingMeta, ch: dict[str, NDArray[np.float64]]) 
     """Static wheel load N_st = N_stm - m3 g must be plausible; N_stm from meta or rest."""
     assert meta.plate_mass_kg is not None  # required by build_meta
     n_stm, source = static_reaction_n(meta, ch)
-    what = "static_force_N" if source == "metadata" else "the rest-period mean of plate_force_N"
+    what = (
+        "static_force_N" if source == "metadata" else Msg("the rest-period mean of plate_force_N")
+    )
     n_st = n_stm - meta.plate_mass_kg * G
     if not STATIC_LOAD_MIN_N <= n_st <= STATIC_LOAD_MAX_N:
         raise RecordingError(
             "static_load_out_of_range",
-            f"static wheel load {n_st / 10:.0f} daN ({what} {n_stm:.1f} N minus the plate's "
-            f"weight) is outside {STATIC_LOAD_MIN_N / 10:.0f}..{STATIC_LOAD_MAX_N / 10:.0f} daN",
+            Msg(
+                "static wheel load {value:.0f} daN ({what} {n_stm:.1f} N minus the "
+                "plate's weight) is outside {value2:.0f}..{value3:.0f} daN",
+                value=n_st / 10,
+                what=what,
+                n_stm=n_stm,
+                value2=STATIC_LOAD_MIN_N / 10,
+                value3=STATIC_LOAD_MAX_N / 10,
+            ),
             column="static_force_N" if meta.static_force_n is not None else "plate_force_N",
             found=f"{n_st / 10:.1f} daN",
         )
