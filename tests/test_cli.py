@@ -134,4 +134,6 @@ def test_analyze_says_plainly_why_a_recording_gets_no_grade(
     doc = json.loads(_run("analyze", str(path), "--no-friction", "--json").stdout)
     assert doc["grade"] is None and doc["egea_pass"] is None
     assert doc["data_quality"]["status"] == "unusable"
-    assert {"code", "passed", "value", "limit", "message"} == set(doc["data_quality"]["checks"][0])
+    check = doc["data_quality"]["checks"][0]
+    # The message with its template and parameters (worded again in any language on read).
+    assert {"code", "passed", "value", "limit", "message", "template", "params"} == set(check)

@@ -8,7 +8,7 @@ from typing import Annotated, Any
 
 import typer
 
-from backend.cli.output import fail, progress
+from backend.cli.output import LangOpt, cli_language, fail, progress
 
 MAX_ATTEMPTS = 6
 FIRST_BACKOFF_S = 0.5
@@ -41,13 +41,18 @@ def _post_with_retries(
     raise AssertionError("unreachable")
 
 
-def _verdict(res: dict[str, Any]) -> str:
-    """A stored result in a few words: Phi_min or the joint condition, and the verdict."""
+def _verdict(res: dict[str, Any], language: str = "en") -> str:
+    """A stored result in a few words: Phi_min or the joint condition, and the verdict (the
+    service words the verdict in the language the upload asked for)."""
+    from backend.i18n import Msg, gettext, parse_language
+
+    lang = parse_language(language) or "en"
     verdict = res.get("verdict") or {}
     headline = f"  {verdict['headline']}" if verdict else ""
     if res.get("test_kind") == "joint_play":
-        return f"joint-play test (lateral mode){headline}"
-    return f"Phi_min {res['phi_min_deg']:.1f}°{headline or '  ' + res['grade_words']}"
+        return gettext(lang, "joint-play test (lateral mode)") + headline
+    phi = Msg("Phi_min {phi:.1f}°", phi=res["phi_min_deg"]).render(lang)
+    return f"{phi}{headline or '  ' + res['grade_words']}"
 
 
 def upload(
@@ -61,9 +66,13 @@ def upload(
     test_session_id: Annotated[
         int | None, typer.Option("--test-session-id", help="join this test session")
     ] = None,
+    lang: LangOpt = None,
 ) -> None:
     """Upload each wheel's recording into one test session and print its grade."""
     from backend.agent.uploader import idempotency_key, make_client
+    from backend.i18n import Msg, gettext
+
+    language = cli_language(lang)
 
     if wheel is not None and len(files) > 1:
         fail("--wheel names the wheel of one file; with several files each file's metadata does")
@@ -75,6 +84,7 @@ def upload(
             fail(f"{path}: {exc.strerror or exc}")
     session_id = test_session_id
     with make_client(url, key) as client:
+        client.headers["Accept-Language"] = language  # the service words the verdicts
         for path, data in payloads:
             form = {"vin": vin.upper()}
             if wheel:
@@ -86,8 +96,8 @@ def upload(
             )
             session_id = body["test_session_id"]
             res = body["result"]
-            again = " (already uploaded)" if body["replayed"] else ""
-            typer.echo(
-                f"{res['wheel']}  {_verdict(res)}"
-                f"  [measurement {body['id']}, test session {session_id}]{again}"
-            )
+            again = gettext(language, " (already uploaded)") if body["replayed"] else ""
+            where = Msg(
+                "[measurement {id}, test session {session}]", id=body["id"], session=session_id
+            ).render(language)
+            typer.echo(f"{res['wheel']}  {_verdict(res, language)}  {where}{again}")

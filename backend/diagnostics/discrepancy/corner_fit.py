@@ -42,6 +42,7 @@ from backend.diagnostics.stats import (
     integrated_autocorrelation,
     pooled_autocorrelation,
 )
+from backend.i18n import Msg
 from models.excitation import StandardTest
 from models.macpherson import MacPhersonCorner
 from models.platform import MAX_STEP_S, PlatformTest
@@ -113,9 +114,11 @@ def lateral_input(
     if "lateral_force_N" not in rec.channels:
         raise AnalysisError(
             NO_LATERAL_CHANNEL,
-            "the recording has no lateral_force_N channel: comparing it with a MacPherson "
-            "corner model needs the lateral force of a multi-purpose platform test (mixed "
-            "or lateral mode)",
+            Msg(
+                "the recording has no lateral_force_N channel: comparing it with a "
+                "MacPherson corner model needs the lateral force of a multi-purpose "
+                "platform test (mixed or lateral mode)"
+            ),
         )
     sig = stand_signals(rec, plate_mass_kg, force_delay_s)
     return LateralInput(rec, sig.static_load_n, sig.force_delay_s)
@@ -138,7 +141,7 @@ class Target:
         """The measured target of a recording (AnalysisError when it cannot be compared)."""
         curve = w_y_curve(inp.recording, inp.static_load_n, inp.force_delay_s)
         if curve is None:
-            raise AnalysisError(NO_LATERAL_CHANNEL, "the recording has no lateral_force_N")
+            raise AnalysisError(NO_LATERAL_CHANNEL, Msg("the recording has no lateral_force_N"))
         m = band_cycles(curve, band_hz)
         platform, test = platform_test_of(curve, band_hz)
         return cls(

@@ -29,6 +29,7 @@ from backend.diagnostics.curves import SweepCurves, eusama_adhesion
 from backend.diagnostics.prepared import PreparedRecording
 from backend.diagnostics.signals import AnalysisError
 from backend.diagnostics.stats import integrated_autocorrelation, robust_scatter
+from backend.i18n import Msg
 from models.calibration import REFINE_HALFWIDTH_HZ
 from models.phase import DEFAULT_BAND_HZ, find_phi_min
 
@@ -250,7 +251,11 @@ def measured_features(prep: PreparedRecording) -> FeatureTarget:
     if pm is None:
         raise AnalysisError(
             "band_not_covered",
-            f"no plate cycle in the band {SEARCH_BAND_HZ[0]:g}-{SEARCH_BAND_HZ[1]:g} Hz",
+            Msg(
+                "no plate cycle in the band {value:g}-{value2:g} Hz",
+                value=SEARCH_BAND_HZ[0],
+                value2=SEARCH_BAND_HZ[1],
+            ),
         )
     # The minimum of a noisy curve is biased by about one cycle's scatter, which the
     # refined parabola's standard error leaves out (and an edge minimum has none).

@@ -205,7 +205,8 @@ export interface paths {
         };
         /**
          * Get Grading
-         * @description How results are graded, so that clients draw and word grades as the service does.
+         * @description How results are graded, so that clients draw and word grades as the service does
+         *     (the words in the request's language).
          */
         get: operations["get_grading"];
         put?: never;
@@ -1350,6 +1351,18 @@ export interface components {
             limit: string | number | null;
             /** Message */
             message: string;
+            /**
+             * Template
+             * @description the message's English template (the catalogue's msgid), so a stored result can be worded in any language later; null in results stored before languages
+             */
+            template: string | null;
+            /**
+             * Params
+             * @description the template's parameters
+             */
+            params: {
+                [key: string]: unknown;
+            } | null;
         };
         /**
          * DataQuality
@@ -1728,6 +1741,30 @@ export interface components {
             message: string | null;
             /** Job Id */
             job_id: number | null;
+            /**
+             * Warning Template
+             * @description the warning's English template (the catalogue's msgid), so a stored result can be worded in any language later; null in results stored before languages
+             */
+            warning_template: string | null;
+            /**
+             * Warning Params
+             * @description the template's parameters
+             */
+            warning_params: {
+                [key: string]: unknown;
+            } | null;
+            /**
+             * Message Template
+             * @description the message's English template (the catalogue's msgid), so a stored result can be worded in any language later; null in results stored before languages
+             */
+            message_template: string | null;
+            /**
+             * Message Params
+             * @description the template's parameters
+             */
+            message_params: {
+                [key: string]: unknown;
+            } | null;
         };
         /**
          * GradeBand
@@ -1963,6 +2000,18 @@ export interface components {
             warning: string | null;
             /** References */
             references: components["schemas"]["LateralReference"][] | null;
+            /**
+             * Warning Template
+             * @description the warning's English template (the catalogue's msgid), so a stored result can be worded in any language later; null in results stored before languages
+             */
+            warning_template: string | null;
+            /**
+             * Warning Params
+             * @description the template's parameters
+             */
+            warning_params: {
+                [key: string]: unknown;
+            } | null;
         };
         /**
          * LiveRigOut
@@ -2122,6 +2171,18 @@ export interface components {
             code: string;
             /** Message */
             message: string;
+            /**
+             * Template
+             * @description the message's English template (the catalogue's msgid), so a stored result can be worded in any language later; null in results stored before languages
+             */
+            template: string | null;
+            /**
+             * Params
+             * @description the template's parameters
+             */
+            params: {
+                [key: string]: unknown;
+            } | null;
         };
         /**
          * OtherJob

@@ -1,0 +1,292 @@
+"""Words for people in English, German and Polish; the codes the same in every language.
+
+What the analysis says is kept as a template (the catalogue's msgid) and its parameters, so
+a stored result is worded again in the reader's language. These tests check the mechanism
+on real analyses, the CLI's --lang, and that no message for people is written as a bare
+string in the code (it would escape the catalogue and stay English).
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import re
+from pathlib import Path
+from typing import Any
+
+import pytest
+from typer.testing import CliRunner
+
+from backend.cli.main import app
+from backend.diagnostics.errors import CodedError
+from backend.diagnostics.grading import GRADE_WORDS
+from backend.diagnostics.pipeline import analyze_recording
+from backend.diagnostics.recording import RecordingError, read_recording
+from backend.diagnostics.result import AnalysisResult, DataCheck, Notice
+from backend.diagnostics.verdict import axle_verdict, in_language, judged
+from backend.i18n import Msg, gettext
+from backend.services.views import grading_scheme
+from tests.service.recordings import recording_csv
+
+ROOT = Path(__file__).resolve().parents[1]
+WORN = 0.12  # Agila damper multiplier: Phi_min below 30 deg (a fail)
+
+
+@pytest.fixture(scope="module")
+def worn() -> AnalysisResult:
+    rec, issues = read_recording(recording_csv(scale=WORN, wheel="RL"))
+    return analyze_recording(rec, None, friction=False, notices=Notice.of_issues(issues))
+
+
+@pytest.fixture(scope="module")
+def sound() -> AnalysisResult:
+    rec, issues = read_recording(recording_csv(scale=1.0, wheel="RR", seed=2))
+    return analyze_recording(rec, None, friction=False, notices=Notice.of_issues(issues))
+
+
+def _codes(r: AnalysisResult) -> Any:
+    """Everything of a result that is for programs: codes, states and numbers."""
+    return (
+        [w.code for w in r.warnings],
+        [(c.code, c.passed, c.value, c.limit) for c in r.data_quality.checks],
+        r.data_quality.status,
+        r.grade,
+        None if r.verdict is None else (r.verdict.code, r.verdict.severity),
+        r.phi_min_deg,
+    )
+
+
+def _with_a_warning(r: AnalysisResult) -> AnalysisResult:
+    """The result with the stand's self-test notice the service adds to an upload."""
+    notice = Notice(
+        code="stand_selftest_recommended",
+        message=Msg(
+            "stand {stand}'s last self-test is {age_days} days old: run it again "
+            "(recommended at least every {max_days} days)",
+            stand="stand-1",
+            age_days=45,
+            max_days=30,
+        ),
+    )
+    return judged(r.model_copy(update={"warnings": [*r.warnings, notice]}))
+
+
+@pytest.mark.parametrize(
+    ("language", "headline", "check"),
+    [
+        ("de", "Stoßdämpfer verschlissen: Φmin {phi}° (nicht ausreichend unter 30°)", "Platte"),
+        ("pl", "Amortyzator zużyty: Φmin {phi}° (niedostateczny poniżej 30°)", "płyt"),
+    ],
+)
+def test_a_stored_result_is_worded_again_in_german_and_polish_with_its_codes(
+    worn: AnalysisResult, language: str, headline: str, check: str
+) -> None:
+    r = _with_a_warning(worn)
+    stored = AnalysisResult.model_validate_json(r.model_dump_json())  # through the database
+    english = in_language(stored, "en")
+    other = in_language(stored, language)  # type: ignore[arg-type]
+    assert _codes(other) == _codes(english)
+    assert english.verdict is not None and other.verdict is not None
+    assert english.verdict.headline.startswith("Damper worn: Φmin")
+    phi = f"{worn.phi_min_deg:.1f}".replace(".", ",")  # the decimal comma of de and pl
+    assert other.verdict.headline == headline.format(phi=phi)
+    assert other.grade_words == gettext(language, GRADE_WORDS["fail"])  # type: ignore[arg-type]
+    for ours, theirs in zip(other.data_quality.checks, english.data_quality.checks, strict=True):
+        assert ours.message != theirs.message and ours.template == theirs.template
+    assert any(check in c.message for c in other.data_quality.checks)
+    (warning,) = (w for w in other.warnings if w.code == "stand_selftest_recommended")
+    assert "45" in warning.message and warning.message != r.warnings[-1].message
+    # English is what the analysis said, word for word.
+    assert [w.message for w in english.warnings] == [w.message for w in r.warnings]
+    assert english.verdict == r.verdict
+
+
+def test_a_result_stored_before_languages_keeps_its_english_words(worn: AnalysisResult) -> None:
+    doc = json.loads(worn.model_dump_json())
+    for check in doc["data_quality"]["checks"]:
+        del check["template"], check["params"]
+    doc["warnings"] = [{"code": "low_sample_rate", "message": "an old English warning"}]
+    old = AnalysisResult.model_validate(doc)
+    german = in_language(old, "de")
+    assert [c.message for c in german.data_quality.checks] == [
+        c.message for c in worn.data_quality.checks
+    ]
+    assert german.warnings[0].message == "an old English warning"
+    assert german.verdict is not None and german.verdict.headline.startswith("Stoßdämpfer")
+
+
+def test_axle_verdicts_and_grades_read_in_each_language_with_the_same_codes(
+    worn: AnalysisResult, sound: AnalysisResult
+) -> None:
+    en = axle_verdict("rear", worn, sound, None, "en")
+    de = axle_verdict("rear", worn, sound, None, "de")
+    pl = axle_verdict("rear", worn, sound, None, "pl")
+    assert (de.code, de.severity) == (pl.code, pl.severity) == (en.code, en.severity)
+    assert en.headline.startswith("Rear axle fails: damper worn (RL ")
+    assert de.headline.startswith("Hinterachse – nicht ausreichend: Stoßdämpfer verschlissen")
+    assert pl.headline.startswith("Oś tylna – nie spełnia wymagań: amortyzator zużyty")
+    assert "beide Stoßdämpfer der Hinterachse erneuern" in de.actions[0]
+    assert "wymień oba tylne amortyzatory" in pl.actions[0]
+    words = {g.grade: g.words for g in grading_scheme("pl").grades}
+    assert words == {
+        "fail": "Niedostateczny: tłumienie zbyt słabe",
+        "acceptable": "Dostateczny",
+        "strong": "Dobry (silne tłumienie)",
+        "very_good": "Bardzo dobry",
+    }
+
+
+def test_nested_messages_and_numbers_render_in_the_language() -> None:
+    inner = Msg("the damper alone {deg:.1f}°", deg=24.44)
+    outer = Msg("Damper weak: {which}, below the EGEA {threshold:.0f}°", which=inner, threshold=35)
+    assert outer.render("en") == "Damper weak: the damper alone 24.4°, below the EGEA 35°"
+    assert (
+        outer.render("de")
+        == "Stoßdämpfer nachlassend: der Stoßdämpfer allein 24,4°, unter den 35° der EGEA"
+    )
+    # Stored as JSON and read back, it says the same.
+    check = DataCheck(code="x", passed=True, value=None, limit=None, message=outer)  # type: ignore[arg-type]
+    again = DataCheck.model_validate_json(check.model_dump_json())
+    assert again.in_language("pl").message == outer.render("pl")
+    assert again.message == outer.render("en")
+
+
+def test_domain_errors_keep_their_code_and_word_their_message_in_the_language() -> None:
+    with pytest.raises(RecordingError) as caught:
+        read_recording(b"")
+    err = caught.value
+    assert err.to_dict("en")["message"] == "the file is empty"
+    assert err.to_dict("pl") == {**err.to_dict("en"), "message": "plik jest pusty"}
+    plain = CodedError("some_code", "not a msgid")
+    assert plain.to_dict("de")["message"] == "not a msgid"  # no translation: the English
+
+
+# The CLI, in process (no interpreter start-up per run).
+
+
+@pytest.fixture(scope="module")
+def recording_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("lang") / "rl.csv"
+    path.write_bytes(recording_csv(scale=WORN, wheel="RL"))
+    return path
+
+
+def _cli(*args: str, env: dict[str, str] | None = None) -> str:
+    result = CliRunner().invoke(app, list(args), env=env)
+    assert result.exit_code == 0, result.output
+    return result.stdout
+
+
+def test_the_cli_prints_german_with_lang_de_and_the_same_codes_in_json(
+    recording_file: Path,
+) -> None:
+    german = _cli("analyze", str(recording_file), "--no-friction", "--lang", "de")
+    assert "Stoßdämpfer verschlissen: Φmin " in german
+    assert "Bewertung des Messwerts: Nicht ausreichend: Dämpfung zu gering" in german
+    assert "Datenqualität: in Ordnung" in german
+    assert re.search("Φmin \\d+,\\d° bei \\d+,\\d\u00a0Hz", german)  # a no-break space
+    assert "Damper" not in german and "grade of the measured value" not in german
+    en = json.loads(_cli("analyze", str(recording_file), "--no-friction", "--json"))
+    pl = json.loads(_cli("analyze", str(recording_file), "--no-friction", "--json", "--lang", "pl"))
+    assert pl["verdict"]["code"] == en["verdict"]["code"] == "damper_worn"
+    assert [c["code"] for c in pl["data_quality"]["checks"]] == [
+        c["code"] for c in en["data_quality"]["checks"]
+    ]
+    assert pl["verdict"]["headline"].startswith("Amortyzator zużyty")
+    assert en["verdict"]["headline"].startswith("Damper worn")
+
+
+def test_the_cli_language_defaults_to_the_environment_and_refuses_an_unknown_one(
+    recording_file: Path,
+) -> None:
+    unset = {"LC_ALL": "", "LC_MESSAGES": ""}
+    polish = _cli(
+        "analyze", str(recording_file), "--no-friction", env={**unset, "LANG": "pl_PL.UTF-8"}
+    )
+    assert "jakość danych: w porządku" in polish
+    english = _cli(
+        "analyze", str(recording_file), "--no-friction", env={"LC_ALL": "C", "LANG": "de_DE"}
+    )
+    assert "data quality: ok" in english  # LC_ALL decides first, and C is no language of ours
+    refused = CliRunner().invoke(app, ["analyze", str(recording_file), "--lang", "fr"])
+    assert refused.exit_code == 1 and "--lang must be one of en, de, pl" in refused.output
+
+
+# No words for people outside the catalogue.
+
+# Call -> index of its message argument (or the keyword `message`).
+MESSAGE_ARGUMENT = {
+    "Notice": None,
+    "DataCheck": None,
+    "ApiError": 2,
+    "_unauthorized": 1,
+    "CodedError": 1,
+    "RecordingError": 1,
+    "RecordingIssue": 1,
+    "AnalysisError": 1,
+    "UploadError": 1,
+    "SettingsError": 1,
+    "ConflictError": 1,
+    "ServiceBusyError": 0,
+    "sample_error": 4,
+    "_meta_error": 3,
+}
+FINDING_ARGUMENT = {"ok": 3, "fail": 3}  # Finding.ok / Finding.fail (quality/findings.py)
+WORDED_KEYWORDS = {"message", "warning"}  # Notice(message=...), FrictionResult(warning=...)
+
+
+def _bare(node: ast.expr | None) -> bool:
+    return isinstance(node, ast.JoinedStr) or (
+        isinstance(node, ast.Constant) and isinstance(node.value, str) and bool(node.value)
+    )
+
+
+def _callee(call: ast.Call) -> tuple[str | None, str | None]:
+    f = call.func
+    if isinstance(f, ast.Name):
+        return f.id, None
+    if isinstance(f, ast.Attribute) and isinstance(f.value, ast.Name):
+        return f.value.id, f.attr
+    return None, None
+
+
+def _bare_messages(path: Path) -> list[str]:
+    tree = ast.parse(path.read_text(), str(path))
+    found = []
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.Call):
+            continue
+        name, attr = _callee(node)
+        args: list[ast.expr | None] = []
+        if attr is None and name in MESSAGE_ARGUMENT:
+            i = MESSAGE_ARGUMENT[name]
+            args.append(node.args[i] if i is not None and len(node.args) > i else None)
+        if name == "Finding" and attr in FINDING_ARGUMENT and len(node.args) > 3:
+            args.append(node.args[FINDING_ARGUMENT[attr]])
+        if attr is None and name in ("Notice", "DataCheck", "FrictionResult", "Finding"):
+            args += [k.value for k in node.keywords if k.arg in WORDED_KEYWORDS]
+        found += [f"{path}:{node.lineno}" for a in args if _bare(a)]
+    return found
+
+
+def test_no_message_for_people_is_a_bare_string_outside_the_catalogue() -> None:
+    """Notices, data-quality findings, API and domain errors word their message with a Msg
+    (its template is extracted into the catalogue), never with a literal or an f-string.
+
+    The PDF report (backend/reports, its own domain) is checked by its own tests.
+    """
+    sources = [p for p in (ROOT / "backend").rglob("*.py") if "reports" not in p.parts]
+    bare = [hit for p in sorted(sources) for hit in _bare_messages(p)]
+    assert not bare, f"messages outside the catalogue (wrap them in Msg): {bare}"
+
+
+def test_the_static_check_finds_a_bare_message(tmp_path: Path) -> None:
+    sample = tmp_path / "sample.py"
+    sample.write_text(
+        "Notice(code='x', message=f'lag {lag} ms')\n"
+        "raise ApiError(404, 'gone', 'not here')\n"
+        "Finding.fail('c', 1.0, 2.0, 'plain words')\n"
+        "Notice(code='y', message=Msg('fine'))\n"
+        "raise ApiError(404, 'gone', Msg('not here'))\n"
+    )
+    assert len(_bare_messages(sample)) == 3
