@@ -15,7 +15,7 @@ from pydantic import (
     field_validator,
 )
 
-from backend.i18n import Language
+from backend.i18n import DEFAULT_LANGUAGE, Language, gettext
 from backend.services.view_models import (
     HistoryPoint,
     IsoDateTime,
@@ -196,9 +196,14 @@ class UnusableVehicleModelOut(BaseModel):
     reason: str
 
 
-def job_out(job: Job) -> JobOut:
-    """A stored job as the API shows it, its result typed by its kind."""
-    return JobOut.model_validate(job, from_attributes=True)
+def job_out(job: Job, language: Language = DEFAULT_LANGUAGE) -> JobOut:
+    """A stored job as the API shows it, its result typed by its kind; a progress stage
+    the catalogue knows in `language`."""
+    out = JobOut.model_validate(job, from_attributes=True)
+    message = out.root.message
+    if language != DEFAULT_LANGUAGE and message:
+        out = JobOut(out.root.model_copy(update={"message": gettext(language, message)}))
+    return out
 
 
 Email = Annotated[

@@ -8,10 +8,11 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from backend.cli.output import fail, invalid_input, print_json
+from backend.cli.output import LangOpt, cli_language, fail, invalid_input, print_json
 
 if TYPE_CHECKING:  # the numerics are imported by the command itself, not at CLI start-up
     from backend.diagnostics.stand_selftest import StandCalibration
+    from backend.i18n import Language
 
 
 def register(app: typer.Typer) -> None:
@@ -53,39 +54,61 @@ def stand_calibrate(
         Path, typer.Argument(help="empty-plate recording, .csv or .json (.gz allowed)")
     ],
     json_out: Annotated[bool, typer.Option("--json", help="print JSON")] = False,
+    lang: LangOpt = None,
 ) -> None:
     """Measure the plate's moving mass and the force channel's delay from an empty-plate run."""
     from backend.diagnostics.recording import RecordingError, read_recording_file
     from backend.diagnostics.signals import AnalysisError
     from backend.diagnostics.stand_selftest import calibrate_stand
 
+    language = cli_language(lang)
+
     try:
         rec, issues = read_recording_file(file, self_test=True)
         cal = calibrate_stand(rec)
     except (RecordingError, AnalysisError) as exc:
-        invalid_input(exc.to_dict(), file, json_out)
+        invalid_input(exc.to_dict(language), file, json_out)
     except OSError as exc:
         fail(f"{file}: {exc.strerror or exc}")
     cal = replace(cal, warnings=[i.message for i in issues] + cal.warnings)
     if json_out:
-        print_json(cal.to_dict())
+        print_json(cal.to_dict(language))
     else:
-        typer.echo(_summary(file, cal))
+        typer.echo(_summary(file, cal, language))
 
 
-def _summary(file: Path, cal: StandCalibration) -> str:
+def _summary(file: Path, cal: StandCalibration, lang: Language = "en") -> str:
     """The result for a person: the two numbers first, in the units a workshop reads."""
+    from backend.i18n import Msg, gettext, text
+
     source = {
-        "accelerometer": "the plate accelerometer",
-        "derived": "the displacement (no accelerometer channel)",
+        "accelerometer": gettext(lang, "the plate accelerometer"),
+        "derived": gettext(lang, "the displacement (no accelerometer channel)"),
     }.get(cal.acceleration_source, cal.acceleration_source)
     lines = [
-        f"Stand self-test: {file}",
-        f"  PLATE MASS    {cal.plate_mass_kg:7.2f} kg  +/- {cal.plate_mass_uncertainty_kg:.3f} kg",
-        f"  FORCE DELAY   {cal.force_delay_s * 1e3:7.3f} ms  "
-        f"+/- {cal.force_delay_uncertainty_s * 1e3:.3f} ms",
-        f"  static mass   {cal.static_mass_kg:7.2f} kg  (rest-period force / g)",
-        f"  {cal.n_cycles} plate cycles; plate acceleration from {source}",
+        Msg("Stand self-test: {file}", file=str(file)).render(lang),
+        "  "
+        + Msg(
+            "PLATE MASS    {mass:7.2f} kg  +/- {sigma:.3f} kg",
+            mass=cal.plate_mass_kg,
+            sigma=cal.plate_mass_uncertainty_kg,
+        ).render(lang),
+        "  "
+        + Msg(
+            "FORCE DELAY   {delay:7.3f} ms  +/- {sigma:.3f} ms",
+            delay=cal.force_delay_s * 1e3,
+            sigma=cal.force_delay_uncertainty_s * 1e3,
+        ).render(lang),
+        "  "
+        + Msg(
+            "static mass   {mass:7.2f} kg  (rest-period force / g)", mass=cal.static_mass_kg
+        ).render(lang),
+        "  "
+        + Msg(
+            "{cycles} plate cycles; plate acceleration from {source}",
+            cycles=cal.n_cycles,
+            source=source,
+        ).render(lang),
     ]
-    lines += [f"  ! {w}" for w in cal.warnings]
+    lines += [f"  ! {text(w, lang)}" for w in cal.warnings]
     return "\n".join(lines)

@@ -24,7 +24,7 @@ from backend.diagnostics.recording import (
     static_reaction_n,
 )
 from backend.diagnostics.signals import AnalysisError
-from backend.i18n import Msg
+from backend.i18n import DEFAULT_LANGUAGE, Language, Msg, text
 from models.harmonics import cycle_edges_s, fit_cycles, rundown_mask
 from models.recording import Recording
 from models.vehicle import G
@@ -63,11 +63,13 @@ class StandCalibration:
     static_mass_kg: float  # rest-period force / g
     acceleration_source: str  # "accelerometer" or "derived" (from the displacement)
     n_cycles: int
-    warnings: list[str] = field(default_factory=list)
+    warnings: list[Msg | str] = field(default_factory=list)
 
-    def to_dict(self) -> dict[str, Any]:
-        """The result as a JSON-ready dict (keys as the fields)."""
-        return asdict(self)
+    def to_dict(self, language: Language = DEFAULT_LANGUAGE) -> dict[str, Any]:
+        """The result as a JSON-ready dict (keys as the fields), the warnings in `language`."""
+        out = asdict(self)
+        out["warnings"] = [text(w, language) for w in self.warnings]
+        return out
 
 
 @dataclass(frozen=True)
@@ -186,7 +188,7 @@ def calibrate_stand(rec: Recording) -> StandCalibration:
     omega_dot = np.gradient(omega, t_mid) if omega.size > 1 else np.zeros_like(omega)
     derived_1 = ((-(omega**2) + 2j * omega_dot) * fit.fundamental(0))[use]
     f_1, w = fit.fundamental(1)[use], omega[use]
-    warnings: list[str] = []
+    warnings: list[Msg | str] = []
     if acc is None:
         acc_1, source = derived_1, "derived"
     else:
@@ -203,8 +205,11 @@ def calibrate_stand(rec: Recording) -> StandCalibration:
             )
         if abs(scale - 1) > ACCELEROMETER_SCALE_WARN:
             warnings.append(
-                f"the plate accelerometer reads {100 * (scale - 1):+.1f} % against the plate "
-                "displacement: the plate mass is off by as much if the accelerometer is wrong"
+                Msg(
+                    "the plate accelerometer reads {pct:+.1f} % against the plate "
+                    "displacement: the plate mass is off by as much if the accelerometer is wrong",
+                    pct=100 * (scale - 1),
+                )
             )
 
     mass = _weighted_line(np.abs(acc_1), np.abs(f_1), np.ones(n), intercept=False)
@@ -227,15 +232,24 @@ def calibrate_stand(rec: Recording) -> StandCalibration:
 
     if abs(static_mass_kg - mass.slope) > MASS_AGREEMENT_KG:
         warnings.append(
-            f"static mass {static_mass_kg:.2f} kg (rest-period force / g) and dynamic mass "
-            f"{mass.slope:.2f} kg differ by more than {MASS_AGREEMENT_KG} kg: is something "
-            "else on the plate, or does the force channel have a zero offset?"
+            Msg(
+                "static mass {static_kg:.2f} kg (rest-period force / g) and dynamic mass "
+                "{dynamic_kg:.2f} kg differ by more than {limit_kg} kg: is something else on "
+                "the plate, or does the force channel have a zero offset?",
+                static_kg=static_mass_kg,
+                dynamic_kg=mass.slope,
+                limit_kg=MASS_AGREEMENT_KG,
+            )
         )
     if abs(free.intercept) > max(3 * free.intercept_sigma, PHASE_INTERCEPT_TOLERANCE_RAD):
         warnings.append(
-            f"the force phase extrapolates to {np.degrees(-free.intercept):+.2f} deg "
-            f"(+/- {np.degrees(free.intercept_sigma):.2f}) at 0 Hz instead of 0: the force "
-            "channel's lag is not a pure delay (a filter?), the delay is its best fit"
+            Msg(
+                "the force phase extrapolates to {deg:+.2f} deg (+/- {sigma:.2f}) at 0 Hz "
+                "instead of 0: the force channel's lag is not a pure delay (a filter?), the "
+                "delay is its best fit",
+                deg=float(np.degrees(-free.intercept)),
+                sigma=float(np.degrees(free.intercept_sigma)),
+            )
         )
     return StandCalibration(
         plate_mass_kg=mass.slope,

@@ -11,7 +11,7 @@ from backend.diagnostics.pipeline import complete_analysis
 from backend.diagnostics.prepared import PreparedRecording, prepare
 from backend.diagnostics.recording import read_recording
 from backend.diagnostics.result import AnalysisResult, Notice
-from backend.i18n import Msg
+from backend.i18n import N_, Msg
 from backend.jobs import JobContext, job_kind
 from backend.services.view_models import (
     COMPLETE_ANALYSIS,
@@ -33,8 +33,8 @@ SELFTEST_MAX_AGE_DAYS = 90
 # Rough shares of a job's time, for the progress bar: identification, then friction; and
 # the stage in the technician's words (the optimiser's own lines stay out of the page).
 _STEPS = {
-    "identifying": (0.1, "Identifying a model of the car from the recording"),
-    "separating": (0.5, "Separating suspension friction from damping"),
+    "identifying": (0.1, N_("Identifying a model of the car from the recording")),
+    "separating": (0.5, N_("Separating suspension friction from damping")),
 }
 
 
@@ -85,7 +85,7 @@ def selftest_notices(stand: Stand | None, now: datetime | None = None) -> list[N
 
 
 def _progress(ctx: JobContext) -> Any:
-    state: dict[str, Any] = {"fraction": 0.05, "stage": "Analysing the recording"}
+    state: dict[str, Any] = {"fraction": 0.05, "stage": N_("Analysing the recording")}
 
     def report(message: str) -> None:
         for word, (fraction, stage) in _STEPS.items():
@@ -152,7 +152,7 @@ def run_reanalysis(ctx: JobContext, payload: dict[str, Any]) -> dict[str, Any]:
     """Analyse a stored recording again with this code version; the old result is kept."""
     measurement_id = int(payload["measurement_id"])
     prep, vehicle = _prepared(ctx, measurement_id)
-    ctx.progress(0.05, "fast analysis")
+    ctx.progress(0.05, N_("fast analysis"))
     fast = analyze_prepared(prep, vehicle)
     full = complete_analysis(prep, fast, vehicle, friction=True, progress=_progress(ctx))
     with ctx.session() as s:

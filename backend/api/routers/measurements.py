@@ -183,7 +183,7 @@ def replay_token(
     responses={429: {"description": "The workshop has too many re-analyses pending"}},
 )
 def reanalyze_measurement(
-    measurement_id: DbId, principal: CurrentPrincipal, session: SessionDep
+    measurement_id: DbId, principal: CurrentPrincipal, session: SessionDep, language: LanguageDep
 ) -> JobOut:
     """Analyse the stored recording again with this code; the old result is kept. While an
     analysis of the measurement is queued or running, the answer is that job."""
@@ -197,4 +197,4 @@ def reanalyze_measurement(
             headers={"Retry-After": str(exc.retry_after_s)},
             retry_after_s=exc.retry_after_s,
         ) from None
-    return job_out(job)
+    return job_out(job, language)

@@ -9,10 +9,12 @@ from fastapi import APIRouter, Depends, File, UploadFile
 
 from backend.api.deps import AdminPrincipal, SessionDep, SettingsDep, UserPrincipal, require_user
 from backend.api.errors import ApiError, words
+from backend.api.language import LanguageDep
 from backend.api.schemas import ERROR_RESPONSES, StandCalibrationOut, StandOut, StandSelfTest
 from backend.diagnostics.recording import RecordingError
 from backend.diagnostics.signals import AnalysisError
 from backend.diagnostics.stand_selftest import calibrate_stand
+from backend.i18n import text
 from backend.services.recordings import read_upload
 from backend.storage.repositories import StandRepository
 from backend.storage.types import utcnow
@@ -43,6 +45,7 @@ def stand_self_test(
     session: SessionDep,
     settings: SettingsDep,
     file: Annotated[UploadFile, File(description="an empty-plate run of the stand")],
+    language: LanguageDep,
 ) -> StandSelfTest:
     """Measure a stand's plate mass and force delay from an empty-plate run, and keep them
     (admin only: every later upload of the stand is analysed with them)."""
@@ -73,6 +76,6 @@ def stand_self_test(
         before[1],
         cal.force_delay_s,
     )
-    calibration = StandCalibrationOut.model_validate(cal.to_dict())
-    calibration.warnings = [i.message for i in issues] + calibration.warnings
+    calibration = StandCalibrationOut.model_validate(cal.to_dict(language))
+    calibration.warnings = [text(i.message, language) for i in issues] + calibration.warnings
     return StandSelfTest(stand=StandOut.model_validate(stand), calibration=calibration)
