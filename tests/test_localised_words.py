@@ -290,3 +290,55 @@ def test_the_static_check_finds_a_bare_message(tmp_path: Path) -> None:
         "raise ApiError(404, 'gone', Msg('not here'))\n"
     )
     assert len(_bare_messages(sample)) == 3
+
+
+def test_joint_play_words_read_in_each_language(worn: AnalysisResult) -> None:
+    from backend.diagnostics.lateral import condition_msg
+    from backend.diagnostics.result import PHASE_FIELDS, LateralCurve, LateralResult
+
+    warning = Msg(
+        "joint play suspected ({probability:.0%}): W_y departs from the sound corner beyond "
+        "this measurement's scatter and the car's ordinary variation ({sigma:.1f} sigma); "
+        "most likely {where}",
+        probability=0.97,
+        sigma=4.25,
+        where=condition_msg("ball_joint_backlash"),
+    )
+    lateral = LateralResult(
+        mode="lateral",
+        band_hz=(6.0, 18.0),
+        f_z0_n=3000.0,
+        vertical_amplitude_m=0.0,
+        lateral_amplitude_m=0.003,
+        w_y_curve=LateralCurve(f_hz=[10.0], w_y=[0.2]),
+        w_y_mean=0.2,
+        w_y_max=0.2,
+        f_at_w_y_max_hz=10.0,
+        model="citroen-ax-front",
+        condition="ball_joint_backlash",
+        confidence=0.93,
+        departure_from_good_sigma=4.25,
+        warning=warning,  # type: ignore[arg-type]
+    )
+    notice = Notice(code="joint_play_suspected", message=warning)  # type: ignore[arg-type]
+    r = AnalysisResult.model_validate(
+        {
+            **json.loads(worn.model_dump_json()),
+            **dict.fromkeys(PHASE_FIELDS),
+            "test_kind": "joint_play",
+            "lateral": lateral.model_dump(),
+            "warnings": [notice.model_dump()],
+        }
+    )
+    en, de, pl = (in_language(r, lang) for lang in ("en", "de", "pl"))  # type: ignore[arg-type]
+    assert en.verdict is not None and de.verdict is not None and pl.verdict is not None
+    assert en.verdict.code == de.verdict.code == pl.verdict.code == "joint_play_suspected"
+    assert en.verdict.headline == "Joint play suspected: play at the ball joint (93%)"
+    assert de.verdict.headline == "Verdacht auf Gelenkspiel: Spiel am Führungsgelenk (93%)"
+    assert pl.verdict.headline == "Podejrzenie luzu: luz na sworzniu wahacza (93%)"
+    assert de.verdict.action == "Führungsgelenk an RL auf Spiel prüfen und bei Bestätigung erneuern"
+    assert de.lateral is not None and de.lateral.warning is not None
+    assert de.lateral.warning.startswith("Verdacht auf Gelenkspiel (97%)")
+    assert "4,2 Sigma" in de.lateral.warning and "Spiel am Führungsgelenk" in de.lateral.warning
+    assert pl.warnings[0].message.endswith("najbardziej prawdopodobne: luz na sworzniu wahacza")
+    assert en.lateral is not None and en.lateral.warning == str(warning)
