@@ -34,11 +34,35 @@ def _params_field() -> Any:
     return Field(None, description="the template's parameters")
 
 
-def words_of(template: str | None, params: dict[str, Any] | None, english: str | None) -> Msg | str:
+class NestedMessage(_Model):
+    """A message inside a message's parameters: its template and its own parameters."""
+
+    template: str
+    params: dict[str, Param]
+
+
+# A message parameter: a number or a text, a message inside it, or a list of those.
+Param = (
+    bool | int | float | str | NestedMessage | list[bool | int | float | str | NestedMessage] | None
+)
+NestedMessage.model_rebuild()
+Params = dict[str, Param]
+
+
+def _plain(value: Any) -> Any:
+    """A stored parameter as `Msg` renders it (a nested message as a Msg)."""
+    if isinstance(value, NestedMessage):
+        return Msg(value.template, **{k: _plain(v) for k, v in value.params.items()})
+    if isinstance(value, list):
+        return [_plain(v) for v in value]
+    return value
+
+
+def words_of(template: str | None, params: Params | None, english: str | None) -> Msg | str:
     """A stored message: its template and parameters, or (stored before) the English text."""
     if template is None:
         return english or ""
-    return Msg(template, **(params or {}))
+    return Msg(template, **{k: _plain(v) for k, v in (params or {}).items()})
 
 
 def split_words(data: Any, field: str, prefix: str) -> Any:
@@ -60,7 +84,7 @@ class _Worded:
     if TYPE_CHECKING:
         message: str
         template: str | None
-        params: dict[str, Any] | None
+        params: Params | None
 
         def model_copy(self, *, update: dict[str, Any] | None = None) -> Self: ...
 
@@ -88,7 +112,7 @@ class Notice(_Worded, _Model):
     code: str
     message: str
     template: str | None = _template_field()
-    params: dict[str, Any] | None = _params_field()
+    params: Params | None = _params_field()
 
     @classmethod
     def of_issues(cls, issues: Iterable[RecordingIssue]) -> list[Notice]:
@@ -105,7 +129,7 @@ class DataCheck(_Worded, _Model):
     limit: str | float | None = Field(description="the limit it was held against")
     message: str
     template: str | None = _template_field()
-    params: dict[str, Any] | None = _params_field()
+    params: Params | None = _params_field()
 
 
 DataStatus = Literal["ok", "doubtful", "unusable"]
@@ -176,9 +200,9 @@ class FrictionResult(_Model):
     message: str | None = None
     job_id: int | None = None
     warning_template: str | None = _template_field("warning")
-    warning_params: dict[str, Any] | None = _params_field()
+    warning_params: Params | None = _params_field()
     message_template: str | None = _template_field()
-    message_params: dict[str, Any] | None = _params_field()
+    message_params: Params | None = _params_field()
 
     @model_validator(mode="before")
     @classmethod
@@ -279,7 +303,7 @@ class LateralResult(_Model):
     warning: str | None
     references: list[LateralReference] | None = None
     warning_template: str | None = _template_field("warning")
-    warning_params: dict[str, Any] | None = _params_field()
+    warning_params: Params | None = _params_field()
 
     @model_validator(mode="before")
     @classmethod

@@ -1361,7 +1361,7 @@ export interface components {
              * @description the template's parameters
              */
             params: {
-                [key: string]: unknown;
+                [key: string]: boolean | number | string | components["schemas"]["NestedMessage"] | (boolean | number | string | components["schemas"]["NestedMessage"])[] | null;
             } | null;
         };
         /**
@@ -1751,7 +1751,7 @@ export interface components {
              * @description the template's parameters
              */
             warning_params: {
-                [key: string]: unknown;
+                [key: string]: boolean | number | string | components["schemas"]["NestedMessage"] | (boolean | number | string | components["schemas"]["NestedMessage"])[] | null;
             } | null;
             /**
              * Message Template
@@ -1763,7 +1763,7 @@ export interface components {
              * @description the template's parameters
              */
             message_params: {
-                [key: string]: unknown;
+                [key: string]: boolean | number | string | components["schemas"]["NestedMessage"] | (boolean | number | string | components["schemas"]["NestedMessage"])[] | null;
             } | null;
         };
         /**
@@ -2010,7 +2010,7 @@ export interface components {
              * @description the template's parameters
              */
             warning_params: {
-                [key: string]: unknown;
+                [key: string]: boolean | number | string | components["schemas"]["NestedMessage"] | (boolean | number | string | components["schemas"]["NestedMessage"])[] | null;
             } | null;
         };
         /**
@@ -2163,6 +2163,18 @@ export interface components {
             } | null;
         };
         /**
+         * NestedMessage
+         * @description A message inside a message's parameters: its template and its own parameters.
+         */
+        NestedMessage: {
+            /** Template */
+            template: string;
+            /** Params */
+            params: {
+                [key: string]: boolean | number | string | components["schemas"]["NestedMessage"] | (boolean | number | string | components["schemas"]["NestedMessage"])[] | null;
+            };
+        };
+        /**
          * Notice
          * @description A warning about the recording or the diagnosis, with a stable code.
          */
@@ -2181,7 +2193,7 @@ export interface components {
              * @description the template's parameters
              */
             params: {
-                [key: string]: unknown;
+                [key: string]: boolean | number | string | components["schemas"]["NestedMessage"] | (boolean | number | string | components["schemas"]["NestedMessage"])[] | null;
             } | null;
         };
         /**
