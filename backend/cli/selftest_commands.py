@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
@@ -70,7 +69,7 @@ def stand_calibrate(
         invalid_input(exc.to_dict(language), file, json_out)
     except OSError as exc:
         fail(f"{file}: {exc.strerror or exc}")
-    cal = replace(cal, warnings=[i.message for i in issues] + cal.warnings)
+    cal = cal.with_warnings_first([i.message for i in issues])
     if json_out:
         print_json(cal.to_dict(language))
     else:
@@ -110,5 +109,6 @@ def _summary(file: Path, cal: StandCalibration, lang: Language = "en") -> str:
             source=source,
         ).render(lang),
     ]
-    lines += [f"  ! {text(w, lang)}" for w in cal.warnings]
+    said = cal.words if len(cal.words) == len(cal.warnings) else cal.warnings
+    lines += [f"  ! {text(w, lang)}" for w in said]
     return "\n".join(lines)

@@ -63,13 +63,25 @@ class StandCalibration:
     static_mass_kg: float  # rest-period force / g
     acceleration_source: str  # "accelerometer" or "derived" (from the displacement)
     n_cycles: int
-    warnings: list[Msg | str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    # The warnings as messages, to word them in another language (`to_dict(language)`).
+    words: list[Msg | str] = field(default_factory=list, repr=False, compare=False)
 
     def to_dict(self, language: Language = DEFAULT_LANGUAGE) -> dict[str, Any]:
         """The result as a JSON-ready dict (keys as the fields), the warnings in `language`."""
         out = asdict(self)
-        out["warnings"] = [text(w, language) for w in self.warnings]
+        del out["words"]
+        if language != DEFAULT_LANGUAGE and len(self.words) == len(self.warnings):
+            out["warnings"] = [text(w, language) for w in self.words]
         return out
+
+    def with_warnings_first(self, words: list[Msg | str]) -> StandCalibration:
+        """The result with the reader's warnings before its own."""
+        return replace(
+            self,
+            warnings=[text(w) for w in words] + self.warnings,
+            words=[*words, *self.words],
+        )
 
 
 @dataclass(frozen=True)
@@ -259,5 +271,6 @@ def calibrate_stand(rec: Recording) -> StandCalibration:
         static_mass_kg=float(static_mass_kg),
         acceleration_source=source,
         n_cycles=n,
-        warnings=warnings,
+        warnings=[text(w) for w in warnings],
+        words=warnings,
     )

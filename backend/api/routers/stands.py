@@ -14,7 +14,6 @@ from backend.api.schemas import ERROR_RESPONSES, StandCalibrationOut, StandOut, 
 from backend.diagnostics.recording import RecordingError
 from backend.diagnostics.signals import AnalysisError
 from backend.diagnostics.stand_selftest import calibrate_stand
-from backend.i18n import text
 from backend.services.recordings import read_upload
 from backend.storage.repositories import StandRepository
 from backend.storage.types import utcnow
@@ -76,6 +75,6 @@ def stand_self_test(
         before[1],
         cal.force_delay_s,
     )
+    cal = cal.with_warnings_first([i.message for i in issues])
     calibration = StandCalibrationOut.model_validate(cal.to_dict(language))
-    calibration.warnings = [text(i.message, language) for i in issues] + calibration.warnings
     return StandSelfTest(stand=StandOut.model_validate(stand), calibration=calibration)
