@@ -30,7 +30,7 @@ from backend.diagnostics.verdict import (
     in_language,
     vehicle_verdict,
 )
-from backend.i18n import DEFAULT_LANGUAGE, N_, Language
+from backend.i18n import DEFAULT_LANGUAGE, N_, Language, text
 from backend.services.view_models import (
     AnalysisInfo,
     AxleView,
@@ -76,7 +76,10 @@ def _result(
     r = AnalysisResult.model_validate(analysis.result)
     fr = r.friction
     if fr is not None and fr.status == "pending" and fr.job_id in failed_jobs:
-        failed = fr.model_copy(update={"status": "failed", "message": failed_jobs[fr.job_id]})
+        why = text(failed_jobs[fr.job_id], language)  # "the friction job failed" is a msgid
+        failed = fr.model_copy(
+            update={"status": "failed", "message": why, "message_template": None}
+        )
         r = r.model_copy(update={"friction": failed})
     return in_language(r, language)
 
