@@ -4,11 +4,20 @@ import { ApiClient } from "./api/client";
 import { ApiError, isAbort } from "./api/errors";
 import { AuthGate, SignInCancelled, TokenStore, type AuthReason } from "./auth";
 import { errorBox } from "./components";
-import { loadGradingScheme } from "./grades";
+import { loadGradingScheme, resetGradingScheme } from "./grades";
 import { h, replace } from "./dom";
 import { Routes, currentPath, isAppLinkClick, type RouteDef } from "./router";
 import { signInForm } from "./pages/signin";
-import { currentWorkshop, loadWorkshop, rigLink } from "./workshop";
+import { currentAccountLanguage, currentWorkshop, languageOf, loadAccount, loadWorkshop, rigLink } from "./workshop";
+import {
+  STORED_LANGUAGE_KEY,
+  browserLanguages,
+  onLanguageChange,
+  resolveLanguage,
+  setLanguage,
+  t,
+  type MessageKey,
+} from "./i18n";
 
 export interface PageContext {
   app: App;
@@ -27,19 +36,18 @@ export interface PageDef extends RouteDef {
   nav?: string; // the nav entry it highlights
 }
 
-const NAV: { href: string; label: string; key: string; admin?: boolean }[] = [
-  { href: "/vehicles", label: "Vehicles", key: "vehicles" },
-  { href: "/upload", label: "Upload", key: "upload" },
-  { href: "/simulate", label: "Simulate", key: "simulate" },
-  { href: "/calibration", label: "Calibration", key: "calibration" },
-  { href: "/workshop", label: "Workshop", key: "workshop", admin: true },
+const NAV: { href: string; label: MessageKey; key: string; admin?: boolean }[] = [
+  { href: "/vehicles", label: "nav.vehicles", key: "vehicles" },
+  { href: "/upload", label: "nav.upload", key: "upload" },
+  { href: "/simulate", label: "nav.simulate", key: "simulate" },
+  { href: "/calibration", label: "nav.calibration", key: "calibration" },
+  { href: "/workshop", label: "nav.workshop", key: "workshop", admin: true },
 ];
 
-const REASON_TEXT: Record<AuthReason, string> = {
-  token_expired:
-    "Your session has expired. Sign in again to go on: this page and what you entered are kept.",
-  invalid_token: "Your sign-in is no longer valid. Sign in again to go on: this page is kept.",
-  not_authenticated: "Sign in to go on: this page and what you entered are kept.",
+const REASON_TEXT: Record<AuthReason, MessageKey> = {
+  token_expired: "reauth.token_expired",
+  invalid_token: "reauth.invalid_token",
+  not_authenticated: "reauth.not_authenticated",
 };
 
 export class App {
@@ -55,9 +63,11 @@ export class App {
   private dialog: HTMLDialogElement | null = null;
   private controller: AbortController | null = null;
   private renderSeq = 0;
+  private readonly storage: Storage;
 
   constructor(root: HTMLElement, pages: readonly PageDef[], storage: Storage = window.localStorage) {
     this.root = root;
+    this.storage = storage;
     this.tokens = new TokenStore(storage);
     this.gate = new AuthGate((reason) => this.showSignInPrompt(reason));
     this.api = new ApiClient({ tokens: this.tokens, gate: this.gate });
@@ -66,8 +76,50 @@ export class App {
     this.tokens.onChange(() => this.renderUser());
   }
 
+  /** The language chosen on the sign-in page (kept in this browser), or null. */
+  storedLanguage(): string | null {
+    try {
+      return this.storage.getItem(STORED_LANGUAGE_KEY);
+    } catch {
+      return null;
+    }
+  }
+
+  /** Keeps the sign-in page's choice and switches to it (a signed-in user's choice wins later). */
+  chooseStoredLanguage(lang: string): void {
+    try {
+      this.storage.setItem(STORED_LANGUAGE_KEY, lang);
+    } catch {
+      /* private mode: the choice lasts for this page only */
+    }
+    this.applyLanguage();
+  }
+
+  /**
+   * The current language from what is known: the signed-in user's choice, the workshop's
+   * default, this browser's stored choice, the browser's languages (i18n.resolveLanguage).
+   */
+  applyLanguage(): void {
+    const token = this.tokens.get()?.token ?? null;
+    setLanguage(
+      resolveLanguage({
+        user: token ? currentAccountLanguage(token) : null,
+        workshop: token ? languageOf(currentWorkshop(token)) : null,
+        stored: this.storedLanguage(),
+        browser: browserLanguages(),
+      }),
+    );
+  }
+
   start(): void {
+    this.applyLanguage();
     this.layout();
+    // Another language: the shell's words now, the page's by rendering it again.
+    onLanguageChange(() => {
+      resetGradingScheme();
+      this.layout();
+      void this.render();
+    });
     document.addEventListener("click", (e) => {
       const a = (e.target as Element | null)?.closest?.("a");
       if (a && isAppLinkClick(e, a as HTMLAnchorElement, window.location.origin)) {
@@ -107,18 +159,18 @@ export class App {
   }
 
   private layout(): void {
-    this.nav = h("nav", { class: "nav", "aria-label": "Main" });
+    this.nav = h("nav", { class: "nav", "aria-label": t("app.navMain") });
     this.userBox = h("div", { class: "user" });
     this.main = h("main", { id: "main", class: "main", tabindex: "-1" });
     replace(
       this.root,
-      h("a", { class: "skip-link", href: "#main" }, "Skip to content"),
+      h("a", { class: "skip-link", href: "#main" }, t("app.skip")),
       h(
         "header",
         { class: "topbar" },
         h(
           "a",
-          { class: "brand", href: "/vehicles", "aria-label": "ShockLab home" },
+          { class: "brand", href: "/vehicles", "aria-label": t("app.home") },
           h("span", { class: "brand-mark", "aria-hidden": "true" }, "\u03a6"),
           "ShockLab",
         ),
@@ -148,16 +200,16 @@ export class App {
               h(
                 "a",
                 { href: n.href, class: "nav-link", "aria-current": n.key === active ? "page" : null },
-                n.label,
+                t(n.label),
               ),
             ),
             rig
               ? h(
                   "a",
                   { href: rig, class: "nav-link", target: "_blank", rel: "noopener external", "data-testid": "live-rig-link" },
-                  "Live rig",
+                  t("nav.liveRig"),
                   h("span", { "aria-hidden": "true" }, " \u2197"),
-                  h("span", { class: "sr-only" }, " (opens in a new tab)"),
+                  h("span", { class: "sr-only" }, ` ${t("app.newTab")}`),
                 )
               : null,
           ]
@@ -172,8 +224,8 @@ export class App {
       this.userBox,
       s
         ? [
-            h("a", { href: "/account", class: "user-email", title: `Signed in as ${s.email}: account and password`, "data-testid": "account-link" }, s.email),
-            h("button", { type: "button", class: "btn btn-quiet", onclick: () => this.signOut() }, "Sign out"),
+            h("a", { href: "/account", class: "user-email", title: t("app.signedInAs", { email: s.email }), "data-testid": "account-link" }, s.email),
+            h("button", { type: "button", class: "btn btn-quiet", onclick: () => this.signOut() }, t("app.signOut")),
           ]
         : null,
     );
@@ -204,8 +256,19 @@ export class App {
         if (isAbort(err) || controller.signal.aborted || err instanceof SignInCancelled) return;
         // Not fatal: dates fall back to the browser's time zone, no admin entry or rig link.
       }
+      try {
+        // The user's own language choice (null: the workshop's default).
+        await loadAccount(this.api, session.token, controller.signal);
+      } catch (err) {
+        if (isAbort(err) || controller.signal.aborted || err instanceof SignInCancelled) return;
+        // Not fatal: the workshop's language, else the browser's.
+      }
       if (seq !== this.renderSeq) return;
     }
+    // The language as now known; a change renders the shell and this page again.
+    const before = this.renderSeq;
+    this.applyLanguage();
+    if (before !== this.renderSeq) return;
     this.renderNav(page.nav);
     const container = h("div", { class: `page page-${page.name}` });
     replace(this.main, container);
@@ -215,8 +278,8 @@ export class App {
       query: new URLSearchParams(loc.search),
       signal: controller.signal,
       root: container,
-      setTitle: (t) => {
-        document.title = `${t} \u00b7 ShockLab`;
+      setTitle: (title) => {
+        document.title = `${title} \u00b7 ShockLab`;
       },
     };
     try {
@@ -228,7 +291,7 @@ export class App {
       // The page's own "Loading..." would spin on beside the error.
       container.querySelectorAll(".loading").forEach((el) => el.remove());
       if (err instanceof ApiError && err.status === 404) {
-        container.appendChild(h("h1", { tabindex: "-1", class: "page-title" }, "Not found"));
+        container.appendChild(h("h1", { tabindex: "-1", class: "page-title" }, t("app.notFound")));
       }
       container.appendChild(errorBox(err));
     }
@@ -252,20 +315,20 @@ export class App {
     }) as HTMLDialogElement;
     const form = signInForm(this, {
       email: this.tokens.get()?.email ?? this.tokens.lastEmail(),
-      submitLabel: "Sign in and go on",
+      submitLabel: t("reauth.submit"),
       onSignedIn: () => {
         this.closePrompt();
         this.gate.signedIn();
       },
     });
     dialog.append(
-      h("h2", { id: "reauth-title" }, "Sign in again"),
-      h("p", { class: "dialog-lead" }, REASON_TEXT[reason]),
+      h("h2", { id: "reauth-title" }, t("reauth.title")),
+      h("p", { class: "dialog-lead" }, t(REASON_TEXT[reason])),
       form,
       h(
         "p",
         { class: "dialog-alt" },
-        h("button", { type: "button", class: "btn btn-link", onclick: () => this.signOut() }, "Sign out instead"),
+        h("button", { type: "button", class: "btn btn-link", onclick: () => this.signOut() }, t("reauth.signOutInstead")),
       ),
     );
     // Escape would leave the page's requests waiting: it does nothing here.

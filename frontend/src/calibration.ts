@@ -2,6 +2,8 @@
 // curve's rising part only (as models/calibration.py does), never extrapolated.
 
 import type { CalibrationPoint } from "./api/types";
+import { num } from "./format";
+import { t } from "./i18n";
 
 export interface RisingPart {
   theta1: number[];
@@ -62,12 +64,12 @@ export function invert(points: readonly CalibrationPoint[], phiMinDeg: number): 
 export function describeInversion(inv: Inversion, digits = 3): string {
   switch (inv.kind) {
     case "inside":
-      return `\u03b81 = ${inv.theta1.toFixed(digits)}`;
+      return `\u03b81 = ${num(inv.theta1, digits)}`;
     case "below":
     case "above":
-      return `outside the curve (it covers ${inv.min.toFixed(1)}\u2013${inv.max.toFixed(1)}\u00b0)`;
+      return t("calibration.outside", { min: num(inv.min, 1), max: num(inv.max, 1) });
     case "no-curve":
-      return "no invertible curve";
+      return t("calibration.noCurve");
   }
 }
 

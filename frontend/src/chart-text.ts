@@ -1,13 +1,14 @@
 // What the charts write beside their data: grade band labels wrapped to the label gutter, and
 // the legend's value when the cursor is not on the chart.
 
+import { plain } from "./format";
 import { GRADE_LOOK, type GradeBand } from "./grades";
 
 /** A band's range in degrees: "< 30°", "30–60°", "≥ 90°". */
 export function bandRange(band: GradeBand): string {
-  if (band.from === -Infinity) return `< ${band.to}\u00b0`;
-  if (band.to === Infinity) return `\u2265 ${band.from}\u00b0`;
-  return `${band.from}\u2013${band.to}\u00b0`;
+  if (band.from === -Infinity) return `< ${plain(band.to)}\u00b0`;
+  if (band.to === Infinity) return `\u2265 ${plain(band.from)}\u00b0`;
+  return `${plain(band.from)}\u2013${plain(band.to)}\u00b0`;
 }
 
 /** The band label in the service's words: "✔ Strong (good) 60–90°". */

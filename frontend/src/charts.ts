@@ -9,7 +9,8 @@ import type { CalibrationCurve, HistoryPoint, LateralResult, PhaseResult, WheelI
 import { h } from "./dom";
 import { bandLabel, lastIndex, wrapWords } from "./chart-text";
 import { GRADE_LOOK, gradeBands, gradeBounds } from "./grades";
-import { WHEELS, dateTime, tickDate, workshopTimeZone } from "./format";
+import { WHEELS, dateTime, num, tickDate, workshopTimeZone } from "./format";
+import { t, type MessageKey } from "./i18n";
 
 export interface ChartHandle {
   el: HTMLElement;
@@ -170,8 +171,8 @@ const axisStyle = {
 /** Phi(f) of the wheels of an axle: corrected (solid) and uncorrected (dashed), Phi_min marked. */
 export function phiChart(el: HTMLElement, wheels: readonly WheelCurve[]): ChartHandle {
   const tables: uPlot.AlignedData[] = [];
-  const series: uPlot.Series[] = [{ label: "f", value: (_u, v) => (v == null ? "\u2013" : `${v.toFixed(2)} Hz`) }];
-  const fmt = (_u: uPlot, v: number | null) => (v == null ? "\u2013" : `${v.toFixed(1)}\u00b0`);
+  const series: uPlot.Series[] = [{ label: "f", value: (_u, v) => (v == null ? "\u2013" : `${num(v, 2)}\u00a0Hz`) }];
+  const fmt = (_u: uPlot, v: number | null) => (v == null ? "\u2013" : `${num(v, 1)}\u00b0`);
   wheels.forEach(({ wheel, result }, i) => {
     const c = result.curve;
     const [f, phi] = sortedPairs(c.f_hz, c.phi_deg);
@@ -182,9 +183,9 @@ export function phiChart(el: HTMLElement, wheels: readonly WheelCurve[]): ChartH
     tables.push(min as uPlot.AlignedData);
     const color = i === 0 ? "#1f3f99" : "#a3206c";
     series.push(
-      { label: `${wheel} corrected`, stroke: color, width: 2.5, spanGaps: true, value: fmt, points: { show: false } },
+      { label: t("chart.corrected", { wheel }), stroke: color, width: 2.5, spanGaps: true, value: fmt, points: { show: false } },
       {
-        label: `${wheel} uncorrected`,
+        label: t("chart.uncorrected", { wheel }),
         stroke: color,
         width: 1.5,
         dash: [7, 5],
@@ -210,8 +211,8 @@ export function phiChart(el: HTMLElement, wheels: readonly WheelCurve[]): ChartH
       scales: { x: { time: false }, y: { range: phiRange } },
       series,
       axes: [
-        { ...axisStyle, label: "Frequency f (Hz)" },
-        { ...axisStyle, label: "Phase angle \u03a6 (\u00b0)", size: 60 },
+        { ...axisStyle, label: t("chart.axisFrequency") },
+        { ...axisStyle, label: t("chart.axisPhase"), size: 60 },
         bandGutterAxis(),
       ],
       hooks: { drawClear: [(u) => drawGradeBands(u)] },
@@ -239,11 +240,11 @@ export function timeRange(u: uPlot, min: number | null, max: number | null): uPl
  * before it: two wheels with the same values (RL and RR of a balanced axle) show as a thin
  * line inside a thick one, and a small point inside a ring, never as one line.
  */
-export const TREND_STYLE: Record<WheelId, { color: string; width: number; point: number; dash?: number[]; words: string }> = {
-  FL: { color: "#1f3f99", width: 6, point: 17, words: "thickest, solid" },
-  FR: { color: "#a3206c", width: 4.5, point: 13, dash: [10, 5], words: "thick, dashed" },
-  RL: { color: "#0b6b57", width: 3, point: 9, words: "thin, solid" },
-  RR: { color: "#e07b00", width: 1.5, point: 5, dash: [6, 3], words: "thinnest, dashed" },
+export const TREND_STYLE: Record<WheelId, { color: string; width: number; point: number; dash?: number[]; words: MessageKey }> = {
+  FL: { color: "#1f3f99", width: 6, point: 17, words: "trend.FL" },
+  FR: { color: "#a3206c", width: 4.5, point: 13, dash: [10, 5], words: "trend.FR" },
+  RL: { color: "#0b6b57", width: 3, point: 9, words: "trend.RL" },
+  RR: { color: "#e07b00", width: 1.5, point: 5, dash: [6, 3], words: "trend.RR" },
 };
 
 /** Phi_min per wheel over time, one line per wheel, points at each test. */
@@ -263,8 +264,8 @@ export function trendChart(el: HTMLElement, history: readonly HistoryPoint[]): C
   // Off the chart, the legend shows each wheel's latest test (not a dash until hovered).
   const series: uPlot.Series[] = [
     {
-      label: "Tested",
-      value: (_u, v, _s, idx) => (idx === null ? "latest test" : v === null ? "\u2013" : dateTime(new Date(v * 1000).toISOString())),
+      label: t("chart.tested"),
+      value: (_u, v, _s, idx) => (idx === null ? t("chart.latestTest") : v === null ? "\u2013" : dateTime(new Date(v * 1000).toISOString())),
     },
   ];
   for (const w of wheels) {
@@ -278,7 +279,7 @@ export function trendChart(el: HTMLElement, history: readonly HistoryPoint[]): C
       value: (u, v, sidx, idx) => {
         const shown = idx === null ? lastIndex(u.data[sidx] as (number | null)[]) : null;
         const y = idx === null ? (shown === null ? null : (u.data[sidx]![shown] as number)) : v;
-        return y === null ? "\u2013" : `${y.toFixed(1)}\u00b0`;
+        return y === null ? "\u2013" : `${num(y, 1)}\u00b0`;
       },
       points: { show: true, size: st.point, width: 2, fill: "#ffffff" },
     });
@@ -301,12 +302,12 @@ export function trendChart(el: HTMLElement, history: readonly HistoryPoint[]): C
       axes: [
         {
           ...axisStyle,
-          label: "Test date",
+          label: t("chart.axisTestDate"),
           space: 110,
           // The dashboard's date format (the workshop's zone), not uPlot's own.
           values: (_u, splits, _axis, _space, incr) => splits.map((t) => tickDate(t, incr < 86400)),
         },
-        { ...axisStyle, label: "\u03a6min (\u00b0)", size: 60 },
+        { ...axisStyle, label: t("chart.axisPhiMin"), size: 60 },
         bandGutterAxis(),
       ],
       hooks: { drawClear: [(u) => drawGradeBands(u)] },
@@ -323,9 +324,9 @@ export interface CalibrationMarker {
 }
 
 export const CALIBRATION_STYLE = {
-  nonlinear: { color: "#1f3f99", label: "Non-linear model" },
-  linear: { color: "#a3206c", label: "Linear model", dash: [10, 5] },
-} as const;
+  nonlinear: { color: "#1f3f99", label: "model.nonlinearModel" },
+  linear: { color: "#a3206c", label: "model.linearModel", dash: [10, 5] },
+} as const satisfies Record<string, { color: string; label: MessageKey; dash?: readonly number[] }>;
 
 /** Phi_min(theta1) of the linear and the non-linear model; a chosen Phi_min and its theta1 marked. */
 export function calibrationChart(
@@ -340,16 +341,16 @@ export function calibrationChart(
     );
     return [x, y] as uPlot.AlignedData;
   });
-  const series: uPlot.Series[] = [{ label: "\u03b81", value: (_u, v) => (v == null ? "\u2013" : v.toFixed(3)) }];
+  const series: uPlot.Series[] = [{ label: "\u03b81", value: (_u, v) => (v == null ? "\u2013" : num(v, 3)) }];
   for (const c of curves) {
     const st = CALIBRATION_STYLE[c.model];
     series.push({
-      label: st.label,
+      label: t(st.label),
       stroke: st.color,
       width: 2.5,
       dash: "dash" in st ? [...st.dash] : undefined,
       spanGaps: true,
-      value: (_u, v) => (v == null ? "\u2013" : `${v.toFixed(1)}\u00b0`),
+      value: (_u, v) => (v == null ? "\u2013" : `${num(v, 1)}\u00b0`),
       points: { show: true, size: 7, width: 2, fill: "#ffffff" },
     });
   }
@@ -394,8 +395,8 @@ export function calibrationChart(
       scales: { x: { time: false }, y: { range: phiRange } },
       series,
       axes: [
-        { ...axisStyle, label: "Relative damping \u03b81" },
-        { ...axisStyle, label: "\u03a6min (\u00b0)", size: 60 },
+        { ...axisStyle, label: t("chart.axisTheta") },
+        { ...axisStyle, label: t("chart.axisPhiMin"), size: 60 },
         bandGutterAxis(),
       ],
       hooks: { drawClear: [(u) => drawGradeBands(u)], draw: [drawMarker] },
@@ -420,18 +421,18 @@ const CONDITION_COLORS: Record<string, string> = {
 
 /** W_y(f) of one wheel (measured, thick) with each condition's simulated reference (dashed). */
 export function lateralChart(el: HTMLElement, lat: LateralResult): ChartHandle {
-  const fmt = (_u: uPlot, v: number | null) => (v == null ? "\u2013" : v.toFixed(3));
+  const fmt = (_u: uPlot, v: number | null) => (v == null ? "\u2013" : num(v, 3));
   const [f, w] = sortedPairs(lat.w_y_curve.f_hz, lat.w_y_curve.w_y);
   const tables: uPlot.AlignedData[] = [[f, w] as uPlot.AlignedData];
   const series: uPlot.Series[] = [
-    { label: "f", value: (_u, v) => (v == null ? "\u2013" : `${v.toFixed(2)} Hz`) },
-    { label: "measured", stroke: "#1f3f99", width: 2.5, spanGaps: true, value: fmt, points: { show: false } },
+    { label: "f", value: (_u, v) => (v == null ? "\u2013" : `${num(v, 2)}\u00a0Hz`) },
+    { label: t("chart.measured"), stroke: "#1f3f99", width: 2.5, spanGaps: true, value: fmt, points: { show: false } },
   ];
   for (const ref of lat.references ?? []) {
     const [rf, rw] = sortedPairs(ref.f_hz, ref.w_y);
     tables.push([rf, rw] as uPlot.AlignedData);
     series.push({
-      label: `${ref.condition.replace(/_/g, " ")} (p ${ref.probability.toFixed(2)})`,
+      label: t("chart.reference", { condition: ref.condition.replace(/_/g, " "), p: num(ref.probability, 2) }),
       stroke: CONDITION_COLORS[ref.condition] ?? "#555555",
       width: 1.5,
       dash: [6, 4],
@@ -446,8 +447,8 @@ export function lateralChart(el: HTMLElement, lat: LateralResult): ChartHandle {
       scales: { x: { time: false } },
       series,
       axes: [
-        { ...axisStyle, label: "Frequency f (Hz)" },
-        { ...axisStyle, label: "W_y = mean |F_y| / F_z0", size: 70 },
+        { ...axisStyle, label: t("chart.axisFrequency") },
+        { ...axisStyle, label: t("chart.axisWy"), size: 70 },
       ],
       cursor: { drag: { x: true, y: false } },
     },
@@ -471,20 +472,20 @@ export function comparisonChart(
   // "1": a dimensionless ratio of about 0.1 (the lateral index W_y), shown to 4 digits.
   const digits = opts.unit === "1" ? 4 : opts.unit === "fraction" ? 3 : opts.unit === "N/m" ? 0 : 1;
   const fmt = (_u: uPlot, v: number | null) =>
-    v == null ? "\u2013" : `${v.toFixed(digits)}${opts.unit === "deg" ? "\u00b0" : opts.unit === "fraction" || opts.unit === "1" ? "" : ` ${opts.unit}`}`;
+    v == null ? "\u2013" : `${num(v, digits)}${opts.unit === "deg" ? "\u00b0" : opts.unit === "fraction" || opts.unit === "1" ? "" : `\u00a0${opts.unit}`}`;
   const [f, m] = sortedPairs(c.f_hz, c.measured);
   const cols: (number | null)[][] = [m];
   const series: uPlot.Series[] = [
-    { label: "f", value: (_u, v) => (v == null ? "\u2013" : `${v.toFixed(2)} Hz`) },
-    { label: "measured", stroke: "#1a1a1a", width: 2.5, spanGaps: true, value: fmt, points: { show: false } },
+    { label: "f", value: (_u, v) => (v == null ? "\u2013" : `${num(v, 2)}\u00a0Hz`) },
+    { label: t("chart.measured"), stroke: "#1a1a1a", width: 2.5, spanGaps: true, value: fmt, points: { show: false } },
   ];
   if (c.base) {
     cols.push(sortedPairs(c.f_hz, c.base)[1]);
-    series.push({ label: "base model", stroke: "#b03a2e", width: 2, dash: [7, 5], spanGaps: true, value: fmt, points: { show: false } });
+    series.push({ label: t("chart.baseModel"), stroke: "#b03a2e", width: 2, dash: [7, 5], spanGaps: true, value: fmt, points: { show: false } });
   }
   if (c.enlarged) {
     cols.push(sortedPairs(c.f_hz, c.enlarged)[1]);
-    series.push({ label: "enlarged model", stroke: "#1f3f99", width: 2, spanGaps: true, value: fmt, points: { show: false } });
+    series.push({ label: t("chart.enlargedModel"), stroke: "#1f3f99", width: 2, spanGaps: true, value: fmt, points: { show: false } });
   }
   return mount(
     el,
@@ -500,7 +501,7 @@ export function comparisonChart(
       },
       series,
       axes: [
-        { ...axisStyle, label: "Frequency f (Hz)" },
+        { ...axisStyle, label: t("chart.axisFrequency") },
         { ...axisStyle, label: opts.yLabel, size: 70 },
         ...(opts.phi ? [bandGutterAxis()] : []),
       ],

@@ -4,6 +4,7 @@ import { ApiError, formatError, validationLines } from "./api/errors";
 import type { Grade, Severity } from "./api/types";
 import { h, svg, type Child } from "./dom";
 import { GRADE_LOOK, SEVERITY_LOOK, gradeWords, isGrade, type IconShape } from "./grades";
+import { t } from "./i18n";
 
 function iconPaths(shape: IconShape): SVGElement[] {
   switch (shape) {
@@ -71,7 +72,7 @@ export function gradeBadge(
   grade: Grade | string | null | undefined,
   opts: { words?: string; size?: "s" | "m" | "l" } = {},
 ): HTMLElement {
-  if (!isGrade(grade)) return h("span", { class: "badge badge-none" }, "no grade");
+  if (!isGrade(grade)) return h("span", { class: "badge badge-none" }, t("badge.noGrade"));
   const look = GRADE_LOOK[grade];
   const size = opts.size ?? "m";
   return h(
@@ -120,9 +121,9 @@ export function verdictPanel(
 export function simulatedBadge(): HTMLElement {
   return h(
     "span",
-    { class: "badge badge-sim", title: "Simulated test: not a measurement of a real vehicle" },
+    { class: "badge badge-sim", title: t("badge.simulatedTitle") },
     h("span", { "aria-hidden": "true" }, "\u2699 "),
-    "Simulated",
+    t("badge.simulated"),
   );
 }
 
@@ -132,7 +133,7 @@ export function passBadge(passed: boolean, label = ""): HTMLElement {
     { class: ["badge", passed ? "badge-pass" : "badge-fail"] },
     h("span", { "aria-hidden": "true" }, passed ? "\u2714 " : "\u2716 "),
     label ? `${label} ` : "",
-    passed ? "pass" : "fail",
+    passed ? t("badge.pass") : t("badge.fail"),
   );
 }
 
@@ -159,7 +160,7 @@ export function infoBox(...children: Child[]): HTMLElement {
   return h("div", { class: "msg msg-info", role: "status" }, ...children);
 }
 
-export function loading(text = "Loading\u2026"): HTMLElement {
+export function loading(text = t("common.loading")): HTMLElement {
   return h("p", { class: "loading", role: "status" }, h("span", { class: "spinner" }), text);
 }
 

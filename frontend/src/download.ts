@@ -1,6 +1,7 @@
 // Saving a fetched file: the bearer header rules out a plain link, so it is a blob URL.
 
 import type { ApiClient } from "./api/client";
+import { t } from "./i18n";
 
 export function saveBlob(blob: Blob, filename: string): void {
   const url = URL.createObjectURL(blob);
@@ -49,7 +50,7 @@ export function downloadButton(
     status(null);
     try {
       const name = await downloadFile(api, path, fallbackName);
-      status(`Saved ${name}`);
+      status(t("download.saved", { name }));
     } catch (err) {
       status(null, err);
     } finally {

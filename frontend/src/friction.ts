@@ -2,6 +2,8 @@
 
 import type { FrictionResult, Job } from "./api/types";
 import { gradeWords } from "./grades";
+import { currentLanguage, t } from "./i18n";
+import { num } from "./format";
 
 export type FrictionState = "pending" | "warning" | "ok" | "failed" | "unavailable";
 
@@ -20,47 +22,43 @@ export function frictionText(fr: FrictionResult | null | undefined, job?: Job | 
   if (!fr || fr.status === "unavailable") {
     return {
       state: "unavailable",
-      sentence:
-        "Friction was not separated for this test: assign a vehicle model to the vehicle to get it.",
+      sentence: t("friction.notSeparated"),
     };
   }
   if (fr.status === "pending") {
     if (job?.status === "failed") {
       return {
         state: "failed",
-        sentence: asSentence(`Friction separation failed: ${job.error ?? "the job failed"}`),
+        sentence: asSentence(t("friction.jobFailed", { error: job.error ?? t("friction.jobFailedUnknown") })),
       };
     }
     const pct = job ? Math.round(Math.max(0, Math.min(1, job.progress)) * 100) : null;
-    const where = job?.status === "queued" ? " (queued)" : pct !== null ? ` (${pct} %)` : "";
+    const where = job?.status === "queued" ? ` ${t("friction.queued")}` : pct !== null ? ` (${num(pct, 0)}\u00a0%)` : "";
     return {
       state: "pending",
-      sentence: `Suspension friction is being computed${where}: its effect on the phase angle appears here when it is done.`,
+      sentence: t("friction.pending", { where }),
     };
   }
   if (fr.status === "undetermined") {
     return {
       state: "warning",
-      sentence: asSentence(
-        `The recording does not tell suspension friction from damping${fr.message ? ` (${fr.message})` : ""}: the grade stands for damper and friction together`,
-      ),
+      sentence: asSentence(t("friction.undetermined", { why: fr.message ? ` (${fr.message})` : "" })),
     };
   }
   if (fr.status === "failed") {
     return {
       state: "failed",
-      sentence: asSentence(
-        `Friction could not be separated${fr.message ? `: ${fr.message}` : ""}`,
-      ),
+      sentence: asSentence(fr.message ? t("friction.failedWhy", { why: fr.message }) : t("friction.failed")),
     };
   }
   if (fr.warning) return { state: "warning", sentence: asSentence(fr.warning) };
-  const about = fr.estimate_n !== null ? ` (about ${fr.estimate_n.toFixed(0)} N)` : "";
-  const grade = fr.damper_only_grade ? gradeWords(fr.damper_only_grade).toLowerCase() : null;
+  const about = fr.estimate_n !== null ? ` ${t("friction.about", { n: num(fr.estimate_n, 0) })}` : "";
+  // The service's grade words (in the request's language), lower case inside the sentence;
+  // German keeps its capitals (the words are adjectives there too, but the scheme's may not be).
+  const words = fr.damper_only_grade ? gradeWords(fr.damper_only_grade) : null;
+  const grade = words ? words.toLocaleLowerCase(currentLanguage()) : null;
   return {
     state: "ok",
-    sentence: grade
-      ? `Suspension friction${about} hardly changes the phase angle: the shock absorber alone also grades ${grade}.`
-      : `Suspension friction${about} hardly changes the phase angle.`,
+    sentence: grade ? t("friction.okGrade", { about, grade }) : t("friction.ok", { about }),
   };
 }

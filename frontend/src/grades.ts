@@ -3,6 +3,7 @@
 
 import type { ApiClient } from "./api/client";
 import type { Grade, GradingScheme, Severity } from "./api/types";
+import { t, type MessageKey } from "./i18n";
 
 export const GRADES: readonly Grade[] = ["fail", "acceptable", "strong", "very_good"];
 
@@ -16,6 +17,12 @@ export interface GradeBand {
 
 let scheme: GradingScheme | null = null;
 let loading: Promise<GradingScheme> | null = null;
+
+/** Forget the scheme (its words are in the language it was fetched in): fetched again. */
+export function resetGradingScheme(): void {
+  scheme = null;
+  loading = null;
+}
 
 /** Use this grading scheme (GET /api/v1/grading) from now on. */
 export function setGradingScheme(s: GradingScheme): void {
@@ -143,33 +150,35 @@ export interface JointPlayLook {
 /** The joint conditions of a MacPherson corner model (models/vehicle.py CONDITION_NAMES). */
 export const CONDITIONS = ["good", "ball_joint_backlash", "bush_damage", "strut_mount_backlash"] as const;
 
-const CONDITION_WORDS: Record<string, string> = {
-  good: "No joint play",
-  ball_joint_backlash: "Play at the ball joint",
-  bush_damage: "Damaged arm bushes",
-  strut_mount_backlash: "Play at the strut top mount",
-  inconclusive: "Inconclusive: joint play neither confirmed nor ruled out",
+const CONDITION_WORDS: Record<string, MessageKey> = {
+  good: "condition.good",
+  ball_joint_backlash: "condition.ball_joint_backlash",
+  bush_damage: "condition.bush_damage",
+  strut_mount_backlash: "condition.strut_mount_backlash",
+  inconclusive: "condition.inconclusive",
 };
 
 /** What each platform mode does to the wheel (backend/diagnostics/lateral.py MODE_WORDS). */
-const MODE_WORDS: Record<string, string> = {
-  vertical: "the vertical platform mode (the wheel moved up and down only)",
-  lateral: "the lateral platform mode (the wheel moved sideways only)",
-  mixed: "the mixed platform mode (up and down and sideways at once)",
+const MODE_WORDS: Record<string, MessageKey> = {
+  vertical: "retest.vertical",
+  lateral: "retest.lateral",
+  mixed: "retest.mixed",
 };
 
 /** What settles an inconclusive joint-play case, in words (the result's recommended_mode). */
 export function retestWords(mode: string | null | undefined): string {
-  if (!mode) return "No platform mode tells the likely conditions apart: inspect the joints by hand.";
-  return `Test the wheel again in ${MODE_WORDS[mode] ?? mode}.`;
+  if (!mode) return t("retest.none");
+  const key = MODE_WORDS[mode];
+  return key ? t(key) : t("retest.other", { mode });
 }
 
 /** How a joint-play verdict looks: the condition (null: no vehicle model to compare with). */
 export function jointPlayLook(condition: string | null): JointPlayLook {
   if (condition === null) {
-    return { words: "No condition named (no vehicle model)", symbol: "i", cssClass: "joint-unknown" };
+    return { words: t("condition.none"), symbol: "i", cssClass: "joint-unknown" };
   }
-  const words = CONDITION_WORDS[condition] ?? condition.replace(/_/g, " ");
+  const key = CONDITION_WORDS[condition];
+  const words = key ? t(key) : condition.replace(/_/g, " ");
   if (condition === "inconclusive") return { words, symbol: "?", cssClass: "joint-unknown" };
   return condition === "good"
     ? { words, symbol: "\u2714", cssClass: "joint-ok" }
@@ -177,9 +186,9 @@ export function jointPlayLook(condition: string | null): JointPlayLook {
 }
 
 /** How a verdict's severity looks: its own icon and colour (the grade looks it borrows). */
-export const SEVERITY_LOOK: Record<Severity, { label: string; icon: IconShape; cssClass: string }> = {
-  ok: { label: "OK", icon: "circle-check", cssClass: "severity-ok" },
-  advisory: { label: "Advisory", icon: "triangle-bang", cssClass: "severity-advisory" },
-  retest: { label: "Re-test", icon: "triangle-bang", cssClass: "severity-retest" },
-  fail: { label: "Fail", icon: "octagon-cross", cssClass: "severity-fail" },
+export const SEVERITY_LOOK: Record<Severity, { label: MessageKey; icon: IconShape; cssClass: string }> = {
+  ok: { label: "severity.ok", icon: "circle-check", cssClass: "severity-ok" },
+  advisory: { label: "severity.advisory", icon: "triangle-bang", cssClass: "severity-advisory" },
+  retest: { label: "severity.retest", icon: "triangle-bang", cssClass: "severity-retest" },
+  fail: { label: "severity.fail", icon: "octagon-cross", cssClass: "severity-fail" },
 };

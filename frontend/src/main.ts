@@ -13,6 +13,7 @@ import { renderUpload } from "./pages/upload";
 import { renderVehicle } from "./pages/vehicle";
 import { renderVehicles } from "./pages/vehicles";
 import { renderWorkshop } from "./pages/workshop";
+import { t } from "./i18n";
 
 const pages: PageDef[] = [
   { name: "signin", pattern: "/signin", public: true, render: renderSignIn },
@@ -30,11 +31,12 @@ const pages: PageDef[] = [
     pattern: "/404",
     public: true,
     render: (ctx) => {
-      ctx.setTitle("Not found");
+      ctx.setTitle(t("app.notFound"));
+      const [before, after] = t("notFound.noPage").split("{path}");
       ctx.root.append(
-        h("h1", { tabindex: "-1" }, "Page not found"),
-        h("p", null, "There is no page at ", h("code", null, window.location.pathname), "."),
-        h("p", null, h("a", { href: "/vehicles" }, "Go to the vehicles")),
+        h("h1", { tabindex: "-1" }, t("notFound.title")),
+        h("p", null, before, h("code", null, window.location.pathname), after),
+        h("p", null, h("a", { href: "/vehicles" }, t("notFound.goVehicles"))),
       );
     },
   },

@@ -13,6 +13,7 @@ import { deg, hz, num, pct, wheelName } from "./format";
 import { frictionText } from "./friction";
 import { GRADE_LOOK, SEVERITY_LOOK, jointPlayLook, retestWords } from "./grades";
 import { pollJob } from "./jobs";
+import { t } from "./i18n";
 
 export interface WheelCardOptions {
   app: App;
@@ -27,25 +28,25 @@ export interface WheelCardOptions {
 }
 
 export function theta1Facts(r: PhaseResult): [string, string][] {
-  const none = r.model.name === null ? "\u2013 (no vehicle model)" : "\u2013 (outside the curve)";
-  const t = (x: number | null | undefined) =>
-    r.theta1_estimate === null ? "\u2013 (no grade from these data)" : x === null || x === undefined ? none : num(x, 3);
+  const none = r.model.name === null ? `\u2013 ${t("result.noVehicleModel")}` : `\u2013 ${t("result.outsideCurve")}`;
+  const val = (x: number | null | undefined) =>
+    r.theta1_estimate === null ? `\u2013 ${t("result.noGradeFromData")}` : x === null || x === undefined ? none : num(x, 3);
   return [
-    ["\u03b81 (non-linear model)", t(r.theta1_estimate?.nonlinear)],
-    ["\u03b81 (linear model)", t(r.theta1_estimate?.linear)],
+    [t("result.thetaNonlinear"), val(r.theta1_estimate?.nonlinear)],
+    [t("result.thetaLinear"), val(r.theta1_estimate?.linear)],
   ];
 }
 
 function rigidityText(r: PhaseResult): HTMLElement | string {
   const v = `${num(r.tyre_rigidity_n_per_mm, 0)}\u00a0N/mm`;
   if (!r.tyre_rigidity_flag) return v;
-  return h("span", null, v, h("span", { class: "fact-note" }, `${r.tyre_rigidity_flag}: check the tyre pressure`));
+  return h("span", null, v, h("span", { class: "fact-note" }, t("result.rigidityFlag", { flag: r.tyre_rigidity_flag })));
 }
 
 export function wheelCard(opts: WheelCardOptions): HTMLElement {
   const { result: r, wheel, measurement: m } = opts;
   const simulated = opts.simulated ?? r?.simulated ?? m?.simulated ?? false;
-  const title = wheel ? `${wheelName(wheel)} (${wheel})` : "Wheel";
+  const title = wheel ? `${wheelName(wheel)} (${wheel})` : t("common.wheel");
   // The card looks like its verdict (a passing grade with a worn damper behind it is a fail).
   const kind = !r ? "no-result" : isJointPlay(r) ? jointPlayLook(r.lateral.condition).cssClass : r.grade === null ? "no-result" : GRADE_LOOK[r.grade].cssClass;
   const look = r?.verdict ? [kind, SEVERITY_LOOK[r.verdict.severity].cssClass] : [kind];
@@ -62,7 +63,7 @@ export function wheelCard(opts: WheelCardOptions): HTMLElement {
     simulated ? simulatedBadge() : null,
   );
   if (!r) {
-    card.append(head, infoBox("No analysis for this recording yet."));
+    card.append(head, infoBox(t("result.noAnalysis")));
     return card;
   }
   const status = h("div", { class: "card-status", "aria-live": "polite" });
@@ -73,7 +74,7 @@ export function wheelCard(opts: WheelCardOptions): HTMLElement {
   const actions = h("div", { class: "card-actions" });
   if (m) {
     actions.append(
-      downloadButton(opts.app.api, "Download recording", `/api/v1/measurements/${m.id}/recording`, m.filename, setStatus),
+      downloadButton(opts.app.api, t("result.downloadRecording"), `/api/v1/measurements/${m.id}/recording`, m.filename, setStatus),
       replayButton(opts.app, m, title, setStatus),
     );
     if (opts.onUpdated) actions.append(reanalyzeButton(opts, m, setStatus));
@@ -101,7 +102,7 @@ export function wheelCard(opts: WheelCardOptions): HTMLElement {
       h(
         "span",
         { class: "phi-sub" },
-        `at ${hz(r.f_at_phi_min_hz)}`,
+        t("result.atFrequency", { f: hz(r.f_at_phi_min_hz) }),
         r.phi_min_uncertainty_deg !== null ? ` \u00b7 \u00b1${num(r.phi_min_uncertainty_deg, 1)}\u00b0` : "",
       ),
     ),
@@ -112,12 +113,12 @@ export function wheelCard(opts: WheelCardOptions): HTMLElement {
       h(
         "div",
         { class: "measured-grade muted small" },
-        "Grade of the measured \u03a6min: ",
+        `${t("result.measuredGrade")} `,
         h(
           "span",
           { "data-testid": "grade" },
           r.grade === null
-            ? h("span", { class: "badge badge-none badge-s" }, "No grade: the data are unusable")
+            ? h("span", { class: "badge badge-none badge-s" }, t("result.noGradeUnusable"))
             : gradeBadge(r.grade, { words: r.grade_words ?? undefined, size: "s" }),
         ),
       ),
@@ -135,18 +136,22 @@ export function wheelCard(opts: WheelCardOptions): HTMLElement {
       [
         r.egea === null
           ? "EGEA"
-          : `EGEA (\u2265 ${num(r.egea.threshold_deg, 0)}\u00b0 in ${r.egea.band_hz[0]}\u2013${r.egea.band_hz[1]} Hz)`,
-        r.egea_pass === null ? "\u2013 (no grade from these data)" : passBadge(r.egea_pass),
+          : t("result.egeaCriterion", {
+              threshold: num(r.egea.threshold_deg, 0),
+              from: num(r.egea.band_hz[0], 0),
+              to: num(r.egea.band_hz[1], 0),
+            }),
+        r.egea_pass === null ? `\u2013 ${t("result.noGradeFromData")}` : passBadge(r.egea_pass),
       ],
-      ["EUSAMA adhesion", `${pct(r.eusama_adhesion_pct)} at ${hz(r.f_at_eusama_min_hz)}`],
+      [t("result.eusama"), t("result.valueAt", { value: pct(r.eusama_adhesion_pct), f: hz(r.f_at_eusama_min_hz) })],
       ["RFAmax", pct(r.rfa_max_pct)],
-      ["Tyre rigidity", rigidityText(r)],
+      [t("result.tyreRigidity"), rigidityText(r)],
       ...theta1Facts(r),
-      ["\u03a6min uncorrected", `${deg(r.phi_min_uncorrected_deg)} at ${hz(r.f_at_phi_min_uncorrected_hz)}`],
+      [t("result.phiUncorrected"), t("result.valueAt", { value: deg(r.phi_min_uncorrected_deg), f: hz(r.f_at_phi_min_uncorrected_hz) })],
     ]),
   );
   if (r.band_edge_minimum) {
-    card.append(h("p", { class: "note" }, "The minimum lies on the edge of the search band: the true minimum may be lower."));
+    card.append(h("p", { class: "note" }, t("result.bandEdge")));
   }
   card.append(friction);
   if (warnings.length) {
@@ -163,9 +168,7 @@ export function wheelCard(opts: WheelCardOptions): HTMLElement {
 export function dataQualityBox(dq: DataQuality | undefined): HTMLElement | null {
   const failed = (dq?.checks ?? []).filter((c) => !c.passed);
   if (!dq || failed.length === 0) return null;
-  const title = { ok: "Data checked", doubtful: "Doubtful data: check before relying on the grade", unusable: "Unusable data: no grade" }[
-    dq.status
-  ];
+  const title = { ok: t("quality.ok"), doubtful: t("quality.doubtful"), unusable: t("quality.unusable") }[dq.status];
   return h(
     "div",
     { class: ["data-quality", `data-quality-${dq.status}`], "data-testid": "data-quality", "data-status": dq.status, role: dq.status === "ok" ? null : "alert" },
@@ -180,15 +183,15 @@ function jointPlayBody(r: JointPlayResult): HTMLElement[] {
   const look = jointPlayLook(lat.condition);
   const sub =
     lat.condition === null
-      ? `W_y level ${num(lat.w_y_mean, 3)}: assign the vehicle's MacPherson model to compare with the joint conditions.`
+      ? t("joint.noModel", { level: num(lat.w_y_mean, 3) })
       : lat.condition === "inconclusive"
-        ? `${retestWords(lat.recommended_mode)} W_y level ${num(lat.w_y_mean, 3)}`
-        : `Confidence ${pct((lat.confidence ?? 0) * 100, 0)} · W_y level ${num(lat.w_y_mean, 3)}`;
+        ? `${retestWords(lat.recommended_mode)} ${t("joint.level", { level: num(lat.w_y_mean, 3) })}`
+        : `${t("joint.confidence", { pct: pct((lat.confidence ?? 0) * 100, 0) })} \u00b7 ${t("joint.level", { level: num(lat.w_y_mean, 3) })}`;
   const out: HTMLElement[] = [
     h(
       "div",
       { class: "joint-block" },
-      h("p", { class: "joint-kind", "data-testid": "test-kind" }, "Joint-play test (lateral mode): no phase-angle grade"),
+      h("p", { class: "joint-kind", "data-testid": "test-kind" }, t("joint.kind")),
       h(
         "p",
         { class: "joint-verdict", "data-testid": "joint-condition" },
@@ -206,9 +209,9 @@ function jointPlayBody(r: JointPlayResult): HTMLElement[] {
 
 function renderFriction(el: HTMLElement, opts: WheelCardOptions, job: Job | null, retry?: () => void): void {
   const r = opts.result as PhaseResult;
-  const t = frictionText(r.friction, job);
-  el.className = `friction friction-${t.state}`;
-  const icon = { pending: null, warning: "\u26a0", ok: "\u2714", failed: "\u2716", unavailable: "i" }[t.state];
+  const ft = frictionText(r.friction, job);
+  el.className = `friction friction-${ft.state}`;
+  const icon = { pending: null, warning: "\u26a0", ok: "\u2714", failed: "\u2716", unavailable: "i" }[ft.state];
   replace(
     el,
     icon
@@ -217,18 +220,18 @@ function renderFriction(el: HTMLElement, opts: WheelCardOptions, job: Job | null
     h(
       "div",
       { class: "friction-body" },
-      h("strong", null, "Friction: "),
-      t.sentence,
-      t.state === "pending"
+      h("strong", null, `${t("friction.label")} `),
+      ft.sentence,
+      ft.state === "pending"
         ? h(
             "div",
             { class: "friction-progress" },
-            progressBar(job && job.status === "running" ? job.progress : null, "Friction separation progress"),
+            progressBar(job && job.status === "running" ? job.progress : null, t("friction.progress")),
             job?.message ? h("span", { class: "muted small" }, job.message) : null,
           )
         : null,
-      t.state === "failed" && retry
-        ? h("button", { type: "button", class: "btn btn-small", onclick: retry }, "Try again")
+      ft.state === "failed" && retry
+        ? h("button", { type: "button", class: "btn btn-small", onclick: retry }, t("friction.tryAgain"))
         : null,
     ),
   );
@@ -260,7 +263,7 @@ function followJob(el: HTMLElement, opts: WheelCardOptions, m: Measurement, jobI
       opts.onUpdated?.(fresh);
     } catch (err) {
       if (isAbort(err)) return;
-      el.append(errorBox(err, "Could not follow the friction separation"));
+      el.append(errorBox(err, t("friction.followFailed")));
     }
   };
   void run();
@@ -276,21 +279,21 @@ export function reanalyzeButton(
   const b = h("button", {
     type: "button",
     class: "btn",
-    title: `Run the analysis again with the service's current code${m.code_version ? ` (this result: version ${m.code_version})` : ""}; the earlier result is kept`,
-  }, "Analyse again");
+    title: m.code_version ? t("reanalyze.titleVersion", { version: m.code_version }) : t("reanalyze.title"),
+  }, t("reanalyze.button"));
   b.addEventListener("click", async () => {
     b.disabled = true;
     b.setAttribute("aria-busy", "true");
-    setStatus("Analysing the stored recording again\u2026");
+    setStatus(t("reanalyze.running"));
     try {
       const queued = await app.api.post<Job>(`/api/v1/measurements/${m.id}/reanalyze`, { signal });
       const fetchJob = (id: number, s?: AbortSignal) => app.api.get<Job>(`/api/v1/jobs/${id}`, { signal: s });
       const job = await pollJob(fetchJob, queued.id, {
         signal,
-        onUpdate: (j) => setStatus(`Analysing again\u2026 ${Math.round(j.progress * 100)} %${j.message ? ` (${j.message})` : ""}`),
+        onUpdate: (j) => setStatus(`${t("reanalyze.progress", { pct: pct(j.progress * 100, 0) })}${j.message ? ` (${j.message})` : ""}`),
       });
       if (job.status === "failed") {
-        setStatus(null, new Error(`The new analysis failed: ${job.error ?? "unknown error"}`));
+        setStatus(null, new Error(t("reanalyze.failed", { error: job.error ?? t("common.unknownError") })));
         return;
       }
       const fresh = await app.api.get<Measurement>(`/api/v1/measurements/${m.id}`, { signal });
@@ -315,18 +318,18 @@ export function replayButton(
   title: string,
   setStatus: (msg: string | null, err?: unknown) => void,
 ): HTMLButtonElement {
-  const b = h("button", { type: "button", class: "btn" }, "3D view");
+  const b = h("button", { type: "button", class: "btn" }, t("replay.button"));
   b.addEventListener("click", async () => {
     b.disabled = true;
     b.setAttribute("aria-busy", "true");
-    setStatus("Preparing the 3D view\u2026");
+    setStatus(t("replay.preparing"));
     try {
       const link = await app.api.post<ReplayToken>(`/api/v1/measurements/${m.id}/replay-token`);
       setStatus(null);
       openReplay(link.url, title, b);
     } catch (err) {
       if (err instanceof ApiError && (err.status === 404 || err.status === 405)) {
-        setStatus("3D view not available for this measurement.");
+        setStatus(t("replay.unavailable"));
       } else setStatus(null, err);
     } finally {
       b.disabled = false;
@@ -341,20 +344,20 @@ function openReplay(url: string, title: string, opener: HTMLElement): void {
   const frame = h("iframe", {
     class: "replay-frame",
     src: url,
-    title: `3D replay of the ${title} test`,
+    title: t("replay.frameTitle", { title }),
     "data-testid": "replay-frame",
     allow: "fullscreen",
     referrerpolicy: "no-referrer",
   });
-  const close = h("button", { type: "button", class: "btn" }, "Close");
+  const close = h("button", { type: "button", class: "btn" }, t("common.close"));
   const dialog = h(
     "dialog",
     { class: "replay-dialog", "aria-labelledby": "replay-title" },
     h(
       "div",
       { class: "replay-head" },
-      h("h2", { id: "replay-title" }, `3D replay \u00b7 ${title}`),
-      h("a", { class: "btn", href: url, target: "_blank", rel: "noopener" }, "Open in a new tab"),
+      h("h2", { id: "replay-title" }, t("replay.title", { title })),
+      h("a", { class: "btn", href: url, target: "_blank", rel: "noopener" }, t("replay.openTab")),
       close,
     ),
     frame,

@@ -2,8 +2,9 @@
 // (every date the dashboard prints), whether the user may edit its settings, and the live rig.
 
 import type { ApiClient } from "./api/client";
-import type { Workshop } from "./api/types";
+import type { User, Workshop } from "./api/types";
 import { setTimeZone } from "./format";
+import { t } from "./i18n";
 
 type LiveRig = NonNullable<Workshop["live_rig"]>;
 
@@ -26,6 +27,32 @@ export async function loadWorkshop(api: ApiClient, token: string, signal?: Abort
   return w;
 }
 
+let account: { token: string; user: User } | null = null;
+
+/** A `language` field of an API answer (WorkshopOut, UserOut), or null. */
+export function languageOf(x: object | null | undefined): string | null {
+  const v = (x as { language?: unknown } | null | undefined)?.language;
+  return typeof v === "string" ? v : null;
+}
+
+/** Use this account answer from now on (after a load, or after the user changed it). */
+export function rememberAccount(token: string, user: User): void {
+  account = { token, user };
+}
+
+/** The signed-in user (GET /api/v1/account), fetched once per token: their own language. */
+export async function loadAccount(api: ApiClient, token: string, signal?: AbortSignal): Promise<User> {
+  if (account?.token === token) return account.user;
+  const user = await api.get<User>("/api/v1/account", { signal, prompt: false });
+  rememberAccount(token, user);
+  return user;
+}
+
+/** The user's own language choice for this token (null: follow the workshop, or not loaded). */
+export function currentAccountLanguage(token: string | null): string | null {
+  return account !== null && account.token === token ? languageOf(account.user) : null;
+}
+
 /** The workshop loaded for this token, or null before it is. */
 export function currentWorkshop(token: string | null): Workshop | null {
   return cached !== null && cached.token === token ? cached.workshop : null;
@@ -41,7 +68,7 @@ export function rigLink(rig: LiveRig, page: { hostname: string }): { url: string
   if (LOOPBACK.test(rig.host) && !LOOPBACK.test(page.hostname)) {
     return {
       url: null,
-      reason: `The live rig listens on the server's loopback address only (${rig.host}:${rig.port}): open it in a browser on the server itself, or put it behind an authenticating proxy.`,
+      reason: t("rig.loopback", { address: `${rig.host}:${rig.port}` }),
     };
   }
   return { url: `http://${bracket(rig.host)}:${rig.port}`, reason: null };

@@ -115,7 +115,7 @@ describe("discrepancy page helpers", () => {
     expect(isLateral({ ...res, workflow: "vertical" })).toBe(false);
     const [line] = jointPlay(res);
     expect(line).toContain("Ball joint");
-    expect(line).toContain("gap 0.96 \u00b1 0.03 mm");
+    expect(line).toContain("gap 0.96 \u00b1 0.03\u00a0mm");
     expect(line).toContain("restitution 0.60 \u00b1 0.20 (prior)");
   });
 });

@@ -32,7 +32,7 @@ describe("errorFromResponse", () => {
       column: "plate_force_N",
       found: "abc033.9938",
     });
-    expect(recordingLines(e.recording!)).toEqual(["Line 22", "column plate_force_N", 'found "abc033.9938"']);
+    expect(recordingLines(e.recording!)).toEqual(["Line 22", "column plate_force_N", "found \u201cabc033.9938\u201d"]);
   });
 
   it("keeps a missing column as null", () => {
@@ -40,7 +40,7 @@ describe("errorFromResponse", () => {
       error: { code: "invalid_recording", message: "m", detail: { code: "bad_format_line", message: "m", line: 1, column: null, found: "hello" } },
     });
     expect(e.recording?.column).toBeNull();
-    expect(recordingLines(e.recording!)).toEqual(["Line 1", 'found "hello"']);
+    expect(recordingLines(e.recording!)).toEqual(["Line 1", "found \u201chello\u201d"]);
   });
 
   it("lists the request's field problems without the body prefix", () => {

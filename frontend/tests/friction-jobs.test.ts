@@ -53,7 +53,7 @@ describe("frictionText", () => {
     const t = frictionText({ ...base, estimate_n: 3.2, damper_only_grade: "strong" });
     expect(t).toEqual({
       state: "ok",
-      sentence: "Suspension friction (about 3 N) hardly changes the phase angle: the shock absorber alone also grades strong (good).",
+      sentence: "Suspension friction (about 3\u00a0N) hardly changes the phase angle: the shock absorber alone also grades strong (good).",
     });
   });
 
@@ -61,7 +61,7 @@ describe("frictionText", () => {
     const pending = { ...base, status: "pending" as const, job_id: 7 };
     expect(frictionText(pending).sentence).toMatch(/^Suspension friction is being computed:/);
     expect(frictionText(pending, job("queued")).sentence).toMatch(/being computed \(queued\)/);
-    expect(frictionText(pending, job("running", 0.42)).sentence).toMatch(/being computed \(42 %\)/);
+    expect(frictionText(pending, job("running", 0.42)).sentence).toMatch(/being computed \(42\u00a0%\)/);
     expect(frictionText(pending, job("failed", 1, { error: "worker died" }))).toEqual({
       state: "failed",
       sentence: "Friction separation failed: worker died.",

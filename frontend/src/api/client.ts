@@ -4,6 +4,7 @@
 import { ApiError, errorFromResponse, isAbort, networkError } from "./errors";
 import type { AuthGate, AuthReason, TokenStore } from "../auth";
 import type { TokenResponse } from "./types";
+import { currentLanguage, t } from "../i18n";
 
 export type Query = Record<string, string | number | boolean | null | undefined>;
 
@@ -116,7 +117,7 @@ export class ApiClient {
     try {
       return JSON.parse(text) as T;
     } catch {
-      throw new ApiError(res.status, "bad_response", "The server's answer was not JSON");
+      throw new ApiError(res.status, "bad_response", t("error.notJson"));
     }
   }
 
@@ -130,9 +131,14 @@ export class ApiClient {
     };
   }
 
-  /** Exchange email and password for a token (OAuth2 password form) and keep it. */
-  async signIn(email: string, password: string): Promise<void> {
+  /**
+   * Exchange email and password for a token (OAuth2 password form) and keep it. `workshop`:
+   * the workshop's name, needed when the email and password open accounts in several
+   * workshops (the server answers 409 workshop_required without it).
+   */
+  async signIn(email: string, password: string, workshop?: string): Promise<void> {
     const form = new URLSearchParams({ username: email.trim(), password });
+    if (workshop?.trim()) form.set("workshop", workshop.trim());
     const answer = await this.json<TokenResponse>("POST", "/api/v1/auth/token", {
       form,
       auth: false,
@@ -147,6 +153,7 @@ export class ApiClient {
       const res = await this.once(method, path, opts, auth);
       if (res.status >= 200 && res.status < 300) return res;
       const err = errorFromResponse(res.status, await readBody(res), res.statusText);
+      err.retryAfterS = retryAfterSeconds(res.header("retry-after"), err.body.retry_after_s);
       if (
         auth &&
         (opts.prompt ?? true) &&
@@ -169,7 +176,12 @@ export class ApiClient {
     opts: RequestOptions,
     auth: boolean,
   ): Promise<RawResponse> {
-    const headers: Record<string, string> = { Accept: "application/json", ...opts.headers };
+    // The dashboard's language on every request: the API answers its words in it.
+    const headers: Record<string, string> = {
+      Accept: "application/json",
+      "Accept-Language": currentLanguage(),
+      ...opts.headers,
+    };
     let body: BodyInit | undefined;
     if (opts.json !== undefined) {
       headers["Content-Type"] = "application/json";
@@ -216,6 +228,17 @@ export class ApiClient {
   }
 }
 
+/** Seconds from a Retry-After header (delta-seconds or an HTTP date), else the body's field. */
+export function retryAfterSeconds(header: string | null, fromBody?: unknown, now = Date.now()): number | null {
+  if (header) {
+    const s = Number(header.trim());
+    if (Number.isFinite(s) && s >= 0) return s;
+    const at = Date.parse(header);
+    if (!Number.isNaN(at)) return Math.max(0, Math.round((at - now) / 1000));
+  }
+  return typeof fromBody === "number" && Number.isFinite(fromBody) && fromBody >= 0 ? fromBody : null;
+}
+
 async function readBody(res: RawResponse): Promise<unknown> {
   try {
     const text = await res.text();
@@ -244,8 +267,8 @@ function viaXhr(req: RawRequest): Promise<RawResponse> {
         blob: () => Promise.resolve(blob),
       });
     };
-    xhr.onerror = () => reject(new Error("the connection failed"));
-    xhr.ontimeout = () => reject(new Error("the request timed out"));
+    xhr.onerror = () => reject(new Error(t("error.connectionFailed")));
+    xhr.ontimeout = () => reject(new Error(t("error.timeout")));
     const onAbort = () => {
       xhr.abort();
       reject(new DOMException("aborted", "AbortError"));

@@ -1,4 +1,8 @@
 // The service's errors ({"error": {"code", "message", ...}}) as exceptions, and their text.
+// The server's messages come in the request's language and are shown as they are; only the
+// dashboard's own words (no answer, an answer without a message) are in the catalogue.
+
+import { t, type MessageKey } from "../i18n";
 
 /** What is wrong in a rejected recording (422 invalid_recording, error.detail). */
 export interface RecordingDetail {
@@ -20,6 +24,8 @@ export class ApiError extends Error {
   readonly status: number;
   readonly code: string;
   readonly body: Record<string, unknown>;
+  /** Seconds to wait before trying again (a 429's Retry-After), when the server said. */
+  retryAfterS: number | null = null;
 
   constructor(status: number, code: string, message: string, body: Record<string, unknown> = {}) {
     super(message);
@@ -57,20 +63,20 @@ export class ApiError extends Error {
   }
 }
 
-const STATUS_TEXT: Record<number, string> = {
-  400: "the request was not understood",
-  401: "you are not signed in",
-  403: "you are not allowed to do this",
-  404: "not found",
-  405: "not allowed here",
-  409: "conflict",
-  413: "the file is too large",
-  422: "the request is not valid",
-  429: "too many requests: wait a moment",
-  500: "the server failed",
-  502: "the server cannot be reached (bad gateway)",
-  503: "the server is not ready",
-  504: "the server took too long to answer",
+const STATUS_TEXT: Record<number, MessageKey> = {
+  400: "http.400",
+  401: "http.401",
+  403: "http.403",
+  404: "http.404",
+  405: "http.405",
+  409: "http.409",
+  413: "http.413",
+  422: "http.422",
+  429: "http.429",
+  500: "http.500",
+  502: "http.502",
+  503: "http.503",
+  504: "http.504",
 };
 
 /** An ApiError from a response's status and its (maybe not JSON) body. */
@@ -93,17 +99,14 @@ export function errorFromResponse(status: number, body: unknown, statusText = ""
 }
 
 function fallbackMessage(status: number, statusText: string): string {
-  const words = STATUS_TEXT[status] ?? (statusText ? statusText.toLowerCase() : "unexpected answer");
+  const key = STATUS_TEXT[status];
+  const words = key ? t(key) : statusText ? statusText.toLowerCase() : t("http.unexpected");
   return `HTTP ${status}: ${words}`;
 }
 
 export function networkError(cause: unknown): ApiError {
   const why = cause instanceof Error && cause.message ? ` (${cause.message})` : "";
-  return new ApiError(
-    0,
-    "network_error",
-    `The server cannot be reached: check the network connection${why}`,
-  );
+  return new ApiError(0, "network_error", t("error.network", { why }));
 }
 
 export function isAbort(err: unknown): boolean {
@@ -123,8 +126,8 @@ function sentence(text: string): string {
 /** One line for the person at the screen: the server's message, as a sentence. */
 export function formatError(err: unknown): string {
   if (err instanceof ApiError) return sentence(err.message);
-  if (err instanceof Error) return sentence(err.message || "Something went wrong");
-  return sentence(String(err ?? "Something went wrong"));
+  if (err instanceof Error) return sentence(err.message || t("error.generic"));
+  return sentence(String(err ?? t("error.generic")));
 }
 
 /** Field problems as lines ("vin: String should match pattern ..."), the request body prefix removed. */
@@ -138,8 +141,8 @@ export function validationLines(err: ApiError): string[] {
 /** The recording problem as labelled parts: "Line 22", "column plate_force_N", "found 'abc'". */
 export function recordingLines(detail: RecordingDetail): string[] {
   const parts: string[] = [];
-  if (detail.line !== null) parts.push(`Line ${detail.line}`);
-  if (detail.column !== null) parts.push(`column ${detail.column}`);
-  if (detail.found !== null) parts.push(`found "${detail.found}"`);
+  if (detail.line !== null) parts.push(t("recording.partLine", { line: detail.line }));
+  if (detail.column !== null) parts.push(t("recording.partColumn", { column: detail.column }));
+  if (detail.found !== null) parts.push(t("recording.partFound", { found: detail.found }));
   return parts;
 }

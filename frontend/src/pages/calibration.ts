@@ -9,12 +9,13 @@ import { errorBox, gradeBadge, loading, pageHeader } from "../components";
 import { h, replace, uid } from "../dom";
 import { DASH, deg, num } from "../format";
 import { gradeOf } from "../grades";
+import { t } from "../i18n";
 
 export async function renderCalibration(ctx: PageContext): Promise<void> {
-  ctx.setTitle("Calibration");
+  ctx.setTitle(t("nav.calibration"));
   const api = ctx.app.api;
-  ctx.root.append(pageHeader("Calibration curves"));
-  const holder = h("div", null, loading("Loading the vehicle models\u2026"));
+  ctx.root.append(pageHeader(t("cal.heading")));
+  const holder = h("div", null, loading(t("common.loadingModels")));
   ctx.root.append(holder);
   const all = await api.get<VehicleModelInfo[]>("/api/v1/vehicle-models", { signal: ctx.signal });
   const models = all.filter((m) => m.kind === "quarter-car");
@@ -45,11 +46,11 @@ export async function renderCalibration(ctx: PageContext): Promise<void> {
       h(
         "div",
         { class: "field-row" },
-        h("div", { class: "field" }, h("label", { for: vmId }, "Vehicle model"), vm),
+        h("div", { class: "field" }, h("label", { for: vmId }, t("common.vehicleModel")), vm),
         h(
           "div",
           { class: "field field-narrow" },
-          h("label", { for: phiId }, "Measured \u03a6min (\u00b0)"),
+          h("label", { for: phiId }, t("cal.measuredPhi")),
           phi,
         ),
       ),
@@ -71,7 +72,7 @@ export async function renderCalibration(ctx: PageContext): Promise<void> {
     marker.thetas = [];
     if (!curves.length) return;
     if (!Number.isFinite(value)) {
-      replace(answer, h("p", { class: "muted" }, "Enter a \u03a6min to read \u03b81 off the curves."));
+      replace(answer, h("p", { class: "muted" }, t("cal.enterPhi")));
       chart?.redraw();
       return;
     }
@@ -102,7 +103,7 @@ export async function renderCalibration(ctx: PageContext): Promise<void> {
       "li",
       { class: inv.kind === "inside" ? "inv-in" : "inv-out", "data-model": c.model },
       h("span", { class: "swatch", style: `background:${st.color}`, "aria-hidden": "true" }),
-      h("strong", null, `${st.label}: `),
+      h("strong", null, `${t(st.label)}: `),
       h("span", { class: "inv-value" }, describeInversion(inv)),
     );
   }
@@ -113,7 +114,7 @@ export async function renderCalibration(ctx: PageContext): Promise<void> {
     chart?.destroy();
     chart = null;
     curves = [];
-    replace(chartArea, h("div", { class: "card" }, loading("Computing the calibration curves (the non-linear one simulates each damper setting)\u2026")));
+    replace(chartArea, h("div", { class: "card" }, loading(t("cal.computing"))));
     replace(table);
     replace(answer);
     try {
@@ -126,8 +127,8 @@ export async function renderCalibration(ctx: PageContext): Promise<void> {
       if (my !== seq) return;
       curves = got;
       const { fig, box } = figure(
-        "\u03a6min against \u03b81: non-linear model (solid), linear model (dashed). The dashed black line is the chosen \u03a6min; the dots are its \u03b81 on each curve.",
-        `Calibration curves of ${vm.value}`,
+        t("cal.caption"),
+        t("cal.summary", { name: vm.value }),
       );
       replace(chartArea, h("section", { class: "card", "aria-labelledby": "cal-h" }, h("h2", { id: "cal-h" }, vm.value), fig));
       chart = calibrationChart(box, curves, () => marker);
@@ -135,7 +136,7 @@ export async function renderCalibration(ctx: PageContext): Promise<void> {
       update();
     } catch (err) {
       if (isAbort(err) || my !== seq) return;
-      replace(chartArea, errorBox(err, "The calibration curves could not be computed"));
+      replace(chartArea, errorBox(err, t("cal.failed")));
     }
   }
 
@@ -154,12 +155,8 @@ function pointsTable(curves: CalibrationCurve[]): HTMLElement {
   return h(
     "section",
     { class: "card", "aria-labelledby": "points-h" },
-    h("h2", { id: "points-h" }, "Curve points"),
-    h(
-      "p",
-      { class: "hint" },
-      "Settings are the damper table's rows; the other points extend the curve. Only the rising part (\u2191) is used to invert; band-edge minima are not.",
-    ),
+    h("h2", { id: "points-h" }, t("cal.points")),
+    h("p", { class: "hint" }, t("cal.pointsHint")),
     h(
       "div",
       { class: "table-wrap" },
@@ -172,7 +169,7 @@ function pointsTable(curves: CalibrationCurve[]): HTMLElement {
           h(
             "tr",
             null,
-            ["Setting", "Damper scale", "\u03b81", "\u03a6min non-linear", "\u03a6min linear"].map((t) => h("th", { scope: "col" }, t)),
+            [t("cal.setting"), t("cal.damperScale"), "\u03b81", t("cal.phiNonlinear"), t("cal.phiLinear")].map((c) => h("th", { scope: "col" }, c)),
           ),
         ),
         h(
@@ -188,14 +185,14 @@ function pointsTable(curves: CalibrationCurve[]): HTMLElement {
                 "td",
                 { class: "num" },
                 deg(q.phi_min_deg),
-                up ? h("span", { title: "on the rising part", "aria-label": "rising part" }, " \u2191") : null,
-                q.band_edge ? h("span", { class: "muted small" }, " band edge") : null,
+                up ? h("span", { title: t("cal.onRising"), "aria-label": t("cal.rising") }, " \u2191") : null,
+                q.band_edge ? h("span", { class: "muted small" }, ` ${t("cal.bandEdge")}`) : null,
               );
             };
             return h(
               "tr",
               { class: p.in_table ? "" : "muted" },
-              h("td", null, p.in_table ? String(setting) : "extension"),
+              h("td", null, p.in_table ? String(setting) : t("cal.extension")),
               h("td", { class: "num" }, num(p.damper_scale, 3)),
               h("td", { class: "num" }, num(p.theta1, 3)),
               cell(nl),
@@ -210,8 +207,13 @@ function pointsTable(curves: CalibrationCurve[]): HTMLElement {
       { class: "muted small" },
       curves
         .map((c) => {
-          const t = c.theta1_at_phi_min_deg;
-          return `${CALIBRATION_STYLE[c.model].label}: \u03b81 at 30\u00b0 ${num(t["30"] ?? null, 3)}, at 60\u00b0 ${num(t["60"] ?? null, 3)}, at 90\u00b0 ${num(t["90"] ?? null, 3)}.`;
+          const th = c.theta1_at_phi_min_deg;
+          return t("cal.thetaAt", {
+            model: t(CALIBRATION_STYLE[c.model].label),
+            a: num(th["30"] ?? null, 3),
+            b: num(th["60"] ?? null, 3),
+            c: num(th["90"] ?? null, 3),
+          });
         })
         .join(" "),
     ),

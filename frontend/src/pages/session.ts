@@ -6,7 +6,8 @@ import { figure, lateralChart, phiChart, type ChartHandle, type WheelCurve } fro
 import { errorBox, facts, loading, pageHeader, passBadge, simulatedBadge, verdictPanel } from "../components";
 import { h, replace } from "../dom";
 import { downloadButton } from "../download";
-import { DASH, axleName, dateTime, num, pct, vehicleTitle, wheelName } from "../format";
+import { DASH, axleName, count, dateTime, num, pct, plain, vehicleTitle, wheelName } from "../format";
+import { t } from "../i18n";
 import { gradeBounds, jointPlayLook, retestWords } from "../grades";
 import { wheelCard } from "../result";
 
@@ -28,7 +29,7 @@ function analysedWith(ts: TestSession): string | null {
   const names = new Set<string>();
   for (const m of ts.measurements) {
     const model = m.status === "current" ? m.result?.model : undefined;
-    if (model?.name) names.add(model.identified ? "identified from the recording" : model.name);
+    if (model?.name) names.add(model.identified ? t("session.identified") : model.name);
   }
   return names.size ? [...names].join(", ") : null;
 }
@@ -40,7 +41,7 @@ function earlierTests(ms: readonly Measurement[], wheel: WheelId): HTMLElement |
   return h(
     "div",
     { class: "earlier-tests", "data-testid": `earlier-${wheel}` },
-    h("h4", null, "Other recordings of this wheel"),
+    h("h4", null, t("session.otherRecordings")),
     h(
       "ul",
       null,
@@ -48,10 +49,10 @@ function earlierTests(ms: readonly Measurement[], wheel: WheelId): HTMLElement |
         h(
           "li",
           { "data-status": m.status, "data-measurement-id": String(m.id) },
-          h("strong", null, m.status === "void" ? "Void" : "Superseded by a re-test"),
+          h("strong", null, m.status === "void" ? t("session.void") : t("session.superseded")),
           `: ${m.filename}, ${dateTime(m.created_at)}`,
           m.result?.verdict ? ` \u2013 ${m.result.verdict.headline}` : "",
-          m.void_reason ? h("div", { class: "muted small" }, `Reason: ${m.void_reason}`) : null,
+          m.void_reason ? h("div", { class: "muted small" }, t("session.reason", { reason: m.void_reason })) : null,
         ),
       ),
     ),
@@ -60,29 +61,29 @@ function earlierTests(ms: readonly Measurement[], wheel: WheelId): HTMLElement |
 
 export function relativeRows(rel: AxleRelative): { label: string; value: number; limit: number; ok: boolean }[] {
   return [
-    { label: "\u03a6min left/right difference", value: rel.phi_min_pct, limit: rel.phi_min_limit_pct },
-    { label: "RFAmax left/right difference", value: rel.rfa_max_pct, limit: rel.rfa_max_limit_pct },
-    { label: "Tyre rigidity left/right difference", value: rel.rigidity_pct, limit: rel.rigidity_limit_pct },
+    { label: t("session.diffPhi"), value: rel.phi_min_pct, limit: rel.phi_min_limit_pct },
+    { label: t("session.diffRfa"), value: rel.rfa_max_pct, limit: rel.rfa_max_limit_pct },
+    { label: t("session.diffRigidity"), value: rel.rigidity_pct, limit: rel.rigidity_limit_pct },
   ].map((r) => ({ ...r, ok: r.value <= r.limit }));
 }
 
 /** A test's note and, for admins, a way to declare it void (kept, judged nowhere). */
 function testRecord(ctx: PageContext, m: Measurement, reload: () => void): HTMLElement {
   const status = h("div", { class: "card-status", "aria-live": "polite" });
-  const note = h("textarea", { rows: "2", maxlength: "2000", "aria-label": `Note on the ${m.wheel} test` }) as HTMLTextAreaElement;
+  const note = h("textarea", { rows: "2", maxlength: "2000", "aria-label": t("session.noteLabel", { wheel: m.wheel }) }) as HTMLTextAreaElement;
   note.value = m.note ?? "";
-  const save = h("button", { type: "button", class: "btn btn-small" }, "Save note");
+  const save = h("button", { type: "button", class: "btn btn-small" }, t("session.saveNote"));
   save.addEventListener("click", async () => {
     try {
       await ctx.app.api.put<Measurement>(`/api/v1/measurements/${m.id}/note`, { json: { note: note.value }, signal: ctx.signal });
-      replace(status, h("span", { class: "muted" }, "Note saved."));
+      replace(status, h("span", { class: "muted" }, t("session.noteSaved")));
     } catch (err) {
       replace(status, errorBox(err));
     }
   });
-  const voidButton = h("button", { type: "button", class: "btn btn-small btn-danger" }, "Void this test\u2026");
+  const voidButton = h("button", { type: "button", class: "btn btn-small btn-danger" }, t("session.voidButton"));
   voidButton.addEventListener("click", async () => {
-    const reason = window.prompt(`Why is the ${m.wheel} test wrong? It stays stored, marked void, and counts in no verdict.`);
+    const reason = window.prompt(t("session.voidPrompt", { wheel: m.wheel }));
     if (!reason) return;
     try {
       await ctx.app.api.post<Measurement>(`/api/v1/measurements/${m.id}/void`, { json: { reason }, signal: ctx.signal });
@@ -94,7 +95,7 @@ function testRecord(ctx: PageContext, m: Measurement, reload: () => void): HTMLE
   return h(
     "details",
     { class: "test-record", "data-testid": `record-${m.wheel}` },
-    h("summary", null, m.note ? "Note" : "Add a note"),
+    h("summary", null, m.note ? t("session.note") : t("session.addNote")),
     m.note ? h("p", { class: "test-note" }, m.note) : null,
     note,
     h("div", { class: "card-actions" }, save, voidButton),
@@ -105,7 +106,7 @@ function testRecord(ctx: PageContext, m: Measurement, reload: () => void): HTMLE
 function relativeTable(rel: AxleRelative | null, note: string | null): HTMLElement {
   if (!rel) {
     // The service says why when both wheels were tested (a joint-play wheel has no grade).
-    const why = note ? `${note.charAt(0).toUpperCase()}${note.slice(1)}.` : "Axle criteria need both wheels of the axle.";
+    const why = note ? `${note.charAt(0).toUpperCase()}${note.slice(1)}.` : t("session.needBoth");
     return h("p", { class: "muted", "data-testid": "relative-note" }, why);
   }
   return h(
@@ -114,8 +115,8 @@ function relativeTable(rel: AxleRelative | null, note: string | null): HTMLEleme
     h(
       "div",
       { class: "relative-head" },
-      h("h4", null, "Left/right balance (EGEA)"),
-      h("span", { class: ["badge", rel.passed ? "badge-pass" : "badge-fail"], "data-testid": "balance" }, rel.passed ? "within the limits" : "beyond the limits"),
+      h("h4", null, t("session.balance")),
+      h("span", { class: ["badge", rel.passed ? "badge-pass" : "badge-fail"], "data-testid": "balance" }, rel.passed ? t("session.within") : t("session.beyond")),
     ),
     h(
       "table",
@@ -123,7 +124,7 @@ function relativeTable(rel: AxleRelative | null, note: string | null): HTMLEleme
       h(
         "thead",
         null,
-        h("tr", null, h("th", { scope: "col" }, "Criterion"), h("th", { scope: "col" }, "D"), h("th", { scope: "col" }, "Limit"), h("th", { scope: "col" }, "Verdict")),
+        h("tr", null, h("th", { scope: "col" }, t("session.criterion")), h("th", { scope: "col" }, "D"), h("th", { scope: "col" }, t("session.limit")), h("th", { scope: "col" }, t("session.verdictCol"))),
       ),
       h(
         "tbody",
@@ -146,7 +147,7 @@ function relativeTable(rel: AxleRelative | null, note: string | null): HTMLEleme
 
 export async function renderSession(ctx: PageContext): Promise<void> {
   const id = Number(ctx.params.id);
-  ctx.setTitle(`Test session ${id}`);
+  ctx.setTitle(t("session.pageTitle", { id }));
   const body = h("div", null, loading());
   ctx.root.append(body);
   const charts: ChartHandle[] = [];
@@ -173,28 +174,28 @@ function render(
     replace(status, err ? errorBox(err) : msg ? h("span", { class: "muted" }, msg) : null);
   };
   const v = ts.vehicle;
-  ctx.setTitle(`Test ${dateTime(ts.started_at)} \u00b7 ${v.registration ?? v.vin}`);
+  ctx.setTitle(t("session.title", { when: dateTime(ts.started_at), vehicle: v.registration ?? v.vin }));
   const header = pageHeader(
-    `Test of ${vehicleTitle(v)}`,
+    t("session.heading", { vehicle: vehicleTitle(v) }),
     ts.simulated ? simulatedBadge() : null,
     h(
       "div",
       { class: "header-actions" },
-      downloadButton(ctx.app.api, "Download PDF report", `/api/v1/test-sessions/${id}/report.pdf`, `inspection-${id}.pdf`, setStatus),
+      downloadButton(ctx.app.api, t("session.downloadReport"), `/api/v1/test-sessions/${id}/report.pdf`, `inspection-${id}.pdf`, setStatus),
     ),
   );
   const info = facts(
     [
-      ["Vehicle", h("a", { href: `/vehicles/${ts.vehicle_id}` }, v.registration ?? v.vin)],
-      ["VIN", h("span", { class: "mono" }, v.vin)],
-      ["Tested", dateTime(ts.started_at)],
-      ["Odometer", ts.odometer_km !== null ? `${ts.odometer_km.toLocaleString()} km` : DASH],
-      ["Technician", ts.technician ?? DASH],
-      ["Stand", ts.stand ?? DASH],
+      [t("session.vehicle"), h("a", { href: `/vehicles/${ts.vehicle_id}` }, v.registration ?? v.vin)],
+      [t("common.vin"), h("span", { class: "mono" }, v.vin)],
+      [t("session.tested"), dateTime(ts.started_at)],
+      [t("session.odometer"), ts.odometer_km !== null ? `${count(ts.odometer_km)}\u00a0km` : DASH],
+      [t("session.technician"), ts.technician ?? DASH],
+      [t("session.stand"), ts.stand ?? DASH],
       // The model the results were analysed with (the vehicle's model may have changed since).
-      ["Vehicle model", analysedWith(ts) ?? h("span", { class: "muted" }, "none assigned")],
+      [t("common.vehicleModel"), analysedWith(ts) ?? h("span", { class: "muted" }, t("session.noneAssigned"))],
       ...Object.entries(ts.tyre_pressures_bar).map(
-        ([w, p]) => [`Tyre pressure ${w}`, `${num(p, 1)} bar`] as [string, string],
+        ([w, p]) => [t("session.tyrePressure", { wheel: w }), `${num(p, 1)}\u00a0bar`] as [string, string],
       ),
     ],
     "facts facts-inline",
@@ -216,7 +217,7 @@ function render(
           "article",
           { class: "wheel-card no-result", "data-wheel": w },
           h("h3", null, `${wheelName(w)} (${w})`),
-          h("p", { class: "muted" }, "Not tested in this session."),
+          h("p", { class: "muted" }, t("session.notTested")),
         );
       }
       return wheelCard({
@@ -241,8 +242,10 @@ function render(
     // Joint-play tests (lateral mode) have no phase curve: only their W_y chart below.
     const curves: WheelCurve[] = tested.flatMap((c) => (isJointPlay(c.result) ? [] : [{ wheel: c.wheel, result: c.result }]));
     const { fig, box } = figure(
-      `\u03a6(f) of the ${axle} axle: corrected (solid) and uncorrected (dashed); the ring marks \u03a6min. Bands: grades at ${gradeBounds().join("/")}\u00b0.`,
-      `Phase angle against frequency for ${curves.map((c) => `${c.wheel}: minimum ${num(c.result.phi_min_deg, 1)} degrees`).join(", ")}`,
+      t(axle === "front" ? "session.captionFront" : "session.captionRear", { bounds: gradeBounds().map((b) => plain(b)).join("/") }),
+      t("session.chartSummary", {
+        wheels: curves.map((c) => t("session.chartSummaryWheel", { wheel: c.wheel, phi: num(c.result.phi_min_deg, 1) })).join("; "),
+      }),
     );
     // Platform tests: the joint-play verdict in words and W_y(f) with the condition references.
     const lateral = tested
@@ -251,22 +254,22 @@ function render(
         const lat = c.result.lateral!;
         const verdict =
           lat.condition === null
-            ? "No vehicle model to compare with: the curve and its level only."
+            ? t("lateral.noModel")
             : lat.condition === "inconclusive"
               ? `${jointPlayLook(lat.condition).words}. ${retestWords(lat.recommended_mode)} ` +
-                (lat.warning ? "Joint play suspected." : "")
-              : `Most likely: ${jointPlayLook(lat.condition).words} (confidence ${pct((lat.confidence ?? 0) * 100, 0)}). ` +
-              (lat.warning ? "Joint play suspected." : "No joint play detected.");
+                (lat.warning ? t("lateral.suspected") : "")
+              : `${t("lateral.mostLikely", { condition: jointPlayLook(lat.condition).words, pct: pct((lat.confidence ?? 0) * 100, 0) })} ` +
+              (lat.warning ? t("lateral.suspected") : t("lateral.none"));
         const chart = figure(
-          `W_y(f) of ${c.wheel}: measured (solid) and the simulated reference of each condition (dashed).`,
-          `Lateral stiffness index of ${c.wheel}, level ${num(lat.w_y_mean, 3)}; ${verdict}`,
+          t("lateral.caption", { wheel: c.wheel }),
+          t("lateral.summary", { wheel: c.wheel, level: num(lat.w_y_mean, 3), verdict }),
         );
         return { lat, chart, node: h(
           "section",
           { class: "card lateral", "data-testid": `lateral-${c.wheel}` },
-          h("h3", null, `Joint play (${c.wheel})`),
+          h("h3", null, t("lateral.heading", { wheel: c.wheel })),
           h("p", { class: lat.warning ? "warning" : "muted" }, verdict),
-          h("p", null, `W_y level ${num(lat.w_y_mean, 3)}, max ${num(lat.w_y_max, 3)} at ${num(lat.f_at_w_y_max_hz, 1)} Hz`),
+          h("p", null, t("lateral.levels", { level: num(lat.w_y_mean, 3), max: num(lat.w_y_max, 3), f: num(lat.f_at_w_y_max_hz, 1) })),
           chart.fig,
         ) };
       });
@@ -291,13 +294,13 @@ function render(
     ts.vehicle_verdict
       ? h(
           "section",
-          { class: "card vehicle-verdict", "aria-label": "Verdict" },
-          h("h2", null, "Verdict"),
+          { class: "card vehicle-verdict", "aria-label": t("session.verdict") },
+          h("h2", null, t("session.verdict")),
           verdictPanel(ts.vehicle_verdict, "vehicle-verdict", "l"),
         )
       : null,
-    h("section", { class: "card session-info", "aria-label": "Session details" }, info),
-    axleSections.length ? axleSections : h("p", { class: "empty" }, "No measurements in this session."),
+    h("section", { class: "card session-info", "aria-label": t("session.details") }, info),
+    axleSections.length ? axleSections : h("p", { class: "empty" }, t("session.empty")),
   );
   axles.forEach((axle, i) => renderAxle(axleSections[i]!, axle));
 }

@@ -21,15 +21,26 @@ import { h, replace, uid } from "../dom";
 import { WHEELS, num, vinProblem, wheelName } from "../format";
 import { CONDITIONS, jointPlayLook } from "../grades";
 import { wheelCard } from "../result";
+import { t, type MessageKey } from "../i18n";
 
-export const EFFECT_LABELS: Record<Effect, string> = {
-  sliding_friction: "Sliding (Coulomb) friction of the suspension",
-  wheel_hop: "Wheel hop (tyre leaves the plate)",
-  damper_power_law: "Damper power law (non-linear damper force)",
-  progressive_spring: "Progressive spring",
-  tyre_nonlinearity: "Tyre non-linearity",
-  plate_inertia: "Plate inertia (and its correction)",
+const EFFECT_KEYS: Record<Effect, MessageKey> = {
+  sliding_friction: "effect.sliding_friction",
+  wheel_hop: "effect.wheel_hop",
+  damper_power_law: "effect.damper_power_law",
+  progressive_spring: "effect.progressive_spring",
+  tyre_nonlinearity: "effect.tyre_nonlinearity",
+  plate_inertia: "effect.plate_inertia",
 };
+
+/** An engine effect in the current language ("Sliding (Coulomb) friction of the suspension"). */
+export function effectName(e: Effect): string {
+  return t(EFFECT_KEYS[e]);
+}
+
+/** Whether `e` is one of the engine's effects. */
+export function isEffect(e: string): e is Effect {
+  return Object.prototype.hasOwnProperty.call(EFFECT_KEYS, e);
+}
 
 /** Effects available to a model kind: all for non-linear, plate inertia only for linear. */
 export function switchableEffects(model: "linear" | "nonlinear"): readonly Effect[] {
@@ -92,10 +103,10 @@ function showInView(el: HTMLElement): void {
 }
 
 export async function renderSimulate(ctx: PageContext): Promise<void> {
-  ctx.setTitle("Simulate");
+  ctx.setTitle(t("nav.simulate"));
   const api = ctx.app.api;
-  ctx.root.append(pageHeader("Simulate a stand test", simulatedBadge()));
-  const holder = h("div", null, loading("Loading the vehicle models\u2026"));
+  ctx.root.append(pageHeader(t("sim.heading"), simulatedBadge()));
+  const holder = h("div", null, loading(t("common.loadingModels")));
   ctx.root.append(holder);
   const all = await api.get<VehicleModelInfo[]>("/api/v1/vehicle-models", { signal: ctx.signal });
   // Quarter cars first: the stand test is the usual one (and the first is preselected).
@@ -117,55 +128,55 @@ export async function renderSimulate(ctx: PageContext): Promise<void> {
     const input = h("input", { type: "radio", name, value, id, checked });
     return { input, el: h("div", { class: "choice" }, input, h("label", { for: id }, label)) };
   };
-  const mNon = radio("model", "nonlinear", "Non-linear", true);
-  const mLin = radio("model", "linear", "Linear");
-  const dSet = radio("damper", "setting", "Table setting", true);
-  const dScale = radio("damper", "scale", "Damper scale");
-  const dTheta = radio("damper", "theta1", "Damping \u03b81");
-  const setting = h("select", { id: ids.setting, "aria-label": "Damper setting from the table" });
-  const scale = h("input", { id: ids.scale, type: "number", step: "0.01", min: "0.01", max: "10", value: "1", "aria-label": "Damper scale value" });
-  const theta = h("input", { id: ids.theta, type: "number", step: "0.005", min: "0.005", max: "2.9", value: "0.2", "aria-label": "Relative damping \u03b81 value" });
+  const mNon = radio("model", "nonlinear", t("model.nonlinear"), true);
+  const mLin = radio("model", "linear", t("model.linear"));
+  const dSet = radio("damper", "setting", t("sim.tableSetting"), true);
+  const dScale = radio("damper", "scale", t("cal.damperScale"));
+  const dTheta = radio("damper", "theta1", t("sim.dampingTheta"));
+  const setting = h("select", { id: ids.setting, "aria-label": t("sim.settingLabel") });
+  const scale = h("input", { id: ids.scale, type: "number", step: "0.01", min: "0.01", max: "10", value: "1", "aria-label": t("sim.scaleLabel") });
+  const theta = h("input", { id: ids.theta, type: "number", step: "0.005", min: "0.005", max: "2.9", value: "0.2", "aria-label": t("sim.thetaLabel") });
   const effectBoxes = new Map<Effect, HTMLInputElement>();
   const effectList = h("div", { class: "checks" }, EFFECTS.map((e) => {
     const id = uid(e);
     const box = h("input", { type: "checkbox", id, checked: true, value: e });
     effectBoxes.set(e, box);
-    return h("div", { class: "choice" }, box, h("label", { for: id }, EFFECT_LABELS[e]));
+    return h("div", { class: "choice" }, box, h("label", { for: id }, effectName(e)));
   }));
-  const friction = h("input", { id: ids.fr, type: "number", min: "0", max: "2000", step: "1", placeholder: "the model's own" });
+  const friction = h("input", { id: ids.fr, type: "number", min: "0", max: "2000", step: "1", placeholder: t("sim.modelsOwn") });
   const noise = h("input", { id: ids.noise, type: "checkbox", checked: true });
-  const seed = h("input", { id: ids.seed, type: "number", min: "0", max: "4294967295", step: "1", placeholder: "random" });
+  const seed = h("input", { id: ids.seed, type: "number", min: "0", max: "4294967295", step: "1", placeholder: t("sim.random") });
   const wheel = h("select", { id: ids.wheel }, WHEELS.map((w) => h("option", { value: w, selected: w === "RL" }, `${w} \u2013 ${wheelName(w)}`)));
   const settingsNote = h("p", { class: "hint", "aria-live": "polite" });
   const condition = h("select", { id: ids.condition, name: "condition" },
     CONDITIONS.map((c) => h("option", { value: c }, `${jointPlayLook(c).words} (${c.replace(/_/g, " ")})`)));
   const mode = h("select", { id: ids.mode, name: "mode" },
-    ([["mixed", "Mixed (vertical and lateral)"], ["vertical", "Vertical"], ["lateral", "Lateral: joint-play test, no phase-angle grade"]] as const)
-      .map(([v, label]) => h("option", { value: v }, label)));
-  const run = h("button", { type: "submit", class: "btn btn-primary btn-wide" }, "Run simulation");
+    ([["mixed", "sim.modeMixed"], ["vertical", "sim.modeVertical"], ["lateral", "sim.modeLateral"]] as const)
+      .map(([v, label]) => h("option", { value: v }, t(label))));
+  const run = h("button", { type: "submit", class: "btn btn-primary btn-wide" }, t("sim.run"));
   const out = h("div", { class: "sim-result", "aria-live": "polite" });
 
   const form = h("form", { class: "form sim-form card" },
-    h("div", { class: "field" }, h("label", { for: ids.vm }, "Vehicle model"), vm,
-      others.length ? h("p", { class: "hint" }, `Not simulated here: ${others.map((o) => o.name).join(", ")}.`) : null),
-    h("fieldset", { class: "corner-only" }, h("legend", null, "MacPherson corner on the multi-purpose platform"),
+    h("div", { class: "field" }, h("label", { for: ids.vm }, t("common.vehicleModel")), vm,
+      others.length ? h("p", { class: "hint" }, t("sim.notSimulated", { names: others.map((o) => o.name).join(", ") })) : null),
+    h("fieldset", { class: "corner-only" }, h("legend", null, t("sim.corner")),
       h("div", { class: "field-row" },
-        h("div", { class: "field" }, h("label", { for: ids.condition }, "Joint condition"), condition),
-        h("div", { class: "field" }, h("label", { for: ids.mode }, "Platform mode"), mode))),
-    h("fieldset", { class: "quarter-car-only" }, h("legend", null, "Model"), h("div", { class: "choices-inline" }, mNon.el, mLin.el)),
-    h("fieldset", { class: "quarter-car-only" }, h("legend", null, "Damper"),
+        h("div", { class: "field" }, h("label", { for: ids.condition }, t("sim.jointCondition")), condition),
+        h("div", { class: "field" }, h("label", { for: ids.mode }, t("sim.platformMode")), mode))),
+    h("fieldset", { class: "quarter-car-only" }, h("legend", null, t("sim.model")), h("div", { class: "choices-inline" }, mNon.el, mLin.el)),
+    h("fieldset", { class: "quarter-car-only" }, h("legend", null, t("sim.damper")),
       h("div", { class: "damper-grid" },
         dSet.el, setting,
         dScale.el, scale,
         dTheta.el, theta),
       settingsNote),
-    h("fieldset", { class: "quarter-car-only" }, h("legend", null, "Effects (switch off to see what each does)"), effectList,
-      h("div", { class: "field field-narrow" }, h("label", { for: ids.fr }, "Suspension friction Ats1 (N)"), friction)),
-    h("fieldset", null, h("legend", null, "Stand"),
+    h("fieldset", { class: "quarter-car-only" }, h("legend", null, t("sim.effects")), effectList,
+      h("div", { class: "field field-narrow" }, h("label", { for: ids.fr }, t("sim.frictionAts")), friction)),
+    h("fieldset", null, h("legend", null, t("session.stand")),
       h("div", { class: "field-row" },
-        h("div", { class: "field" }, h("label", { for: ids.wheel }, "Wheel"), wheel),
-        h("div", { class: "field" }, h("label", { for: ids.seed }, "Noise seed"), seed),
-        h("div", { class: "choice choice-top" }, noise, h("label", { for: ids.noise }, "Sensor noise")))),
+        h("div", { class: "field" }, h("label", { for: ids.wheel }, t("common.wheel")), wheel),
+        h("div", { class: "field" }, h("label", { for: ids.seed }, t("sim.seed")), seed),
+        h("div", { class: "choice choice-top" }, noise, h("label", { for: ids.noise }, t("sim.sensorNoise"))))),
     h("div", { class: "actions" }, run),
   );
   replace(holder, h("div", { class: "sim-layout" }, form, out));
@@ -198,7 +209,7 @@ export async function renderSimulate(ctx: PageContext): Promise<void> {
       return;
     }
     setting.disabled = true;
-    replace(setting, h("option", null, "loading\u2026"));
+    replace(setting, h("option", null, t("sim.loadingOption")));
     replace(settingsNote);
     try {
       // The linear curve is quick and has the same table points as the non-linear one.
@@ -209,12 +220,12 @@ export async function renderSimulate(ctx: PageContext): Promise<void> {
       if (my !== settingsSeq) return;
       const rows = tableSettings(cal.points);
       replace(setting, rows.map((r) => h("option", { value: String(r.damper_scale), selected: r.damper_scale === 1 },
-        `Setting ${r.setting} (\u03b81 ${num(r.theta1, 3)})`)));
-      replace(settingsNote, `${rows.length} settings from the model's damper table.`);
+        t("sim.settingOption", { n: r.setting, theta: num(r.theta1, 3) }))));
+      replace(settingsNote, t("sim.settingsNote", { n: rows.length }));
     } catch (err) {
       if (isAbort(err)) return;
       replace(setting);
-      replace(settingsNote, errorBox(err, "The damper settings could not be read"));
+      replace(settingsNote, errorBox(err, t("sim.settingsFailed")));
     }
     syncEnabled();
   }
@@ -250,7 +261,7 @@ export async function renderSimulate(ctx: PageContext): Promise<void> {
     const elapsed = h("span", { class: "muted" }, "");
     // A MacPherson run can take half a minute: say that it is working, and for how long.
     const tick = setInterval(() => {
-      elapsed.textContent = ` ${Math.round((Date.now() - started) / 1000)} s`;
+      elapsed.textContent = ` ${num((Date.now() - started) / 1000, 0)}\u00a0s`;
     }, 1000);
     // The engine compiles a MacPherson corner model on its first run after the service starts.
     const firstCorner = f.corner !== undefined && !cornerCompiled;
@@ -259,11 +270,11 @@ export async function renderSimulate(ctx: PageContext): Promise<void> {
       h(
         "div",
         { class: "card", "data-testid": "sim-running" },
-        h("p", { class: "loading", role: "status" }, h("span", { class: "spinner" }), "Simulating the test and analysing it\u2026", elapsed),
+        h("p", { class: "loading", role: "status" }, h("span", { class: "spinner" }), t("sim.running"), elapsed),
         firstCorner
-          ? h("p", { class: "hint", "data-testid": "first-run-note" }, "The first MacPherson run compiles the model: about 30 s. Later runs take a few seconds.")
+          ? h("p", { class: "hint", "data-testid": "first-run-note" }, t("sim.firstRun"))
           : null,
-        progressBar(null, "Simulation running"),
+        progressBar(null, t("sim.progress")),
       ),
     );
     showInView(out);
@@ -273,7 +284,7 @@ export async function renderSimulate(ctx: PageContext): Promise<void> {
       showResult(req, answer);
       showInView(out);
     } catch (err) {
-      if (!isAbort(err)) replace(out, errorBox(err, "The simulation failed"));
+      if (!isAbort(err)) replace(out, errorBox(err, t("sim.failed")));
     } finally {
       clearInterval(tick);
       run.disabled = false;
@@ -296,46 +307,46 @@ export async function renderSimulate(ctx: PageContext): Promise<void> {
     const phase = isJointPlay(result) ? null : result;
     const phaseFig = phase
       ? figure(
-          "\u03a6(f) of the simulated test: corrected (solid) and uncorrected (dashed); the ring marks \u03a6min.",
-          `Phase angle against frequency, minimum ${num(phase.phi_min_deg, 1)} degrees`,
+          t("sim.phiCaption"),
+          t("sim.phiSummary", { phi: num(phase.phi_min_deg, 1) }),
         )
       : null;
     const lat = result.lateral ?? null;
     const lateralFig = lat
       ? figure(
-          "W_y(f) of the simulated test: measured (solid) and the simulated reference of each condition (dashed).",
-          `Lateral stiffness index, level ${num(lat.w_y_mean, 3)}`,
+          t("sim.wyCaption"),
+          t("sim.wySummary", { level: num(lat.w_y_mean, 3) }),
         )
       : null;
     const what = facts(
       "theta1" in s
         ? [
-            ["Vehicle model", s.vehicle_model],
-            ["Model", req.model === "linear" ? "Linear" : "Non-linear"],
-            ["Damper scale", num(s.damper_scale, 3)],
+            [t("common.vehicleModel"), s.vehicle_model],
+            [t("sim.model"), req.model === "linear" ? t("model.linear") : t("model.nonlinear")],
+            [t("cal.damperScale"), num(s.damper_scale, 3)],
             ["\u03b81", `${num(s.theta1, 3)} (${s.theta1_source})`],
-            ["Effects on", s.effects.length ? s.effects.join(", ") : "none"],
-            ["Friction Ats1", `${num(s.ats1_n, 0)} N`],
-            ["Noise", req.noise ? `on, seed ${req.seed}` : "off"],
+            [t("sim.effectsOn"), s.effects.length ? s.effects.map((e) => (isEffect(e) ? effectName(e) : e)).join("; ") : t("common.none")],
+            [t("sim.frictionAtsShort"), `${num(s.ats1_n, 0)}\u00a0N`],
+            [t("sim.noise"), req.noise ? t("sim.noiseOn", { seed: String(req.seed) }) : t("sim.noiseOff")],
           ]
         : [
-            ["Vehicle model", s.vehicle_model],
-            ["Joint condition", s.condition.replace(/_/g, " ")],
-            ["Platform mode", s.mode],
-            ["Damper scale", num(s.damper_scale, 3)],
-            ["Noise", req.noise ? `on, seed ${req.seed}` : "off"],
+            [t("common.vehicleModel"), s.vehicle_model],
+            [t("sim.jointCondition"), s.condition.replace(/_/g, " ")],
+            [t("sim.platformMode"), s.mode],
+            [t("cal.damperScale"), num(s.damper_scale, 3)],
+            [t("sim.noise"), req.noise ? t("sim.noiseOn", { seed: String(req.seed) }) : t("sim.noiseOff")],
           ],
       "facts facts-inline",
     );
     const storeArea = h("div", { class: "store-area" });
     if (stored || answer.stored) {
       const sid = stored?.test_session_id ?? answer.stored!.test_session_id;
-      replace(storeArea, infoBox("\u2714 Stored as a simulated test. ", h("a", { href: `/sessions/${sid}` }, `Open test session ${sid}`)));
+      replace(storeArea, infoBox(`\u2714 ${t("sim.storedAs")} `, h("a", { href: `/sessions/${sid}` }, t("upload.openSessionN", { id: sid }))));
     } else {
       replace(storeArea, storeForm(req, answer));
     }
     replace(out, h("section", { class: "card", "aria-labelledby": "sim-h" },
-      h("h2", { id: "sim-h" }, "Result ", simulatedBadge()), what, card, phaseFig?.fig ?? null, lateralFig?.fig ?? null, storeArea));
+      h("h2", { id: "sim-h" }, `${t("sim.result")} `, simulatedBadge()), what, card, phaseFig?.fig ?? null, lateralFig?.fig ?? null, storeArea));
     if (phase && phaseFig) charts.push(phiChart(phaseFig.box, [{ wheel: req.wheel, result: phase }]));
     if (lat && lateralFig) charts.push(lateralChart(lateralFig.box, lat));
   }
@@ -344,11 +355,11 @@ export async function renderSimulate(ctx: PageContext): Promise<void> {
     const id = uid("store-vin");
     const vin = h("input", { id, class: "mono", maxlength: "17", autocomplete: "off", spellcheck: "false", value: ctx.query.get("vin") ?? "" });
     const status = h("div", { "aria-live": "polite" });
-    const btn = h("button", { type: "submit", class: "btn" }, "Store as a test");
+    const btn = h("button", { type: "submit", class: "btn" }, t("sim.store"));
     const f = h("form", { class: "form store-form" },
-      h("h3", null, "Store this simulated test"),
-      h("p", { class: "hint" }, "The same simulation (same seed) is stored as a measurement of the vehicle, marked simulated."),
-      h("div", { class: "search-row" }, h("div", { class: "field" }, h("label", { for: id }, "VIN"), vin), btn),
+      h("h3", null, t("sim.storeHeading")),
+      h("p", { class: "hint" }, t("sim.storeHint")),
+      h("div", { class: "search-row" }, h("div", { class: "field" }, h("label", { for: id }, t("common.vin")), vin), btn),
       status);
     f.addEventListener("submit", async (e) => {
       e.preventDefault();
@@ -360,13 +371,13 @@ export async function renderSimulate(ctx: PageContext): Promise<void> {
         return;
       }
       btn.disabled = true;
-      replace(status, loading("Storing\u2026"));
+      replace(status, loading(t("sim.storing")));
       try {
         const stored = await api.post<SimulationAnswer>("/api/v1/simulations", { json: { ...req, store: { vin: v } }, signal: ctx.signal });
         const m = await api.get<Measurement>(`/api/v1/measurements/${stored.stored!.id}`, { signal: ctx.signal });
         showResult(req, { ...answer, stored: stored.stored, result: stored.result }, m);
       } catch (err) {
-        if (!isAbort(err)) replace(status, errorBox(err, "Not stored"));
+        if (!isAbort(err)) replace(status, errorBox(err, t("common.notStored")));
         btn.disabled = false;
       }
     });

@@ -8,6 +8,7 @@ import { errorBox, gradeBadge, pageHeader, progressBar, simulatedBadge, verdictB
 import { h, replace, uid } from "../dom";
 import { WHEELS, bytes, deg, vinProblem, wheelName } from "../format";
 import { jointPlayLook } from "../grades";
+import { t, tn } from "../i18n";
 import { EXCERPT_READ_BYTES, excerpt, sniffRecording, wheelFromName } from "../recording";
 
 type RowState = "ready" | "uploading" | "done" | "failed";
@@ -27,7 +28,7 @@ interface Row {
 }
 
 export function renderUpload(ctx: PageContext): void {
-  ctx.setTitle("Upload");
+  ctx.setTitle(t("nav.upload"));
   const rows: Row[] = [];
   const vinId = uid("vin");
   const odoId = uid("odo");
@@ -53,15 +54,15 @@ export function renderUpload(ctx: PageContext): void {
   const drop = h(
     "div",
     { class: "dropzone", "data-testid": "dropzone" },
-    h("p", { class: "drop-title" }, "Drop recordings here"),
-    h("p", { class: "muted" }, "stand-recording/1: CSV or JSON, maybe gzip \u00b7 left and right, front and rear"),
-    h("label", { for: fileId, class: "btn btn-primary" }, "Choose files\u2026"),
+    h("p", { class: "drop-title" }, t("upload.drop")),
+    h("p", { class: "muted" }, t("upload.dropHint")),
+    h("label", { for: fileId, class: "btn btn-primary" }, t("upload.choose")),
     fileInput,
   );
-  const list = h("ol", { class: "upload-list", "aria-label": "Files to upload" });
+  const list = h("ol", { class: "upload-list", "aria-label": t("upload.files") });
   const summary = h("div", { class: "upload-summary", "aria-live": "polite" });
-  const uploadBtn = h("button", { type: "submit", class: "btn btn-primary btn-wide", disabled: true }, "Upload");
-  const clearBtn = h("button", { type: "button", class: "btn", disabled: true }, "Clear list");
+  const uploadBtn = h("button", { type: "submit", class: "btn btn-primary btn-wide", disabled: true }, t("upload.upload"));
+  const clearBtn = h("button", { type: "button", class: "btn", disabled: true }, t("upload.clear"));
   const form = h(
     "form",
     { class: "form upload-form", novalidate: true },
@@ -71,11 +72,11 @@ export function renderUpload(ctx: PageContext): void {
       h(
         "div",
         { class: "field" },
-        h("label", { for: vinId }, "VIN for all files"),
+        h("label", { for: vinId }, t("upload.vinAll")),
         vin,
-        h("p", { class: "hint", id: `${vinId}-hint` }, "17 characters, no I, O or Q. A file can have its own below."),
+        h("p", { class: "hint", id: `${vinId}-hint` }, t("upload.vinHint")),
       ),
-      h("div", { class: "field field-narrow" }, h("label", { for: odoId }, "Odometer (km, optional)"), odometer),
+      h("div", { class: "field field-narrow" }, h("label", { for: odoId }, t("upload.odometer")), odometer),
     ),
     drop,
     list,
@@ -83,8 +84,8 @@ export function renderUpload(ctx: PageContext): void {
     summary,
   );
   ctx.root.append(
-    pageHeader("Upload recordings"),
-    h("p", { class: "lead" }, `Signed in as ${ctx.app.tokens.get()?.email ?? "\u2013"}: the tests are stored as yours.`),
+    pageHeader(t("upload.heading")),
+    h("p", { class: "lead" }, t("upload.signedIn", { email: ctx.app.tokens.get()?.email ?? "\u2013" })),
     form,
   );
 
@@ -92,13 +93,13 @@ export function renderUpload(ctx: PageContext): void {
     uploadBtn.disabled = !rows.some((r) => r.state === "ready" || r.state === "failed");
     clearBtn.disabled = rows.length === 0;
     const left = rows.filter((r) => r.state !== "done").length;
-    uploadBtn.textContent = left > 1 ? `Upload ${left} files` : left === 1 && rows.length > 1 ? "Upload 1 file" : "Upload";
+    uploadBtn.textContent = left > 1 || (left === 1 && rows.length > 1) ? tn("upload.uploadFiles", left) : t("upload.upload");
   };
 
   vin.addEventListener("input", () => {
     // Rows that follow the shared VIN show it as their placeholder.
     for (const r of rows) {
-      r.vin.placeholder = vin.value.trim().toUpperCase() || "VIN";
+      r.vin.placeholder = vin.value.trim().toUpperCase() || t("common.vin");
       vinNote(r);
     }
   });
@@ -134,7 +135,7 @@ export function renderUpload(ctx: PageContext): void {
     replace(
       row.note,
       differs
-        ? `This file's metadata names VIN ${row.fileVin}: it is uploaded for that vehicle, not for ${typed}.`
+        ? t("upload.vinDiffers", { file: row.fileVin ?? "", typed })
         : null,
     );
   }
@@ -146,17 +147,17 @@ export function renderUpload(ctx: PageContext): void {
       id: vId,
       class: "mono",
       maxlength: "17",
-      placeholder: vin.value.trim().toUpperCase() || "VIN",
+      placeholder: vin.value.trim().toUpperCase() || t("common.vin"),
       autocomplete: "off",
       spellcheck: "false",
     });
     const wheel = h("select", { id: wId });
-    wheel.append(h("option", { value: "" }, "from the file"));
+    wheel.append(h("option", { value: "" }, t("upload.fromFile")));
     for (const w of WHEELS) wheel.append(h("option", { value: w }, `${w} \u2013 ${wheelName(w)}`));
     wheel.addEventListener("change", () => (wheel.dataset.touched = "1"));
     const status = h("div", { class: "row-status", "aria-live": "polite" });
     const note = h("p", { class: "row-note warning", "data-testid": "vin-note", "aria-live": "polite" });
-    const remove = h("button", { type: "button", class: "btn btn-small btn-quiet", "aria-label": `Remove ${file.name}` }, "Remove");
+    const remove = h("button", { type: "button", class: "btn btn-small btn-quiet", "aria-label": t("upload.removeFile", { name: file.name }) }, t("upload.remove"));
     const el = h(
       "li",
       { class: "upload-row", "data-file": file.name },
@@ -164,8 +165,8 @@ export function renderUpload(ctx: PageContext): void {
         "div",
         { class: "row-main" },
         h("div", { class: "row-file" }, h("strong", null, file.name), h("span", { class: "muted" }, ` ${bytes(file.size)}`)),
-        h("div", { class: "field" }, h("label", { for: vId }, "VIN"), rowVin),
-        h("div", { class: "field" }, h("label", { for: wId }, "Wheel"), wheel),
+        h("div", { class: "field" }, h("label", { for: vId }, t("common.vin")), rowVin),
+        h("div", { class: "field" }, h("label", { for: wId }, t("common.wheel")), wheel),
         remove,
       ),
       note,
@@ -248,8 +249,8 @@ export function renderUpload(ctx: PageContext): void {
     if (joined) body.append("test_session_id", String(joined));
     r.state = "uploading";
     r.el.dataset.state = "uploading";
-    const bar = progressBar(0, `Uploading ${r.file.name}`);
-    replace(r.status, h("div", { class: "row-progress" }, bar, h("span", { class: "muted" }, "Uploading and analysing\u2026")));
+    const bar = progressBar(0, t("upload.uploading", { name: r.file.name }));
+    replace(r.status, h("div", { class: "row-progress" }, bar, h("span", { class: "muted" }, t("upload.analysing"))));
     try {
       const answer = await ctx.app.api.post<UploadAnswer>("/api/v1/measurements", {
         form: body,
@@ -269,13 +270,13 @@ export function renderUpload(ctx: PageContext): void {
         h(
           "div",
           { class: "row-result" },
-          h("span", { class: "ok", "data-testid": "stored" }, answer.already_stored ? "\u2714 Already stored: the first upload's result. " : "\u2714 Stored. "),
+          h("span", { class: "ok", "data-testid": "stored" }, answer.already_stored ? `\u2714 ${t("upload.already")} ` : `\u2714 ${t("upload.stored")} `),
           ...(isJointPlay(res)
             ? [
                 h(
                   "span",
                   { class: "row-phi" },
-                  `${wheelName(res.wheel)}: joint-play test \u2013 ${jointPlayLook(res.lateral.condition).words}`,
+                  t("upload.jointPlay", { wheel: wheelName(res.wheel), condition: jointPlayLook(res.lateral.condition).words }),
                 ),
               ]
             : [
@@ -283,7 +284,7 @@ export function renderUpload(ctx: PageContext): void {
                 res.verdict ? verdictBadge(res.verdict, { size: "s" }) : gradeBadge(res.grade, { words: res.grade_words ?? undefined, size: "s" }),
               ]),
           res.simulated ? simulatedBadge() : null,
-          h("a", { href: `/sessions/${answer.test_session_id}` }, "Open the test session"),
+          h("a", { href: `/sessions/${answer.test_session_id}` }, t("upload.openSession")),
         ),
       );
     } catch (err) {
@@ -303,8 +304,8 @@ export function renderUpload(ctx: PageContext): void {
       h(
         "div",
         { class: failed.length ? "msg msg-warn" : "msg msg-ok", role: "status" },
-        `${done.length} stored, ${failed.length} rejected.`,
-        sessionIds.map((id) => [" ", h("a", { href: `/sessions/${id}` }, `Open test session ${id}`)]),
+        t("upload.summary", { stored: done.length, rejected: failed.length }),
+        sessionIds.map((id) => [" ", h("a", { href: `/sessions/${id}` }, t("upload.openSessionN", { id }))]),
       ),
     );
   }
@@ -323,9 +324,9 @@ function idempotencyKey(file: File, request: (string | number)[]): string {
 
 /** The server's message; for a bad recording, its line, column, found text and the lines around it. */
 export async function uploadError(err: unknown, file?: File): Promise<HTMLElement> {
-  if (!(err instanceof ApiError)) return errorBox(err, "Not stored");
+  if (!(err instanceof ApiError)) return errorBox(err, t("common.notStored"));
   const detail = err.recording;
-  if (!detail) return errorBox(err, "Not stored");
+  if (!detail) return errorBox(err, t("common.notStored"));
   const parts = recordingLines(detail);
   let lines: ReturnType<typeof excerpt> = [];
   // A file that is not text has no lines to show: its bytes would print as garbage.
@@ -340,20 +341,20 @@ export async function uploadError(err: unknown, file?: File): Promise<HTMLElemen
   return h(
     "div",
     { class: "msg msg-error recording-error", role: "alert", "data-testid": "recording-error" },
-    h("strong", null, "The recording was rejected: "),
+    h("strong", null, `${t("upload.rejected")} `),
     detail.message,
     h(
       "ul",
       { class: "error-parts" },
-      detail.line !== null ? h("li", null, h("span", { class: "k" }, "Line"), h("span", { class: "v", "data-testid": "error-line" }, String(detail.line))) : null,
-      detail.column !== null ? h("li", null, h("span", { class: "k" }, "Column"), h("span", { class: "v mono" }, detail.column)) : null,
-      detail.found !== null ? h("li", null, h("span", { class: "k" }, "Found"), h("span", { class: "v mono" }, detail.found)) : null,
-      h("li", null, h("span", { class: "k" }, "Code"), h("span", { class: "v mono" }, detail.code)),
+      detail.line !== null ? h("li", null, h("span", { class: "k" }, t("upload.line")), h("span", { class: "v", "data-testid": "error-line" }, String(detail.line))) : null,
+      detail.column !== null ? h("li", null, h("span", { class: "k" }, t("upload.column")), h("span", { class: "v mono" }, detail.column)) : null,
+      detail.found !== null ? h("li", null, h("span", { class: "k" }, t("upload.found")), h("span", { class: "v mono" }, detail.found)) : null,
+      h("li", null, h("span", { class: "k" }, t("upload.code")), h("span", { class: "v mono" }, detail.code)),
     ),
     lines.length
       ? h(
           "pre",
-          { class: "excerpt", "aria-label": `The file around line ${detail.line}` },
+          { class: "excerpt", "aria-label": t("upload.excerpt", { line: detail.line ?? "" }) },
           lines.map((l) =>
             h(
               "span",

@@ -5,7 +5,8 @@ import type { HistoryPoint, Vehicle, VehicleDetail, VehicleModelInfo } from "../
 import { TREND_STYLE, figure, trendChart, type ChartHandle } from "../charts";
 import { errorBox, loading, pageHeader, simulatedBadge, verdictBadge } from "../components";
 import { h, replace, uid } from "../dom";
-import { WHEELS, dateTime, deg, vehicleTitle, wheelName } from "../format";
+import { WHEELS, count, dateTime, deg, plain, vehicleTitle, wheelName } from "../format";
+import { t } from "../i18n";
 import { gradeBounds, jointPlayLook } from "../grades";
 
 type Editable = "registration" | "make" | "model" | "year" | "vehicle_model_name";
@@ -28,7 +29,7 @@ export function vehicleChanges(
 
 export async function renderVehicle(ctx: PageContext): Promise<void> {
   const id = Number(ctx.params.id);
-  ctx.setTitle(`Vehicle ${id}`);
+  ctx.setTitle(t("vehicle.pageTitle", { id }));
   const body = h("div", null, loading());
   ctx.root.append(body);
   let chart: ChartHandle | null = null;
@@ -46,9 +47,9 @@ export async function renderVehicle(ctx: PageContext): Promise<void> {
       "div",
       { class: "header-actions" },
       vehicle.history.length
-        ? h("a", { class: "btn", href: `/vehicles/${vehicle.id}/discrepancy` }, "Check the model against these tests")
+        ? h("a", { class: "btn", href: `/vehicles/${vehicle.id}/discrepancy` }, t("vehicle.checkModel"))
         : null,
-      h("a", { class: "btn", href: `/upload?vin=${encodeURIComponent(vehicle.vin)}` }, "Upload a test"),
+      h("a", { class: "btn", href: `/upload?vin=${encodeURIComponent(vehicle.vin)}` }, t("vehicles.uploadTest")),
     ),
   );
 
@@ -59,8 +60,11 @@ export async function renderVehicle(ctx: PageContext): Promise<void> {
 
   const history = vehicle.history;
   const { fig, box } = figure(
-    `\u03a6min per wheel over time. Bands: grades at ${gradeBounds().join("/")}\u00b0; lines: ${WHEELS.map((w) => `${w} ${TREND_STYLE[w].words}`).join(", ")}. The legend shows each wheel's latest test.`,
-    `Phi_min history of ${history.length} measurements`,
+    t("vehicle.trendCaption", {
+      bounds: gradeBounds().map((b) => plain(b)).join("/"),
+      lines: WHEELS.map((w) => `${w} ${t(TREND_STYLE[w].words)}`).join("; "),
+    }),
+    t("vehicle.trendSummary", { n: count(history.length) }),
   );
 
   replace(
@@ -69,32 +73,32 @@ export async function renderVehicle(ctx: PageContext): Promise<void> {
     h(
       "div",
       { class: "two-col" },
-      h("section", { class: "card", "aria-labelledby": "details-h" }, h("h2", { id: "details-h" }, "Details"), form),
+      h("section", { class: "card", "aria-labelledby": "details-h" }, h("h2", { id: "details-h" }, t("vehicle.details")), form),
       h(
         "section",
         { class: "card", "aria-labelledby": "sessions-h" },
-        h("h2", { id: "sessions-h" }, "Test sessions"),
+        h("h2", { id: "sessions-h" }, t("vehicle.sessions")),
         sessionList(vehicle, history),
       ),
     ),
     h(
       "section",
       { class: "card", "aria-labelledby": "trend-h" },
-      h("h2", { id: "trend-h" }, "\u03a6min trend"),
-      history.some((p) => p.phi_min_deg !== null) ? fig : h("p", { class: "empty" }, history.length ? "No phase-angle tests yet (joint-play tests have no \u03a6min)." : "No tests yet."),
+      h("h2", { id: "trend-h" }, t("vehicle.trend")),
+      history.some((p) => p.phi_min_deg !== null) ? fig : h("p", { class: "empty" }, history.length ? t("vehicle.noPhaseTests") : t("vehicle.noTests")),
     ),
     h(
       "section",
       { class: "card", "aria-labelledby": "history-h" },
-      h("h2", { id: "history-h" }, "Test history"),
-      history.length ? historyTable(history) : h("p", { class: "empty" }, "No tests yet."),
+      h("h2", { id: "history-h" }, t("vehicle.history")),
+      history.length ? historyTable(history) : h("p", { class: "empty" }, t("vehicle.noTests")),
     ),
   );
   if (history.some((p) => p.phi_min_deg !== null)) chart = trendChart(box, history);
 }
 
 function sessionList(vehicle: VehicleDetail, history: HistoryPoint[]): HTMLElement {
-  if (vehicle.test_sessions.length === 0) return h("p", { class: "empty" }, "No test sessions yet.");
+  if (vehicle.test_sessions.length === 0) return h("p", { class: "empty" }, t("vehicle.noSessions"));
   const sorted = [...vehicle.test_sessions].sort((a, b) => b.started_at.localeCompare(a.started_at));
   return h(
     "ul",
@@ -108,7 +112,7 @@ function sessionList(vehicle: VehicleDetail, history: HistoryPoint[]): HTMLEleme
         null,
         h("a", { href: `/sessions/${s.id}`, class: "strong-link" }, dateTime(s.started_at)),
         wheels ? h("span", { class: "muted" }, ` \u00b7 ${wheels}`) : null,
-        s.odometer_km !== null ? h("span", { class: "muted" }, ` \u00b7 ${s.odometer_km.toLocaleString()} km`) : null,
+        s.odometer_km !== null ? h("span", { class: "muted" }, ` \u00b7 ${count(s.odometer_km)}\u00a0km`) : null,
         simulated ? [" ", simulatedBadge()] : null,
       );
     }),
@@ -129,7 +133,7 @@ function historyTable(history: HistoryPoint[]): HTMLElement {
         h(
           "tr",
           null,
-          ["Tested", "Wheel", "\u03a6min", "Verdict", ""].map((t) => h("th", { scope: "col" }, t)),
+          [t("session.tested"), t("common.wheel"), "\u03a6min", t("session.verdictCol"), ""].map((c) => h("th", { scope: "col" }, c)),
         ),
       ),
       rows.map((p) =>
@@ -144,7 +148,7 @@ function historyTable(history: HistoryPoint[]): HTMLElement {
             h("td", null, h("abbr", { title: wheelName(p.wheel) }, p.wheel)),
             p.phi_min_deg === null
               ? // A joint-play test (lateral mode): its condition where Phi_min would be.
-                h("td", { "data-testid": "joint-play-point" }, `Joint-play test: ${jointPlayLook(p.joint_play_condition ?? null).words}`)
+                h("td", { "data-testid": "joint-play-point" }, t("vehicle.jointPlayTest", { condition: jointPlayLook(p.joint_play_condition ?? null).words }))
               : h("td", { class: "num strong" }, deg(p.phi_min_deg)),
             h("td", null, verdictBadge({ severity: p.verdict_severity, headline: p.verdict_headline }, { size: "s", testid: "history-verdict" })),
             h("td", null, p.simulated ? simulatedBadge() : null),
@@ -160,7 +164,7 @@ function historyTable(history: HistoryPoint[]): HTMLElement {
             ? h(
                 "tr",
                 { class: "history-note" },
-                h("td", { colspan: "5" }, h("span", { "aria-hidden": "true" }, "\u26a0 "), `Friction: ${p.friction_warning}.`),
+                h("td", { colspan: "5" }, h("span", { "aria-hidden": "true" }, "\u26a0 "), `${t("friction.label")} ${p.friction_warning}.`),
               )
             : null,
         ),
@@ -184,29 +188,29 @@ function detailsForm(
   const year = input(ids.year, vehicle.year, { type: "number", min: "1886", max: "2100", inputmode: "numeric" });
   const select = h("select", { id: ids.vm, name: "vehicle_model_name" });
   const list = Array.isArray(models) ? (models as VehicleModelInfo[]) : [];
-  select.append(h("option", { value: "" }, "\u2014 none (no model-based analysis) \u2014"));
+  select.append(h("option", { value: "" }, `\u2014 ${t("vehicle.noModelOption")} \u2014`));
   for (const m of list) {
     select.append(h("option", { value: m.name, selected: m.name === vehicle.vehicle_model_name }, `${m.name} \u2014 ${m.description}`));
   }
   if (vehicle.vehicle_model_name && !list.some((m) => m.name === vehicle.vehicle_model_name)) {
-    select.append(h("option", { value: vehicle.vehicle_model_name, selected: true }, `${vehicle.vehicle_model_name} (unknown)`));
+    select.append(h("option", { value: vehicle.vehicle_model_name, selected: true }, t("vehicle.unknownModel", { name: vehicle.vehicle_model_name })));
   }
   select.value = vehicle.vehicle_model_name ?? "";
   const status = h("div", { class: "form-status", "aria-live": "polite" });
-  const save = h("button", { type: "submit", class: "btn btn-primary" }, "Save");
+  const save = h("button", { type: "submit", class: "btn btn-primary" }, t("common.save"));
   const form = h(
     "form",
     { class: "form" },
-    h("div", { class: "field" }, h("span", { class: "label" }, "VIN"), h("span", { class: "mono value" }, vehicle.vin)),
-    h("div", { class: "field" }, h("label", { for: ids.vm }, "Vehicle model"), select,
-      h("p", { class: "hint" }, "The model its tests are analysed with (\u03b81, friction separation); without one, a model is identified from each recording. It applies to tests uploaded from now on.")),
+    h("div", { class: "field" }, h("span", { class: "label" }, t("common.vin")), h("span", { class: "mono value" }, vehicle.vin)),
+    h("div", { class: "field" }, h("label", { for: ids.vm }, t("common.vehicleModel")), select,
+      h("p", { class: "hint" }, t("vehicle.modelHint"))),
     h("div", { class: "field-row" },
-      h("div", { class: "field" }, h("label", { for: ids.registration }, "Registration"), reg),
-      h("div", { class: "field" }, h("label", { for: ids.year }, "Year"), year)),
+      h("div", { class: "field" }, h("label", { for: ids.registration }, t("vehicle.registration")), reg),
+      h("div", { class: "field" }, h("label", { for: ids.year }, t("vehicle.year")), year)),
     h("div", { class: "field-row" },
-      h("div", { class: "field" }, h("label", { for: ids.make }, "Make"), make),
-      h("div", { class: "field" }, h("label", { for: ids.model }, "Model"), model)),
-    Array.isArray(models) ? null : errorBox(models, "The vehicle models could not be read"),
+      h("div", { class: "field" }, h("label", { for: ids.make }, t("vehicle.make")), make),
+      h("div", { class: "field" }, h("label", { for: ids.model }, t("vehicle.model")), model)),
+    Array.isArray(models) ? null : errorBox(models, t("vehicle.modelsUnreadable")),
     status,
     h("div", { class: "actions" }, save),
   );
@@ -220,17 +224,17 @@ function detailsForm(
       vehicle_model_name: select.value,
     });
     if (Object.keys(changes).length === 0) {
-      replace(status, h("span", { class: "muted" }, "Nothing changed."));
+      replace(status, h("span", { class: "muted" }, t("common.nothingChanged")));
       return;
     }
     save.disabled = true;
-    replace(status, h("span", { class: "loading" }, "Saving\u2026"));
+    replace(status, h("span", { class: "loading" }, t("common.saving")));
     try {
       const fresh = await ctx.app.api.patch<Vehicle>(`/api/v1/vehicles/${vehicle.id}`, { json: changes, signal: ctx.signal });
       onSaved(fresh);
-      replace(status, h("span", { class: "ok" }, "\u2714 Saved."));
+      replace(status, h("span", { class: "ok" }, t("common.savedTick")));
     } catch (err) {
-      replace(status, errorBox(err, "Not saved"));
+      replace(status, errorBox(err, t("common.notSaved")));
     } finally {
       save.disabled = false;
     }

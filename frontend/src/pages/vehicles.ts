@@ -5,12 +5,13 @@ import { isAbort } from "../api/errors";
 import type { VehiclePage } from "../api/types";
 import { errorBox, loading, pageHeader, simulatedBadge, verdictBadge } from "../components";
 import { h, replace, uid } from "../dom";
-import { DASH, dateTime } from "../format";
+import { DASH, count, dateTime } from "../format";
+import { t } from "../i18n";
 
 const PAGE_SIZE = 25;
 
 export function renderVehicles(ctx: PageContext): void {
-  ctx.setTitle("Vehicles");
+  ctx.setTitle(t("vehicles.title"));
   let offset = Math.max(0, Number(ctx.query.get("offset") ?? 0) || 0);
   const inputId = uid("q");
   const input = h("input", {
@@ -18,7 +19,7 @@ export function renderVehicles(ctx: PageContext): void {
     type: "search",
     name: "q",
     value: ctx.query.get("q") ?? "",
-    placeholder: "e.g. W0L0XCF08 or B-SL 123",
+    placeholder: t("vehicles.placeholder"),
     autocomplete: "off",
     maxlength: "64",
     spellcheck: "false",
@@ -27,11 +28,11 @@ export function renderVehicles(ctx: PageContext): void {
   const form = h(
     "form",
     { class: "search-form", role: "search" },
-    h("label", { for: inputId }, "Search by VIN or registration"),
-    h("div", { class: "search-row" }, input, h("button", { type: "submit", class: "btn btn-primary" }, "Search")),
+    h("label", { for: inputId }, t("vehicles.searchLabel")),
+    h("div", { class: "search-row" }, input, h("button", { type: "submit", class: "btn btn-primary" }, t("vehicles.search"))),
   );
   ctx.root.append(
-    pageHeader("Vehicles", h("a", { class: "btn", href: "/upload" }, "Upload a test")),
+    pageHeader(t("vehicles.title"), h("a", { class: "btn", href: "/upload" }, t("vehicles.uploadTest"))),
     form,
     results,
   );
@@ -45,7 +46,7 @@ export function renderVehicles(ctx: PageContext): void {
     const signal = AbortSignal.any([ctx.signal, inflight.signal]);
     const q = input.value.trim();
     ctx.app.setQuery({ q: q || null, offset: offset ? String(offset) : null });
-    replace(results, loading("Searching\u2026"));
+    replace(results, loading(t("vehicles.searching")));
     try {
       const page = await ctx.app.api.get<VehiclePage>("/api/v1/vehicles", {
         query: { q: q || undefined, limit: PAGE_SIZE, offset },
@@ -55,7 +56,7 @@ export function renderVehicles(ctx: PageContext): void {
       replace(results, table(page, q));
     } catch (err) {
       if (isAbort(err) || my !== seq) return;
-      replace(results, errorBox(err, "The search failed"));
+      replace(results, errorBox(err, t("vehicles.searchFailed")));
     }
   }
 
@@ -64,7 +65,7 @@ export function renderVehicles(ctx: PageContext): void {
       return h(
         "p",
         { class: "empty" },
-        q ? `No vehicle matches \u201c${q}\u201d.` : "No vehicles yet: upload a test to add one.",
+        q ? t("vehicles.noMatch", { q }) : t("vehicles.empty"),
       );
     }
     const from = page.offset + 1;
@@ -72,7 +73,7 @@ export function renderVehicles(ctx: PageContext): void {
     const pager = h(
       "div",
       { class: "pager" },
-      h("span", { class: "muted" }, `${from}\u2013${to} of ${page.total}`),
+      h("span", { class: "muted" }, t("vehicles.range", { from: count(from), to: count(to), total: count(page.total) })),
       h(
         "button",
         {
@@ -84,7 +85,7 @@ export function renderVehicles(ctx: PageContext): void {
             void load();
           },
         },
-        "Previous",
+        t("vehicles.previous"),
       ),
       h(
         "button",
@@ -97,7 +98,7 @@ export function renderVehicles(ctx: PageContext): void {
             void load();
           },
         },
-        "Next",
+        t("vehicles.next"),
       ),
     );
     return h(
@@ -109,18 +110,18 @@ export function renderVehicles(ctx: PageContext): void {
         h(
           "table",
           { class: "table vehicles-table" },
-          h("caption", { class: "sr-only" }, "Vehicles and their last test's verdict per axle"),
+          h("caption", { class: "sr-only" }, t("vehicles.caption")),
           h(
             "thead",
             null,
             h(
               "tr",
               null,
-              h("th", { scope: "col" }, "Vehicle"),
-              h("th", { scope: "col", class: "col-vin" }, "VIN"),
-              h("th", { scope: "col" }, "Last test"),
-              h("th", { scope: "col" }, "Front axle"),
-              h("th", { scope: "col" }, "Rear axle"),
+              h("th", { scope: "col" }, t("session.vehicle")),
+              h("th", { scope: "col", class: "col-vin" }, t("common.vin")),
+              h("th", { scope: "col" }, t("vehicles.lastTest")),
+              h("th", { scope: "col" }, t("axle.front")),
+              h("th", { scope: "col" }, t("axle.rear")),
             ),
           ),
           h(
@@ -138,7 +139,7 @@ export function renderVehicles(ctx: PageContext): void {
                   h("a", { href: `/vehicles/${v.id}`, class: "strong-link nowrap" }, v.registration ?? v.vin),
                   name ? h("div", { class: "muted" }, name) : null,
                   v.registration ? h("div", { class: "mono small vin-inline" }, v.vin) : null,
-                  v.vehicle_model_name ? h("div", { class: "muted small" }, `model ${v.vehicle_model_name}`) : null,
+                  v.vehicle_model_name ? h("div", { class: "muted small" }, t("vehicles.model", { name: v.vehicle_model_name })) : null,
                 ),
                 h("td", { class: "mono col-vin" }, v.vin),
                 h(
@@ -149,7 +150,7 @@ export function renderVehicles(ctx: PageContext): void {
                         h("a", { href: `/sessions/${lt.test_session_id}`, class: "nowrap" }, dateTime(lt.tested_at)),
                         lt.simulated ? [" ", simulatedBadge()] : null,
                       ]
-                    : h("span", { class: "muted" }, "never tested"),
+                    : h("span", { class: "muted" }, t("vehicles.neverTested")),
                 ),
                 (["front", "rear"] as const).map((axle) => {
                   const av = lt?.axle_verdicts.find((a) => a.axle === axle);

@@ -6,7 +6,8 @@ import type { Workshop } from "../api/types";
 import { errorBox, facts, loading, pageHeader } from "../components";
 import { h, replace, uid } from "../dom";
 import { dateTime } from "../format";
-import { loadWorkshop, rememberWorkshop, rigLink, workshopChanges } from "../workshop";
+import { languageOf, loadWorkshop, rememberWorkshop, rigLink, workshopChanges } from "../workshop";
+import { LANGUAGES, LANGUAGE_NAMES, isLanguage, t } from "../i18n";
 
 /** The IANA time zones the browser knows, for the time zone field's suggestions. */
 function timeZones(): string[] {
@@ -15,7 +16,7 @@ function timeZones(): string[] {
 }
 
 export async function renderWorkshop(ctx: PageContext): Promise<void> {
-  ctx.setTitle("Workshop");
+  ctx.setTitle(t("nav.workshop"));
   const api = ctx.app.api;
   const token = ctx.app.tokens.get()?.token ?? "";
   const holder = h("div", null, loading());
@@ -26,27 +27,25 @@ export async function renderWorkshop(ctx: PageContext): Promise<void> {
     workshop = w;
     rememberWorkshop(token, w);
   };
+  const wsLang = languageOf(workshop);
   replace(
     holder,
-    pageHeader("Workshop settings"),
-    h(
-      "p",
-      { class: "lead" },
-      "What the customer reports print: the workshop's name, address and logo, and the time zone of every date (on the reports and on these pages).",
-    ),
+    pageHeader(t("ws.heading")),
+    h("p", { class: "lead" }, t("ws.lead")),
     workshop.editable
       ? settingsForm(ctx, workshop, saved)
       : h(
           "section",
           { class: "card", "aria-labelledby": "ws-h", "data-testid": "workshop-readonly" },
-          h("h2", { id: "ws-h" }, "Report settings"),
+          h("h2", { id: "ws-h" }, t("ws.reportSettings")),
           facts([
-            ["Name on reports", workshop.display_name ?? workshop.name],
-            ["Address", workshop.address ?? "\u2013"],
-            ["Time zone", workshop.time_zone],
-            ["Logo", workshop.has_logo ? "set" : "none"],
+            [t("ws.name"), workshop.display_name ?? workshop.name],
+            [t("ws.address"), workshop.address ?? "\u2013"],
+            [t("ws.timeZone"), workshop.time_zone],
+            [t("ws.language"), isLanguage(wsLang) ? LANGUAGE_NAMES[wsLang] : "\u2013"],
+            [t("ws.logo"), workshop.has_logo ? t("ws.logoSet") : t("common.none")],
           ]),
-          h("p", { class: "hint" }, "Only an admin of the workshop can change these settings."),
+          h("p", { class: "hint" }, t("ws.adminOnly")),
         ),
     workshop.editable ? logoCard(ctx, () => workshop, saved) : null,
     rigCard(workshop),
@@ -54,46 +53,56 @@ export async function renderWorkshop(ctx: PageContext): Promise<void> {
 }
 
 function settingsForm(ctx: PageContext, workshop: Workshop, onSaved: (w: Workshop) => void): HTMLElement {
-  const ids = { name: uid("name"), address: uid("address"), tz: uid("tz"), tzList: uid("tzs") };
+  const ids = { name: uid("name"), address: uid("address"), tz: uid("tz"), tzList: uid("tzs"), lang: uid("lang") };
+  const lang = h(
+    "select",
+    { id: ids.lang, name: "language", "data-testid": "workshop-language" },
+    LANGUAGES.map((l) => h("option", { value: l, lang: l, selected: languageOf(workshop) === l }, LANGUAGE_NAMES[l])),
+  );
   const name = h("input", { id: ids.name, name: "display_name", maxlength: "100", value: workshop.display_name ?? "", placeholder: workshop.name });
   const address = h("textarea", { id: ids.address, name: "address", rows: "3", maxlength: "300" });
   address.value = workshop.address ?? "";
   const tz = h("input", { id: ids.tz, name: "time_zone", list: ids.tzList, value: workshop.time_zone, autocomplete: "off", spellcheck: "false" });
   const example = h("p", { class: "hint", "aria-live": "polite" });
   const showExample = () => {
-    replace(example, `An IANA time zone name such as Europe/Warsaw. Now: ${dateTime(new Date().toISOString())} (${workshop.time_zone}).`);
+    replace(example, t("ws.tzExample", { now: dateTime(new Date().toISOString()), tz: workshop.time_zone }));
   };
   showExample();
   const status = h("div", { class: "form-status", "aria-live": "polite" });
-  const save = h("button", { type: "submit", class: "btn btn-primary" }, "Save");
+  const save = h("button", { type: "submit", class: "btn btn-primary" }, t("common.save"));
   const form = h(
     "form",
     { class: "form card", "aria-labelledby": "ws-h", "data-testid": "workshop-form" },
-    h("h2", { id: "ws-h" }, "Report settings"),
-    h("div", { class: "field" }, h("label", { for: ids.name }, "Name on reports"), name,
-      h("p", { class: "hint" }, `Empty: the workshop's name (${workshop.name}).`)),
-    h("div", { class: "field" }, h("label", { for: ids.address }, "Address"), address),
-    h("div", { class: "field field-narrow" }, h("label", { for: ids.tz }, "Time zone"), tz,
+    h("h2", { id: "ws-h" }, t("ws.reportSettings")),
+    h("div", { class: "field" }, h("label", { for: ids.name }, t("ws.name")), name,
+      h("p", { class: "hint" }, t("ws.nameHint", { name: workshop.name }))),
+    h("div", { class: "field" }, h("label", { for: ids.address }, t("ws.address")), address),
+    h("div", { class: "field field-narrow" }, h("label", { for: ids.tz }, t("ws.timeZone")), tz,
       h("datalist", { id: ids.tzList }, timeZones().map((z) => h("option", { value: z }))), example),
+    h("div", { class: "field field-narrow" }, h("label", { for: ids.lang }, t("ws.languageLabel")), lang,
+      h("p", { class: "hint" }, t("ws.languageHint"))),
     status,
     h("div", { class: "actions" }, save),
   );
   form.addEventListener("submit", async (e) => {
     e.preventDefault();
-    const changes = workshopChanges(workshop, { display_name: name.value, address: address.value, time_zone: tz.value });
+    const changes: Record<string, string | null> = workshopChanges(workshop, { display_name: name.value, address: address.value, time_zone: tz.value });
+    if (lang.value !== languageOf(workshop)) changes.language = lang.value;
     if (Object.keys(changes).length === 0) {
-      replace(status, h("span", { class: "muted" }, "Nothing changed."));
+      replace(status, h("span", { class: "muted" }, t("common.nothingChanged")));
       return;
     }
     save.disabled = true;
-    replace(status, h("span", { class: "loading" }, "Saving\u2026"));
+    replace(status, h("span", { class: "loading" }, t("common.saving")));
     try {
       workshop = await ctx.app.api.patch<Workshop>("/api/v1/workshop", { json: changes, signal: ctx.signal });
       onSaved(workshop);
       showExample();
-      replace(status, h("span", { class: "ok" }, "\u2714 Saved: the next reports print these settings."));
+      replace(status, h("span", { class: "ok" }, `\u2714 ${t("ws.saved")}`));
+      // A new default language shows at once for whoever follows it.
+      if ("language" in changes) ctx.app.applyLanguage();
     } catch (err) {
-      replace(status, errorBox(err, "Not saved"));
+      replace(status, errorBox(err, t("common.notSaved")));
     } finally {
       save.disabled = false;
     }
@@ -106,8 +115,8 @@ function logoCard(ctx: PageContext, current: () => Workshop, onSaved: (w: Worksh
   const fid = uid("logo");
   const preview = h("div", { class: "logo-preview", "data-testid": "logo-preview" });
   const file = h("input", { id: fid, type: "file", accept: "image/png,.png" });
-  const upload = h("button", { type: "submit", class: "btn btn-primary" }, "Upload the logo");
-  const remove = h("button", { type: "button", class: "btn" }, "Remove the logo");
+  const upload = h("button", { type: "submit", class: "btn btn-primary" }, t("ws.uploadLogo"));
+  const remove = h("button", { type: "button", class: "btn" }, t("ws.removeLogo"));
   const status = h("div", { class: "form-status", "aria-live": "polite" });
   let objectUrl: string | null = null;
   ctx.signal.addEventListener("abort", () => objectUrl && URL.revokeObjectURL(objectUrl));
@@ -117,26 +126,26 @@ function logoCard(ctx: PageContext, current: () => Workshop, onSaved: (w: Worksh
     objectUrl = null;
     remove.hidden = !current().has_logo;
     if (!current().has_logo) {
-      replace(preview, h("p", { class: "empty" }, "No logo: the reports print the name only."));
+      replace(preview, h("p", { class: "empty" }, t("ws.noLogo")));
       return;
     }
     const { blob } = await api.download("/api/v1/workshop/logo", { signal: ctx.signal });
     objectUrl = URL.createObjectURL(blob);
-    replace(preview, h("img", { src: objectUrl, alt: "The workshop's logo as the reports print it" }));
+    replace(preview, h("img", { src: objectUrl, alt: t("ws.logoAlt") }));
   }
 
   const form = h(
     "form",
     { class: "form card", "aria-labelledby": "logo-h", "data-testid": "logo-form" },
-    h("h2", { id: "logo-h" }, "Logo"),
+    h("h2", { id: "logo-h" }, t("ws.logo")),
     preview,
-    h("div", { class: "field" }, h("label", { for: fid }, "Logo file (PNG, at most 512 KB and 2000 pixels wide and high)"), file),
+    h("div", { class: "field" }, h("label", { for: fid }, t("ws.logoFile")), file),
     status,
     h("div", { class: "actions" }, upload, remove),
   );
   const run = async (what: () => Promise<Workshop | null>, done: string, failed: string) => {
     upload.disabled = remove.disabled = true;
-    replace(status, h("span", { class: "loading" }, "Saving\u2026"));
+    replace(status, h("span", { class: "loading" }, t("common.saving")));
     try {
       const w = await what();
       onSaved(w ?? { ...current(), has_logo: false });
@@ -152,17 +161,17 @@ function logoCard(ctx: PageContext, current: () => Workshop, onSaved: (w: Worksh
     e.preventDefault();
     const chosen = file.files?.[0];
     if (!chosen) {
-      replace(status, h("p", { class: "msg msg-error", role: "alert" }, "Choose a PNG file first."));
+      replace(status, h("p", { class: "msg msg-error", role: "alert" }, t("ws.choosePng")));
       return;
     }
     const body = new FormData();
     body.append("file", chosen);
-    void run(() => api.put<Workshop>("/api/v1/workshop/logo", { form: body, signal: ctx.signal }), "Logo saved.", "The logo was not saved");
+    void run(() => api.put<Workshop>("/api/v1/workshop/logo", { form: body, signal: ctx.signal }), t("ws.logoSaved"), t("ws.logoNotSaved"));
   });
   remove.addEventListener("click", () => {
-    void run(async () => (await api.send("DELETE", "/api/v1/workshop/logo", { signal: ctx.signal }), null), "Logo removed.", "The logo was not removed");
+    void run(async () => (await api.send("DELETE", "/api/v1/workshop/logo", { signal: ctx.signal }), null), t("ws.logoRemoved"), t("ws.logoNotRemoved"));
   });
-  void showLogo().catch((err: unknown) => replace(preview, errorBox(err, "The logo could not be shown")));
+  void showLogo().catch((err: unknown) => replace(preview, errorBox(err, t("ws.logoNotShown"))));
   return form;
 }
 
@@ -172,12 +181,12 @@ function rigCard(workshop: Workshop): HTMLElement {
   return h(
     "section",
     { class: "card", "aria-labelledby": "rig-h", "data-testid": "rig-card" },
-    h("h2", { id: "rig-h" }, "Live 3D rig"),
+    h("h2", { id: "rig-h" }, t("ws.rig")),
     !rig
-      ? h("p", null, "The live rig is off on this server (SHOCKLAB_RIG_PORT=0).")
+      ? h("p", null, t("ws.rigOff"))
       : link?.url
-        ? h("p", null, "Sliders re-run the simulated stand test and animate it: ",
-            h("a", { href: link.url, target: "_blank", rel: "noopener external" }, "open the live rig"), ` (${link.url}).`)
+        ? h("p", null, `${t("ws.rigSliders")} `,
+            h("a", { href: link.url, target: "_blank", rel: "noopener external" }, t("ws.rigOpen")), ` (${link.url}).`)
         : h("p", null, link?.reason ?? ""),
   );
 }
