@@ -8,10 +8,12 @@ import { loadGradingScheme, resetGradingScheme } from "./grades";
 import { h, replace } from "./dom";
 import { Routes, currentPath, isAppLinkClick, type RouteDef } from "./router";
 import { signInForm } from "./pages/signin";
-import { currentAccountLanguage, currentWorkshop, languageOf, loadAccount, loadWorkshop, rigLink } from "./workshop";
+import { currentAccountLanguage, currentWorkshop, loadAccount, loadWorkshop, rigLink } from "./workshop";
 import {
   STORED_LANGUAGE_KEY,
   browserLanguages,
+  isLanguage,
+  type Language,
   onLanguageChange,
   resolveLanguage,
   setLanguage,
@@ -43,6 +45,9 @@ const NAV: { href: string; label: MessageKey; key: string; admin?: boolean }[] =
   { href: "/calibration", label: "nav.calibration", key: "calibration" },
   { href: "/workshop", label: "nav.workshop", key: "workshop", admin: true },
 ];
+
+/** localStorage: the language the signed-in user last had here ({email, language}). */
+const SIGNED_IN_LANGUAGE_KEY = "shocklab.signed-in-language";
 
 const REASON_TEXT: Record<AuthReason, MessageKey> = {
   token_expired: "reauth.token_expired",
@@ -100,15 +105,40 @@ export class App {
    * default, this browser's stored choice, the browser's languages (i18n.resolveLanguage).
    */
   applyLanguage(): void {
-    const token = this.tokens.get()?.token ?? null;
-    setLanguage(
-      resolveLanguage({
-        user: token ? currentAccountLanguage(token) : null,
-        workshop: token ? languageOf(currentWorkshop(token)) : null,
-        stored: this.storedLanguage(),
-        browser: browserLanguages(),
-      }),
-    );
+    const session = this.tokens.get();
+    const token = session?.token ?? null;
+    const workshop = token ? currentWorkshop(token) : null;
+    if (session && !workshop) {
+      // A page load while signed in: the language this user had last time in this browser, so
+      // that the first requests (the workshop, the account) already ask for it.
+      const last = this.signedInLanguage(session.email);
+      if (last) return setLanguage(last);
+    }
+    const lang = resolveLanguage({
+      user: token ? currentAccountLanguage(token) : null,
+      workshop: workshop?.language ?? null,
+      stored: this.storedLanguage(),
+      browser: browserLanguages(),
+    });
+    if (session && workshop) this.rememberSignedInLanguage(session.email, lang);
+    setLanguage(lang);
+  }
+
+  private signedInLanguage(email: string): Language | null {
+    try {
+      const raw = JSON.parse(this.storage.getItem(SIGNED_IN_LANGUAGE_KEY) ?? "null") as { email?: unknown; language?: unknown } | null;
+      return raw && raw.email === email && isLanguage(raw.language) ? raw.language : null;
+    } catch {
+      return null;
+    }
+  }
+
+  private rememberSignedInLanguage(email: string, language: Language): void {
+    try {
+      this.storage.setItem(SIGNED_IN_LANGUAGE_KEY, JSON.stringify({ email, language }));
+    } catch {
+      /* private mode: the next page load asks in the stored or the browser's language */
+    }
   }
 
   start(): void {

@@ -29,12 +29,6 @@ export async function loadWorkshop(api: ApiClient, token: string, signal?: Abort
 
 let account: { token: string; user: User } | null = null;
 
-/** A `language` field of an API answer (WorkshopOut, UserOut), or null. */
-export function languageOf(x: object | null | undefined): string | null {
-  const v = (x as { language?: unknown } | null | undefined)?.language;
-  return typeof v === "string" ? v : null;
-}
-
 /** Use this account answer from now on (after a load, or after the user changed it). */
 export function rememberAccount(token: string, user: User): void {
   account = { token, user };
@@ -50,7 +44,7 @@ export async function loadAccount(api: ApiClient, token: string, signal?: AbortS
 
 /** The user's own language choice for this token (null: follow the workshop, or not loaded). */
 export function currentAccountLanguage(token: string | null): string | null {
-  return account !== null && account.token === token ? languageOf(account.user) : null;
+  return account !== null && account.token === token ? account.user.language : null;
 }
 
 /** The workshop loaded for this token, or null before it is. */

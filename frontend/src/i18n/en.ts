@@ -307,7 +307,7 @@ export const en = {
   "upload.stored": "Stored.",
   "upload.jointPlay": "{wheel}: joint-play test \u2013 {condition}",
   "upload.openSession": "Open the test session",
-  "upload.summary": "Stored: {stored}, rejected: {rejected}.",
+  "upload.summary": "{stored} stored, {rejected} rejected.",
   "upload.openSessionN": "Open test session {id}",
   "upload.rejected": "The recording was rejected:",
   "upload.line": "Line",

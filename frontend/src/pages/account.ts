@@ -7,7 +7,7 @@ import { errorBox, loading, pageHeader } from "../components";
 import { h, replace, uid } from "../dom";
 import { dateTime } from "../format";
 import { LANGUAGES, LANGUAGE_NAMES, isLanguage, t, type MessageKey } from "../i18n";
-import { currentWorkshop, languageOf, rememberAccount } from "../workshop";
+import { currentWorkshop, rememberAccount } from "../workshop";
 
 const ROLE_WORDS: Record<string, MessageKey> = { admin: "account.role.admin", technician: "account.role.technician" };
 
@@ -35,8 +35,8 @@ export async function renderAccount(ctx: PageContext): Promise<void> {
 function languageForm(ctx: PageContext, me: User): HTMLElement {
   const id = uid("lang");
   const token = ctx.app.tokens.get()?.token ?? "";
-  const workshopLang = languageOf(currentWorkshop(token));
-  const own = languageOf(me);
+  const workshopLang = currentWorkshop(token)?.language ?? null;
+  const own = me.language;
   const select = h(
     "select",
     { id, name: "language", "data-testid": "account-language" },

@@ -6,7 +6,7 @@ import type { Workshop } from "../api/types";
 import { errorBox, facts, loading, pageHeader } from "../components";
 import { h, replace, uid } from "../dom";
 import { dateTime } from "../format";
-import { languageOf, loadWorkshop, rememberWorkshop, rigLink, workshopChanges } from "../workshop";
+import { loadWorkshop, rememberWorkshop, rigLink, workshopChanges } from "../workshop";
 import { LANGUAGES, LANGUAGE_NAMES, isLanguage, t } from "../i18n";
 
 /** The IANA time zones the browser knows, for the time zone field's suggestions. */
@@ -27,7 +27,7 @@ export async function renderWorkshop(ctx: PageContext): Promise<void> {
     workshop = w;
     rememberWorkshop(token, w);
   };
-  const wsLang = languageOf(workshop);
+  const wsLang = workshop.language;
   replace(
     holder,
     pageHeader(t("ws.heading")),
@@ -57,7 +57,7 @@ function settingsForm(ctx: PageContext, workshop: Workshop, onSaved: (w: Worksho
   const lang = h(
     "select",
     { id: ids.lang, name: "language", "data-testid": "workshop-language" },
-    LANGUAGES.map((l) => h("option", { value: l, lang: l, selected: languageOf(workshop) === l }, LANGUAGE_NAMES[l])),
+    LANGUAGES.map((l) => h("option", { value: l, lang: l, selected: workshop.language === l }, LANGUAGE_NAMES[l])),
   );
   const name = h("input", { id: ids.name, name: "display_name", maxlength: "100", value: workshop.display_name ?? "", placeholder: workshop.name });
   const address = h("textarea", { id: ids.address, name: "address", rows: "3", maxlength: "300" });
@@ -87,7 +87,7 @@ function settingsForm(ctx: PageContext, workshop: Workshop, onSaved: (w: Worksho
   form.addEventListener("submit", async (e) => {
     e.preventDefault();
     const changes: Record<string, string | null> = workshopChanges(workshop, { display_name: name.value, address: address.value, time_zone: tz.value });
-    if (lang.value !== languageOf(workshop)) changes.language = lang.value;
+    if (lang.value !== workshop.language) changes.language = lang.value;
     if (Object.keys(changes).length === 0) {
       replace(status, h("span", { class: "muted" }, t("common.nothingChanged")));
       return;
