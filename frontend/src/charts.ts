@@ -8,7 +8,7 @@ import "uplot/dist/uPlot.min.css";
 import type { CalibrationCurve, HistoryPoint, LateralResult, PhaseResult, WheelId } from "./api/types";
 import { h } from "./dom";
 import { bandLabel, lastIndex, wrapWords } from "./chart-text";
-import { GRADE_LOOK, gradeBands, gradeBounds } from "./grades";
+import { GRADE_LOOK, gradeBands, gradeBounds, jointPlayLook } from "./grades";
 import { WHEELS, dateTime, num, tickDate, workshopTimeZone } from "./format";
 import { t, type MessageKey } from "./i18n";
 
@@ -432,7 +432,7 @@ export function lateralChart(el: HTMLElement, lat: LateralResult): ChartHandle {
     const [rf, rw] = sortedPairs(ref.f_hz, ref.w_y);
     tables.push([rf, rw] as uPlot.AlignedData);
     series.push({
-      label: t("chart.reference", { condition: ref.condition.replace(/_/g, " "), p: num(ref.probability, 2) }),
+      label: t("chart.reference", { condition: jointPlayLook(ref.condition).words, p: num(ref.probability, 2) }),
       stroke: CONDITION_COLORS[ref.condition] ?? "#555555",
       width: 1.5,
       dash: [6, 4],

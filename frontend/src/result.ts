@@ -40,7 +40,8 @@ export function theta1Facts(r: PhaseResult): [string, string][] {
 function rigidityText(r: PhaseResult): HTMLElement | string {
   const v = `${num(r.tyre_rigidity_n_per_mm, 0)}\u00a0N/mm`;
   if (!r.tyre_rigidity_flag) return v;
-  return h("span", null, v, h("span", { class: "fact-note" }, t("result.rigidityFlag", { flag: r.tyre_rigidity_flag })));
+  const note = r.tyre_rigidity_flag === "low" ? t("result.rigidityLow") : r.tyre_rigidity_flag === "high" ? t("result.rigidityHigh") : t("result.rigidityFlag", { flag: r.tyre_rigidity_flag });
+  return h("span", null, v, h("span", { class: "fact-note" }, note));
 }
 
 export function wheelCard(opts: WheelCardOptions): HTMLElement {

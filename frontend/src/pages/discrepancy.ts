@@ -355,7 +355,7 @@ export async function renderDiscrepancy(ctx: PageContext): Promise<void> {
         : res.named_effects.map(effectLabel).join(", ")
       : h("strong", { "data-testid": "nothing-missing" }, t("disc.nothingMissing"));
     const baseText = lateral
-      ? t("disc.cornerBase", { condition: res.base.condition ?? "good" })
+      ? t("disc.cornerBase", { condition: jointPlayLook(res.base.condition ?? "good").words })
       : `${res.base.model === "linear" ? t("model.linear") : t("model.nonlinear")}${res.base.without.length ? `, ${t("disc.without", { effects: res.base.without.map(effectWords).join("; ") })}` : ""}`;
     const play = jointPlay(res);
     const compared: [string, HTMLElement | string][] = lateral

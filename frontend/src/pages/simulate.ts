@@ -42,6 +42,13 @@ export function isEffect(e: string): e is Effect {
   return Object.prototype.hasOwnProperty.call(EFFECT_KEYS, e);
 }
 
+/** The platform modes in words (the form's choices and the result's facts). */
+const MODE_LABELS: Record<PlatformMode, MessageKey> = {
+  mixed: "sim.modeMixed",
+  vertical: "sim.modeVertical",
+  lateral: "sim.modeLateral",
+};
+
 /** Effects available to a model kind: all for non-linear, plate inertia only for linear. */
 export function switchableEffects(model: "linear" | "nonlinear"): readonly Effect[] {
   return model === "linear" ? ["plate_inertia"] : EFFECTS;
@@ -151,8 +158,7 @@ export async function renderSimulate(ctx: PageContext): Promise<void> {
   const condition = h("select", { id: ids.condition, name: "condition" },
     CONDITIONS.map((c) => h("option", { value: c }, `${jointPlayLook(c).words} (${c.replace(/_/g, " ")})`)));
   const mode = h("select", { id: ids.mode, name: "mode" },
-    ([["mixed", "sim.modeMixed"], ["vertical", "sim.modeVertical"], ["lateral", "sim.modeLateral"]] as const)
-      .map(([v, label]) => h("option", { value: v }, t(label))));
+    (["mixed", "vertical", "lateral"] as const).map((v) => h("option", { value: v }, t(MODE_LABELS[v]))));
   const run = h("button", { type: "submit", class: "btn btn-primary btn-wide" }, t("sim.run"));
   const out = h("div", { class: "sim-result", "aria-live": "polite" });
 
@@ -331,8 +337,8 @@ export async function renderSimulate(ctx: PageContext): Promise<void> {
           ]
         : [
             [t("common.vehicleModel"), s.vehicle_model],
-            [t("sim.jointCondition"), s.condition.replace(/_/g, " ")],
-            [t("sim.platformMode"), s.mode],
+            [t("sim.jointCondition"), jointPlayLook(s.condition).words],
+            [t("sim.platformMode"), s.mode in MODE_LABELS ? t(MODE_LABELS[s.mode as PlatformMode]) : s.mode],
             [t("cal.damperScale"), num(s.damper_scale, 3)],
             [t("sim.noise"), req.noise ? t("sim.noiseOn", { seed: String(req.seed) }) : t("sim.noiseOff")],
           ],
