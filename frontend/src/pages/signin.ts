@@ -105,7 +105,7 @@ function languagePicker(app: App): HTMLElement {
     LANGUAGES.map((lang) => h("option", { value: lang, lang, selected: lang === currentLanguage() }, LANGUAGE_NAMES[lang])),
   );
   select.addEventListener("change", () => app.chooseStoredLanguage(select.value));
-  return h("div", { class: "field field-narrow language-picker" }, h("label", { for: id }, t("signin.language")), select);
+  return h("div", { class: "field language-picker" }, h("label", { for: id }, t("signin.language")), select);
 }
 
 export function renderSignIn(ctx: PageContext): void {
