@@ -12,6 +12,7 @@ const workshop: Workshop = {
   display_name: null,
   address: "ul. D\u0142uga 1",
   time_zone: "Asia/Tokyo",
+  language: "en",
   has_logo: false,
   editable: true,
   live_rig: { host: "127.0.0.1", port: 8090 },
