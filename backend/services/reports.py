@@ -8,6 +8,7 @@ from datetime import datetime
 from sqlalchemy.orm import Session
 
 from backend import __version__
+from backend.i18n import DEFAULT_LANGUAGE, Language
 from backend.reports.inspection import (
     PreviousVisit,
     ReportData,
@@ -57,8 +58,14 @@ def _previous(session: Session, workshop_id: int, view: SessionView) -> Previous
     )
 
 
-def session_report(session: Session, workshop_id: int, test_session_id: int) -> Report:
-    """The PDF inspection report of one visit (each wheel's current measurement)."""
+def session_report(
+    session: Session,
+    workshop_id: int,
+    test_session_id: int,
+    language: Language = DEFAULT_LANGUAGE,
+) -> Report:
+    """The PDF inspection report of one visit (each wheel's current measurement), in
+    `language` (the API passes the request's, the CLI its --lang)."""
     view = session_view(session, workshop_id, test_session_id)
     workshop = session.get(Workshop, workshop_id)
     assert workshop is not None  # the caller's own workshop
@@ -88,6 +95,6 @@ def session_report(session: Session, workshop_id: int, test_session_id: int) -> 
         previous=_previous(session, workshop_id, view),
     )
     return Report(
-        render_inspection_report(data),
+        render_inspection_report(data, language),
         report_filename(v.registration, v.vin, tested_at, info.time_zone),
     )

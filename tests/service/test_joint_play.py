@@ -86,7 +86,7 @@ def test_a_lateral_mode_upload_is_a_joint_play_test_everywhere(
     )
     for expected in (
         "Joint-play test (lateral mode): no phase-angle grade",
-        "Damaged arm bushes (100% confidence)",
+        "Damaged arm bushes (100 % confidence)",  # percent with a (no-break) space: glossary
         "Joint play (FL)",
         "joint play suspected",
         "left/right criteria not applied: FL was tested in the lateral mode",

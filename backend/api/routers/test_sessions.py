@@ -6,6 +6,7 @@ from fastapi import APIRouter, Depends, Response
 
 from backend.api.deps import SessionDep, UserPrincipal, require_user
 from backend.api.headers import content_disposition
+from backend.api.language import LanguageDep
 from backend.api.schemas import ERROR_RESPONSES, DbId
 from backend.services.reports import session_report
 from backend.services.view_models import SessionView
@@ -32,9 +33,12 @@ def get_test_session(
     response_class=Response,
     responses={200: {"content": {"application/pdf": {}}, "description": "The report"}},
 )
-def get_report(test_session_id: DbId, principal: UserPrincipal, session: SessionDep) -> Response:
+def get_report(
+    test_session_id: DbId, principal: UserPrincipal, session: SessionDep, language: LanguageDep
+) -> Response:
     """The inspection report of the visit as a PDF."""
-    report = session_report(session, principal.workshop_id, test_session_id)
+    # In the request's language: Accept-Language, else the user's choice, else the workshop's.
+    report = session_report(session, principal.workshop_id, test_session_id, language)
     return Response(
         report.pdf,
         media_type="application/pdf",
