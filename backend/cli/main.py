@@ -10,6 +10,7 @@ from backend.cli import (
     client_commands,
     discrepancy_commands,
     engine_commands,
+    report_commands,
     selftest_commands,
     service_commands,
 )
@@ -29,3 +30,4 @@ service_commands.register(app)
 client_commands.register(app)
 discrepancy_commands.register(app)
 agent_commands.register(app)
+report_commands.register(app)

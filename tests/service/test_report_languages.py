@@ -4,11 +4,17 @@ user's choice, else the workshop's default."""
 from __future__ import annotations
 
 import io
+import json
+from pathlib import Path
 
 import httpx
 import pytest
 from pypdf import PdfReader
+from typer.testing import CliRunner
 
+from backend.cli.main import app as cli
+from backend.cli.report_commands import cli_language
+from backend.settings import Settings
 from tests.service.conftest import LiveServer, Tenant, make_tenant, random_vin
 from tests.service.recordings import recording_csv
 
@@ -84,3 +90,64 @@ def test_a_users_own_language_beats_the_workshops_for_the_report(
     assert mine.status_code == 200
     text, said = _report(client, tenant, sid)
     assert _language_of(text) == said == "de"
+
+
+def _pdf_text(path: Path) -> str:
+    pages = PdfReader(io.BytesIO(path.read_bytes())).pages
+    return " ".join(" ".join(p.extract_text() for p in pages).split())
+
+
+def test_the_cli_writes_the_report_in_its_lang_or_the_environments(
+    client: httpx.Client, server: LiveServer, settings: Settings, tmp_path: Path
+) -> None:
+    tenant = make_tenant(server)
+    sid, phi = _visit(client, tenant)
+    env = {
+        "SHOCKLAB_DATA_DIR": str(settings.data_dir),
+        "SHOCKLAB_DATABASE_URL": settings.database_url,
+        "LC_ALL": "",
+        "LANG": "",
+    }
+
+    def run(*args: str, **more: str) -> dict[str, object]:
+        result = CliRunner().invoke(
+            cli, ["report", str(sid), "--workshop", tenant.name, *args], env={**env, **more}
+        )
+        assert result.exit_code == 0, result.output
+        doc: dict[str, object] = json.loads(result.stdout)
+        return doc
+
+    polish = run("--lang", "pl", "-o", str(tmp_path / "pl.pdf"))
+    assert polish["language"] == "pl" and polish["file"] == str(tmp_path / "pl.pdf")
+    text = _pdf_text(tmp_path / "pl.pdf")
+    assert _language_of(text) == "pl" and f"{phi:.1f}°".replace(".", ",") in text
+    german = run("-o", str(tmp_path / "de.pdf"), LANG="de_DE.UTF-8")
+    assert german["language"] == "de" and _language_of(_pdf_text(tmp_path / "de.pdf")) == "de"
+    english = run("-o", str(tmp_path / "en.pdf"))
+    assert english["language"] == "en" and _language_of(_pdf_text(tmp_path / "en.pdf")) == "en"
+
+    refused = CliRunner().invoke(
+        cli, ["report", str(sid), "--workshop", tenant.name, "--lang", "fr"], env=env
+    )
+    assert refused.exit_code == 1 and refused.stderr.startswith("error: --lang must be one of")
+    missing = CliRunner().invoke(cli, ["report", "999999", "--workshop", tenant.name], env=env)
+    assert missing.exit_code == 1 and missing.stderr.startswith("error: ")
+
+
+@pytest.mark.parametrize(
+    ("lc_all", "lang", "expected"),
+    [
+        ("", "", "en"),
+        ("", "pl_PL.UTF-8", "pl"),
+        ("de_AT.UTF-8", "pl_PL.UTF-8", "de"),  # LC_ALL overrides LANG
+        ("C", "pl_PL.UTF-8", "en"),  # and a locale ShockLab does not speak means English
+        ("", "fr_FR", "en"),
+    ],
+)
+def test_the_cli_language_comes_from_lc_all_then_lang(
+    monkeypatch: pytest.MonkeyPatch, lc_all: str, lang: str, expected: str
+) -> None:
+    monkeypatch.setenv("LC_ALL", lc_all)
+    monkeypatch.setenv("LANG", lang)
+    assert cli_language(None) == expected
+    assert cli_language("pl") == "pl"
