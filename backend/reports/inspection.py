@@ -266,7 +266,10 @@ def data_quality_sentence(dq: DataQuality, language: Language = DEFAULT_LANGUAGE
     if not failed:
         return gettext(language, "all checks passed")
     head = gettext(language, DATA_STATUS[dq.status])
-    return f"{head}: " + " ".join(say(language, c.message).rstrip(".") + "." for c in failed)
+    # A check's `words` (its message's template and parameters) where the analysis keeps
+    # them, so the message is worded in the report's language; else the stored text.
+    said = [say(language, getattr(c, "words", c.message)).rstrip(".") + "." for c in failed]
+    return f"{head}: " + " ".join(said)
 
 
 def skipped_sentence(

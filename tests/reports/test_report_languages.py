@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 from datetime import UTC, datetime
+from types import SimpleNamespace
 
 import matplotlib
 import matplotlib.pyplot as plt
@@ -15,11 +16,16 @@ from reportlab.pdfbase import pdfmetrics
 
 from backend.diagnostics.result import FrictionResult
 from backend.diagnostics.verdict import judged
-from backend.i18n import Language
+from backend.i18n import Language, Msg
 from backend.reports import inspection
 from backend.reports.figures import FONT_FAMILY, FONT_FILES, localise_ticks
-from backend.reports.inspection import PreviousVisit, WorkshopInfo, render_inspection_report
-from backend.reports.words import degrees, gettext, grouped, number, unit
+from backend.reports.inspection import (
+    PreviousVisit,
+    WorkshopInfo,
+    data_quality_sentence,
+    render_inspection_report,
+)
+from backend.reports.words import degrees, gettext, grouped, number, say, unit
 from tests.reports.test_inspection_report import _result, _runs, _text, _visit
 
 # Every letter and sign docs/glossary.md ("Fonts") asks of the PDF's font.
@@ -233,3 +239,19 @@ def test_the_figures_use_the_font_the_pdf_embeds() -> None:
     found = findfont(FontProperties(family=FONT_FAMILY), fallback_to_default=False)
     assert found == FONT_FILES["regular"]
     assert FONT_FILES["regular"].startswith(matplotlib.get_data_path())
+
+
+def test_the_analysis_words_are_printed_in_the_reports_language_where_it_gives_templates() -> None:
+    lag = Msg("lag {lag_ms:.1f} ms", lag_ms=2.04)  # no catalogue entry: English words
+    assert say("pl", lag) == "lag 2,0 ms" and say("en", lag) == "lag 2.0 ms"
+    assert say("de", {"template": "lag {lag_ms:.1f} ms", "params": {"lag_ms": 2.04}}) == (
+        "lag 2,0 ms"
+    )
+    assert say("pl", "stored before languages") == "stored before languages"
+    assert say("pl", None) == ""
+    # A data-quality check that keeps its template is worded in the report's language.
+    check = SimpleNamespace(message="lag 2.0 ms", words=lag)
+    old = SimpleNamespace(message="the plate moved 3.0 mm")
+    dq = SimpleNamespace(status="doubtful", failed=[check, old])
+    assert data_quality_sentence(dq, "pl") == "wątpliwy: lag 2,0 ms. the plate moved 3.0 mm."  # type: ignore[arg-type]
+    assert data_quality_sentence(dq, "en") == "doubtful: lag 2.0 ms. the plate moved 3.0 mm."  # type: ignore[arg-type]
