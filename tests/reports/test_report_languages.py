@@ -14,6 +14,8 @@ from matplotlib.font_manager import FontProperties, findfont
 from pypdf import PdfReader
 from reportlab.pdfbase import pdfmetrics
 
+from backend.diagnostics.phase import analyze_prepared
+from backend.diagnostics.prepared import prepare
 from backend.diagnostics.result import FrictionResult
 from backend.diagnostics.verdict import judged
 from backend.i18n import Language, Msg
@@ -21,12 +23,13 @@ from backend.reports import inspection
 from backend.reports.figures import FONT_FAMILY, FONT_FILES, localise_ticks
 from backend.reports.inspection import (
     PreviousVisit,
+    WheelEntry,
     WorkshopInfo,
     data_quality_sentence,
     render_inspection_report,
 )
 from backend.reports.words import degrees, gettext, grouped, number, say, unit
-from tests.reports.test_inspection_report import _result, _runs, _text, _visit
+from tests.reports.test_inspection_report import _ax_visit, _result, _runs, _text, _visit
 
 # Every letter and sign docs/glossary.md ("Fonts") asks of the PDF's font.
 REQUIRED = "ąćęłńóśźżĄĆĘŁŃÓŚŹŻäöüßÄÖÜΦθ°–−„“”\u00a0"
@@ -255,3 +258,42 @@ def test_the_analysis_words_are_printed_in_the_reports_language_where_it_gives_t
     dq = SimpleNamespace(status="doubtful", failed=[check, old])
     assert data_quality_sentence(dq, "pl") == "wątpliwy: lag 2,0 ms. the plate moved 3.0 mm."  # type: ignore[arg-type]
     assert data_quality_sentence(dq, "en") == "doubtful: lag 2.0 ms. the plate moved 3.0 mm."  # type: ignore[arg-type]
+
+
+def test_joint_play_findings_in_polish_and_german() -> None:
+    from backend.diagnostics.recording import read_recording
+    from models.macpherson import MacPhersonCorner
+    from models.platform import PlatformTest, simulate_platform_test
+    from models.recording import to_csv
+    from models.simulate import SensorOptions
+    from models.vehicle import load_macpherson
+
+    v = load_macpherson("citroen-ax-front")
+    corner = MacPhersonCorner.from_vehicle(v, "bush_damage")
+    # The lateral mode names the bush play (as in test_inspection_report); the mixed mode
+    # with seed 3 leaves it inconclusive and recommends the lateral mode.
+    rec, _ = simulate_platform_test(
+        corner, SensorOptions(seed=12, wheel="FL"), PlatformTest("lateral")
+    )
+    named = analyze_prepared(prepare(rec), v)
+    rec, _ = simulate_platform_test(corner, SensorOptions(seed=3, wheel="FL"))
+    rec, _ = read_recording(to_csv(rec).encode())
+    unsettled = analyze_prepared(prepare(rec), v)
+    assert named.lateral is not None and named.lateral.condition == "bush_damage"
+    assert unsettled.lateral is not None and unsettled.lateral.condition == "inconclusive"
+
+    text = _text(render_inspection_report(_ax_visit([WheelEntry("FL", named)]), "pl"))
+    for expected in (
+        "Luz w przegubach zawieszenia (FL)",
+        "Badanie luzów (tryb poprzeczny): bez oceny kąta fazowego",
+        "Uszkodzone tuleje wahacza (prawdopodobieństwo",
+        f"Poziom W_y {_comma(named.lateral.w_y_mean, 3)}",
+    ):
+        assert expected in text, expected
+    text = _text(render_inspection_report(_ax_visit([WheelEntry("FL", unsettled)]), "de"))
+    for expected in (
+        "Gelenkspiel (FL)",
+        "Nicht eindeutig: Messung des Rades im Quermodus der Plattform wiederholen",
+        f"W_y-Niveau {_comma(unsettled.lateral.w_y_mean, 3)}",
+    ):
+        assert expected in text, expected
