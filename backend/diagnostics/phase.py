@@ -50,7 +50,10 @@ def _minimum(curves: SweepCurves, phi: np.ndarray, band: tuple[float, float]) ->
 
 
 def _finite_or_none(values: np.ndarray) -> list[float | None]:
-    return [float(v) if np.isfinite(v) else None for v in values]
+    out: list[float | None] = np.asarray(values, dtype=float).tolist()
+    for i in np.flatnonzero(~np.isfinite(values)).tolist():
+        out[i] = None
+    return out
 
 
 def _curves_model(c: SweepCurves) -> Curves:

@@ -65,6 +65,12 @@ MODEL_FLOOR_LAG_S = 0.13e-3
 TEMPLATE_FLOOR_LAG_S = 0.2e-3
 FLAG_MIN_KG = 1.5  # a plate-mass difference below this is within what the fit can tell
 CORRECT_MAX_SIGMA_KG = 0.8
+# The local fit's bounds and steps in its coordinates (log scales, lag in ms), and the
+# offsets of a point's forward steps.
+_LOWER = np.r_[np.log([M2_SCALES[0], K2_SCALES[0], THETA1S[0]]), LAG_BOUNDS_S[0] * 1e3]
+_UPPER = np.r_[np.log([M2_SCALES[-1], K2_SCALES[-1], THETA1S[-1]]), LAG_BOUNDS_S[1] * 1e3]
+_STEPS = np.array([LOG_STEP, LOG_STEP, LOG_STEP, LAG_STEP_S * 1e3])
+_OFFSETS = np.vstack([np.zeros(4), np.diag(_STEPS)])
 
 
 @dataclass(frozen=True)
@@ -105,6 +111,17 @@ class _Fit:
     jacobian: NDArray[np.float64]
 
 
+@dataclass(frozen=True)
+class _Grid:
+    """The linear parameters h_fdz reads, as arrays that broadcast (the grid or points)."""
+
+    m1_kg: NDArray[np.float64]
+    m2_kg: NDArray[np.float64]
+    k1_n_per_m: float
+    k2_n_per_m: NDArray[np.float64]
+    c2_n_s_per_m: float
+
+
 def _parts(
     p: LinearParams,
     f: NDArray[np.float64],
@@ -114,24 +131,43 @@ def _parts(
 ) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
     """The tyre-force part (H_Fdz e^(-i omega d) - R) / |R| and the plate's A e^(-i omega d) / |R|.
 
-    `axes`: unsprung-mass scales, tyre scales, relative dampings, lags (s); they broadcast
-    to a grid (with the cycles last). The residual for a plate mass m3 is the first plus
+    `axes`: unsprung-mass scales, tyre scales, relative dampings, lags (s), each already
+    shaped to broadcast against the others with the cycles last (a grid: `_grid_parts`;
+    a list of points: `_point_parts`). The residual for a plate mass m3 is the first plus
     m3 times the second.
     """
     m2s, k2s, thetas, lags = axes
     total = p.m1_kg + p.m2_kg
-    m2 = (p.m2_kg * m2s)[:, None, None, None, None]
-    grid = p.model_copy(  # model_copy does not validate: the grid broadcasts through h_fdz
-        update={
-            "m1_kg": total - m2,
-            "m2_kg": m2,
-            "k2_n_per_m": p.k2_n_per_m * k2s[:, None, None, None],
-        }
-    )
-    c1 = (thetas * critical_damping_n_s_per_m(p))[:, None, None]
+    m2 = p.m2_kg * m2s
+    grid = _Grid(total - m2, m2, p.k1_n_per_m, p.k2_n_per_m * k2s, p.c2_n_s_per_m)
+    c1 = thetas * critical_damping_n_s_per_m(p)
     w = 1.0 / np.abs(r)
-    rot = np.exp(-2j * np.pi * f * lags[:, None]) * w
-    return h_fdz(grid, f, c1) * rot - r * w, a * rot
+    rot = np.exp(-2j * np.pi * f * lags) * w
+    return h_fdz(grid, f, c1) * rot - r * w, a * rot  # type: ignore[arg-type]
+
+
+def _grid_parts(
+    p: LinearParams,
+    f: NDArray[np.float64],
+    r: NDArray[np.complex128],
+    a: NDArray[np.complex128],
+    axes: list[NDArray[np.float64]],
+) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
+    """`_parts` on the grid of the `axes` (unsprung-mass scales, tyre scales, relative
+    dampings, lags in s), shape (m2, k2, theta1, lag, cycle)."""
+    m2s, k2s, thetas, lags = axes
+    return _parts(
+        p,
+        f,
+        r,
+        a,
+        [
+            m2s[:, None, None, None, None],
+            k2s[:, None, None, None],
+            thetas[:, None, None],
+            lags[:, None],
+        ],
+    )
 
 
 def _with_plate(
@@ -150,61 +186,95 @@ def _real(res: NDArray[np.complex128]) -> NDArray[np.float64]:
     return np.concatenate([res.real, res.imag], axis=-1)
 
 
-def _fit(
+def _point_parts(
     p: LinearParams,
     f: NDArray[np.float64],
     r: NDArray[np.complex128],
     a: NDArray[np.complex128],
-    m3_kg: float | None,
+    x: NDArray[np.float64],
+) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
+    """`_parts` at a list of points `x` (rows: log m2 scale, log k2 scale, log theta1, lag
+    in ms) instead of a grid: one row of cycles per point."""
+    cols = [np.exp(x[:, 0]), np.exp(x[:, 1]), np.exp(x[:, 2]), x[:, 3] * 1e-3]
+    return _parts(p, f, r, a, [c[:, None] for c in cols])
+
+
+def _fits(
+    p: LinearParams,
+    f: NDArray[np.float64],
+    r: NDArray[np.complex128],
+    a: NDArray[np.complex128],
+    plates: list[float | None],
     coarse: tuple[NDArray[np.complex128], NDArray[np.complex128]],
-) -> _Fit:
-    """Levenberg-Marquardt on all four from the best point of the `coarse` grid (no lag).
+) -> list[_Fit]:
+    """Levenberg-Marquardt on all four from the best point of the `coarse` grid (no lag),
+    for each plate mass of `plates` (None: m3 solved at every point), side by side.
 
-    Each step evaluates the trial point and its four forward steps as one 2x2x2x2 grid
-    (one vectorised call), so an accepted step has its Jacobian already.
+    Each step evaluates every fit's trial point and its four forward steps in one
+    vectorised call, so an accepted step has its Jacobian already; each fit stops on its
+    own (`TOLERANCE`, `MAX_ITERATIONS`).
     """
-    res, _ = _with_plate(*coarse, m3_kg)
-    cost = np.sum(np.abs(res) ** 2, axis=-1)
-    k = np.unravel_index(int(np.argmin(cost)), cost.shape)
-    x0 = np.array([np.log(M2_SCALES[k[0]]), np.log(K2_SCALES[k[1]]), np.log(THETA1S[k[2]]), 0.0])
-    lo = np.r_[np.log([M2_SCALES[0], K2_SCALES[0], THETA1S[0]]), LAG_BOUNDS_S[0] * 1e3]
-    hi = np.r_[np.log([M2_SCALES[-1], K2_SCALES[-1], THETA1S[-1]]), LAG_BOUNDS_S[1] * 1e3]
-    h = np.array([LOG_STEP, LOG_STEP, LOG_STEP, LAG_STEP_S * 1e3])
+    lo, hi, h, offsets = _LOWER, _UPPER, _STEPS, _OFFSETS
+    n = len(plates)
 
-    def at(x: NDArray[np.float64]) -> tuple[NDArray, NDArray, float, float]:
-        grid = [np.array([xi, xi + hi_]) for xi, hi_ in zip(x, h, strict=True)]
-        axes = [*(np.exp(g) for g in grid[:3]), grid[3] * 1e-3]
-        res, m3 = _with_plate(*_parts(p, f, r, a, axes), m3_kg)
-        r0 = _real(res[0, 0, 0, 0])
-        steps = [res[1, 0, 0, 0], res[0, 1, 0, 0], res[0, 0, 1, 0], res[0, 0, 0, 1]]
-        jac = np.column_stack([_real(c) - r0 for c in steps]) / h
-        return r0, jac, float(r0 @ r0), float(m3[0, 0, 0, 0])
+    def at(
+        xs: list[NDArray[np.float64]], which: list[int]
+    ) -> list[tuple[NDArray, NDArray, float, float]]:
+        pts = np.concatenate([x + offsets for x in xs])
+        dh, aw = _point_parts(p, f, r, a, pts)
+        out = []
+        for k, j in enumerate(which):
+            rows = slice(5 * k, 5 * k + 5)
+            res, m3 = _with_plate(dh[rows], aw[rows], plates[j])
+            parts = _real(res)
+            r0 = parts[0]
+            jac = ((parts[1:] - r0) / h[:, None]).T
+            out.append((r0, jac, float(r0 @ r0), float(m3[0])))
+        return out
 
-    x = x0
-    r0, jac, cost_x, m3_x = at(x)
-    lam = 1e-2
-    for _ in range(MAX_ITERATIONS):
-        jtj = jac.T @ jac
-        step = np.linalg.solve(jtj + lam * np.diag(np.diag(jtj)), -(jac.T @ r0))
-        trial = np.clip(x + step, lo, hi)
-        r_t, jac_t, cost_t, m3_t = at(trial)
-        if cost_t >= cost_x:
-            lam *= 4.0
-            continue
-        moved = float(np.max(np.abs(trial - x)))
-        x, r0, jac, cost_x, m3_x = trial, r_t, jac_t, cost_t, m3_t
-        lam /= 3.0
-        if moved < TOLERANCE:
-            break
-    return _Fit(x, cost_x, m3_x, jac)
+    xs = []
+    for m3_kg in plates:
+        res, _ = _with_plate(*coarse, m3_kg)
+        cost = np.sum(np.abs(res) ** 2, axis=-1)
+        k = np.unravel_index(int(np.argmin(cost)), cost.shape)
+        xs.append(
+            np.array([np.log(M2_SCALES[k[0]]), np.log(K2_SCALES[k[1]]), np.log(THETA1S[k[2]]), 0.0])
+        )
+    state = [list(v) for v in at(xs, list(range(n)))]
+    lam = [1e-2] * n
+    left = [MAX_ITERATIONS] * n
+    active = list(range(n))
+    while active:
+        trials = []
+        for j in active:
+            r0, jac = state[j][0], state[j][1]
+            jtj = jac.T @ jac
+            step = np.linalg.solve(jtj + lam[j] * np.diag(np.diag(jtj)), -(jac.T @ r0))
+            trials.append(np.clip(xs[j] + step, lo, hi))
+            left[j] -= 1
+        still = []
+        for j, trial, (r_t, jac_t, cost_t, m3_t) in zip(
+            active, trials, at(trials, active), strict=True
+        ):
+            if cost_t >= state[j][2]:
+                lam[j] *= 4.0
+            else:
+                moved = float(np.max(np.abs(trial - xs[j])))
+                xs[j], state[j] = trial, [r_t, jac_t, cost_t, m3_t]
+                lam[j] /= 3.0
+                if moved < TOLERANCE:
+                    continue
+            if left[j] > 0:
+                still.append(j)
+        active = still
+    return [_Fit(xs[j], state[j][2], state[j][3], state[j][1]) for j in range(n)]
 
 
 def _on_bound(x: NDArray[np.float64]) -> bool:
     """The unsprung mass or the tyre at the grid's edge: a car the model cannot follow."""
-    return bool(
-        np.isclose(x[0], np.log(M2_SCALES[[0, -1]])).any()
-        or np.isclose(x[1], np.log(K2_SCALES[[0, -1]])).any()
-    )
+    # np.isclose's tolerances, on plain floats.
+    edges = ((x[0], _LOWER[0]), (x[0], _UPPER[0]), (x[1], _LOWER[1]), (x[1], _UPPER[1]))
+    return any(abs(v - e) <= 1e-8 + 1e-5 * abs(e) for v, e in edges)
 
 
 def estimate_stand(
@@ -242,10 +312,12 @@ def estimate_stand(
     sel = sel[np.linspace(0, sel.size - 1, min(sel.size, MAX_CYCLES)).round().astype(int)]
     f, r = c.f_hz[sel], c.ratio_md[sel]
     a = (c.ratio_md[sel] - c.ratio_dz[sel]) / stated_kg
-    coarse = _parts(p, f, r, a, [M2_SCALES, K2_SCALES, THETA1S, np.zeros(1)])
-    stated = _fit(p, f, r, a, stated_kg, coarse)
+    coarse = _grid_parts(p, f, r, a, [M2_SCALES, K2_SCALES, THETA1S, np.zeros(1)])
     # A class template makes no plate-mass claim: no free fit to compare with.
-    free = _fit(p, f, r, a, None, coarse) if basis == "model" else stated
+    stated, *others = _fits(
+        p, f, r, a, [stated_kg, None] if basis == "model" else [stated_kg], coarse
+    )
+    free = others[0] if others else stated
     plate_suspect = free.cost < PLATE_MISFIT_RATIO**2 * stated.cost
     best = free if plate_suspect else stated
     n = f.size
