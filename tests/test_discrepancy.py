@@ -105,13 +105,23 @@ def test_a_parameter_that_leaves_a_recording_unchanged_costs_it_no_simulation() 
     assert after[0] - before[0] == 2 and after[1] - before[1] == 1
 
 
-def test_candidates_already_in_the_base_are_not_offered() -> None:
+def test_effects_already_in_the_base_are_offered_only_to_be_refitted() -> None:
     v = _vehicle(ASTRA)
     full = Structure(v, effects_for("nonlinear"))
-    names = {c.name for c in full.remaining()}
-    assert names == {"tyre_stiffness", "unsprung_mass", "sprung_mass", "plate_mass"}
+    offered = {c.name: c.kind for c in full.remaining()}
+    # Every structural effect is on: only friction comes back, with Ats1 free (a refit);
+    # besides it the parametric and the sensor candidates.
+    assert offered == {
+        "sliding_friction": "parametric",
+        "tyre_stiffness": "parametric",
+        "unsprung_mass": "parametric",
+        "sprung_mass": "parametric",
+        "plate_mass": "parametric",
+        "channel_delay": "sensor",
+        "mains_interference": "sensor",
+    }
     linear = Structure(v, effects_for("linear"))
-    assert len(linear.remaining()) == 9
+    assert len(linear.remaining()) == 11
     plus = linear.with_candidate(CANDIDATE_BY_NAME["sliding_friction"])
     assert Effect.SLIDING_FRICTION in plus.effects
     assert [p.name for p in plus.parameters(14.5)] == ["ats1_n"]

@@ -14,7 +14,11 @@ Method
 2. Name. Candidates (candidates.py): structural sliding_friction (with Ats1),
    wheel_hop, damper_power_law, progressive_spring, tyre_nonlinearity; parametric
    tyre_stiffness (k2 scale), unsprung_mass (m2), sprung_mass (m1), plate_mass (m3, the
-   plate's true mass while the stand corrects with the believed one). Each is fitted
+   plate's true mass while the stand corrects with the believed one); an effect the
+   base already has is offered again with its parameter free (a mis-set friction is
+   re-fitted); sensor channel_delay (the force channel's lag) and mains_interference
+   (hum on the force channel), faults of the stand rather than the car (sensors.py).
+   Each is fitted
    jointly on all recordings with a damper scale per recording (estimator.py) and
    scored by BIC with an effective-sample-size correction; forward selection names the
    best one while it beats the current model by `selection.MARGIN`, then a backward pass

@@ -2,15 +2,20 @@
 
 A structural candidate switches an engine effect on (domain.md section 4); a parametric
 one frees a parameter the base model takes from the vehicle table or the recording.
-Sliding friction is both: switched on, with its amplitude Ats1 free.
+Sliding friction is both: switched on, with its amplitude Ats1 free. An effect the base
+model already has is offered again with its parameter free (`refit_of`): a base effect
+set to the wrong value is re-fitted, not explained by another one. A sensor candidate
+(sensors.py) is a fault of the stand's channels, not of the car: the force channel's lag
+or mains hum on it.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
+from backend.diagnostics.discrepancy.sensors import SensedCar
 from models.effects import Effect
 from models.quarter_car import QuarterCar
 from models.vehicle import VehicleModel
@@ -34,10 +39,11 @@ class Candidate:
     """A change the engine can make to the model: an effect switched on or a parameter freed."""
 
     name: str
-    kind: Literal["structural", "parametric"]
+    kind: Literal["structural", "parametric", "sensor"]
     description: str
     effect: Effect | None = None  # the engine effect a structural candidate switches on
     parameter_name: str | None = None
+    refits: Effect | None = None  # the base model's effect whose parameter it frees
 
     def parameter(self, vehicle: VehicleModel, plate_mass_kg: float) -> Parameter | None:
         """The candidate's free parameter for this vehicle and believed plate mass, if any."""
@@ -56,6 +62,9 @@ class Candidate:
             case "m3_kg":
                 m = max(plate_mass_kg, 1.0)
                 return Parameter("m3_kg", "kg", 0.0, 4.0 * m, 0.2, 1.0, (m, 1.3 * m))
+            case "force_delay_s":
+                # Early (slipped samples) or late; plausibility refuses beyond 20 ms.
+                return Parameter("force_delay_s", "s", -5e-3, 10e-3, 2e-5, 5e-4, (0.0, 2e-3))
         return None
 
 
@@ -100,9 +109,32 @@ CANDIDATES: tuple[Candidate, ...] = (
         "the plate's true moving mass m3 differs from the one the stand corrects with",
         parameter_name="m3_kg",
     ),
+    Candidate(
+        "channel_delay",
+        "sensor",
+        "the force channel lags the displacement channel: the lag fitted",
+        parameter_name="force_delay_s",
+    ),
+    Candidate(
+        "mains_interference",
+        "sensor",
+        "mains hum on the force channel: its lines' amplitudes and phases solved",
+    ),
 )
 CANDIDATE_BY_NAME = {c.name: c for c in CANDIDATES}
 STRUCTURAL_EFFECTS = frozenset(c.effect for c in CANDIDATES if c.effect is not None)
+
+
+def refit_of(candidate: Candidate) -> Candidate:
+    """A structural candidate with a parameter, for a base model that already has its effect:
+    the effect stays as it is, its parameter is freed (kind parametric)."""
+    return replace(
+        candidate,
+        kind="parametric",
+        description=f"{candidate.description}: the base model has it, its value re-fitted",
+        effect=None,
+        refits=candidate.effect,
+    )
 
 
 @dataclass(frozen=True)
@@ -119,13 +151,23 @@ class Structure:
         return self.base_effects | {c.effect for c in self.added if c.effect is not None}
 
     def remaining(self) -> list[Candidate]:
-        """Candidates not yet in the model (structural ones whose effect is off)."""
+        """Candidates not yet in the model: structural ones whose effect is off, and those
+        whose effect the base has, with its parameter freed (`refit_of`)."""
         names = {c.name for c in self.added}
-        return [
-            c
-            for c in CANDIDATES
-            if c.name not in names and (c.effect is None or c.effect not in self.effects)
-        ]
+        out = []
+        for c in CANDIDATES:
+            if c.name in names:
+                continue
+            if c.effect is None or c.effect not in self.effects:
+                out.append(c)
+            elif c.effect in self.base_effects and c.parameter_name is not None:
+                out.append(refit_of(c))
+        return out
+
+    @property
+    def sensed(self) -> bool:
+        """A sensor candidate is in the model: its cars are `SensedCar`s."""
+        return any(c.kind == "sensor" for c in self.added)
 
     def with_candidate(self, candidate: Candidate) -> Structure:
         """This structure with one more candidate."""
@@ -138,13 +180,14 @@ class Structure:
 
     def car(
         self, damper_scale: float, values: Mapping[str, float], plate_mass_kg: float
-    ) -> QuarterCar:
+    ) -> QuarterCar | SensedCar:
         """The car of one recording: its damper scale, the fitted values, the table otherwise.
 
         `plate_mass_kg` is what the recording's stand believes; the plate-mass candidate's
-        `m3_kg` replaces it as the plate's true mass.
+        `m3_kg` replaces it as the plate's true mass. With a sensor candidate, the car on
+        a stand with its faults (`SensedCar`).
         """
-        return QuarterCar.from_vehicle(
+        qc = QuarterCar.from_vehicle(
             self.vehicle,
             damper_scale,
             effects=self.effects,
@@ -154,3 +197,7 @@ class Structure:
             k2_scale=values.get("k2_scale", 1.0),
             plate_mass_kg=values.get("m3_kg", plate_mass_kg),
         )
+        if not self.sensed:
+            return qc
+        mains = any(c.name == "mains_interference" for c in self.added)
+        return SensedCar(qc, values.get("force_delay_s", 0.0), mains)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Hashable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, Protocol, TypeVar
 
@@ -71,24 +71,56 @@ def where_items(regions: list[Region]) -> list[WhereItem]:
     ]
 
 
-def verdict(gap: float, at_noise_level: bool, named: list[str]) -> tuple[str, str]:
+@dataclass(frozen=True)
+class Wording:
+    """What a selection named, as the verdict's sentence says it.
+
+    `missing`: effects the base model lacks; `refitted`: effects the base has, with the
+    value that moved ("sliding_friction (ats1_n 40 -> 60 N)"); `sensor`: faults of the
+    stand's channels, not of the car.
+    """
+
+    missing: list[str] = field(default_factory=list)
+    refitted: list[str] = field(default_factory=list)
+    sensor: list[str] = field(default_factory=list)
+
+    def __bool__(self) -> bool:
+        return bool(self.missing or self.refitted or self.sensor)
+
+
+def verdict(gap: float, at_noise_level: bool, named: Wording) -> tuple[str, str]:
     """The verdict and its sentence from the final gap, the noise check and what was named."""
     if not named:
         if at_noise_level:
             return "nothing_missing", (
                 "the base model matches the recordings to the noise level: nothing missing"
             )
+        if gap < 0.005:
+            return "unexplained", (
+                "the base model misses the recordings in the regions listed, though not over "
+                "all features (gap 0.00), and no candidate effect or sensor fault explains it "
+                "by the margin"
+            )
         return "unexplained", (
-            f"the base model misses the recordings (gap {gap:.2f}) but no candidate effect "
-            "explains it by the margin"
+            f"the base model misses the recordings (gap {gap:.2f}) and no candidate effect "
+            "or sensor fault explains it by the margin"
         )
-    what = ", ".join(named)
+    parts = []
+    if named.sensor:
+        parts.append(
+            f"a sensor problem, not the car: {', '.join(named.sensor)} - run the stand "
+            "self-test and test again"
+        )
+    if named.missing:
+        parts.append(f"missing: {', '.join(named.missing)}")
+    if named.refitted:
+        parts.append(f"re-fitted: {', '.join(named.refitted)}")
+    what = "; ".join(parts)
     if at_noise_level:
-        them = "it" if len(named) == 1 else "them"
-        return "explained", f"missing: {what}; with {them} the model matches to the noise level"
-    return "partly_explained", (
-        f"missing: {what}; a gap of {gap:.2f} remains that no candidate explains"
-    )
+        count = len(named.missing) + len(named.refitted) + len(named.sensor)
+        them = "it" if count == 1 else "them"
+        return "explained", f"{what}; with {them} the model matches to the noise level"
+    return "partly_explained", f"{what}; a gap of {gap:.2f} remains that no candidate explains"
 
 
 class ReportedFit(Fit, Protocol):
@@ -128,7 +160,7 @@ class Named:
     """How a candidate stands in the result: its effect, kind and joint (lateral)."""
 
     effect: str
-    kind: Literal["structural", "parametric"]
+    kind: Literal["structural", "parametric", "sensor"]
     joint: str | None = None
 
     @property
@@ -154,7 +186,7 @@ class Workflow(Problem[C, F], Protocol):
         """The candidate's own parameters of a fit's values (rounded)."""
         ...
 
-    def words(self, selection: Selection[C, F]) -> list[str]:
+    def words(self, selection: Selection[C, F]) -> Wording:
         """What was named, as the verdict's sentence says it."""
         ...
 

@@ -27,12 +27,17 @@ from backend.diagnostics.discrepancy.features import (
     FeatureTarget,
     measured_features,
 )
+from backend.diagnostics.discrepancy.sensors import (
+    MAINS_PARAMETERS,
+    SEARCH_STEP_HZ,
+    SensedCar,
+    SensedReplayModel,
+)
 from backend.diagnostics.prepared import PreparedRecording, ProgressFn
 from backend.diagnostics.replay_fit import (
     SCALE_BOUNDS,
     SCALE_REL_STEP,
     FitOutcome,
-    ReplayModel,
     evaluate_on_replay,
     fit_on_replay,
     forward_jacobian,
@@ -67,14 +72,15 @@ class RunData:
     """The recordings of a run, prepared once: replayed excitations and measured features."""
 
     preps: list[PreparedRecording]
-    models: list[ReplayModel]
+    models: list[SensedReplayModel]
     targets: list[FeatureTarget]
 
     @classmethod
     def from_prepared(cls, preps: Sequence[PreparedRecording]) -> RunData:
-        """Targets and replay models of prepared recordings."""
+        """Targets and replay models of prepared recordings (their cars may carry sensor
+        faults: sensors.py)."""
         targets = [measured_features(p) for p in preps]
-        models = [ReplayModel(p, FIT_BAND_HZ, t) for p, t in zip(preps, targets, strict=True)]
+        models = [SensedReplayModel(p, FIT_BAND_HZ, t) for p, t in zip(preps, targets, strict=True)]
         return cls(list(preps), models, targets)
 
     @property
@@ -107,7 +113,7 @@ class JointFit:
         # Parametric bounds follow the first recording's believed plate mass.
         return self.structure.parameters(data.plate_masses_kg[0])
 
-    def cars(self, data: RunData, x: NDArray[np.float64]) -> list[QuarterCar]:
+    def cars(self, data: RunData, x: NDArray[np.float64]) -> list[QuarterCar | SensedCar]:
         """One car per recording for the parameter vector (damper scales, then parameters)."""
         n = len(data.models)
         values = {p.name: float(v) for p, v in zip(self._parameters(data), x[n:], strict=True)}
@@ -258,6 +264,10 @@ class JointFit:
         self.residuals_ = list(out.residuals)
         self.tau_ = out.autocorrelation_time
         self.n_params_ = int(out.x.size)
+        if any(c.name == "mains_interference" for c in self.structure.added):
+            # The mains lines, solved in closed form per recording, count as parameters.
+            self.n_params_ += MAINS_PARAMETERS * n
+            self._store_mains(data, out.x)
         self.block_chi2_ = {f.name: 0.0 for f in FEATURES}
         self.expected_chi2_ = {f.name: 0.0 for f in FEATURES}
         self.counts_ = {f.name: 0.0 for f in FEATURES}
@@ -269,6 +279,20 @@ class JointFit:
             for name, v in t.residual_counts().items():
                 self.counts_[name] += v
         self.chi2_ = float(sum(self.block_chi2_.values()))
+
+    def _store_mains(self, data: RunData, x: NDArray[np.float64]) -> None:
+        """The strongest recording's mains line as the fit's `mains_hz`, `mains_amplitude_n`."""
+        fits = [
+            m.mains_fits.get(c)
+            for m, c in zip(data.models, self.cars(data, x), strict=True)
+            if isinstance(c, SensedCar)
+        ]
+        known = [f for f in fits if f is not None]
+        if not known:
+            return
+        top = max(known, key=lambda f: f.amplitude_n)
+        self.params_.update(mains_hz=top.f_hz, mains_amplitude_n=top.amplitude_n)
+        self.uncertainty_.update(mains_hz=SEARCH_STEP_HZ, mains_amplitude_n=top.sigma_n)
 
     def predict(self, data: RunData) -> list[SweepCurves | None]:
         """The fitted model's curves of each recording (kept from the fit, else simulated)."""

@@ -63,7 +63,7 @@ from backend.diagnostics.discrepancy.corner_fit import (
     Target,
     params_of,
 )
-from backend.diagnostics.discrepancy.engine import Named, round_sig, rounded_list, run
+from backend.diagnostics.discrepancy.engine import Named, Wording, round_sig, rounded_list, run
 from backend.diagnostics.discrepancy.model_file import enlarged_macpherson
 from backend.diagnostics.discrepancy.result import (
     BaseRef,
@@ -186,7 +186,7 @@ class LateralWorkflow:
         """The joint's gap (mm) and restitution."""
         return {k: round_sig(values[k]) for k in params_of(candidate)}
 
-    def words(self, selection: Selection[str, LateralFit]) -> list[str]:
+    def words(self, selection: Selection[str, LateralFit]) -> Wording:
         """Each joint named, with its aliases (`ALIAS_MARGIN`): "check both"."""
         words = []
         for s in selection.steps:
@@ -197,7 +197,7 @@ class LateralWorkflow:
                 else ")"
             )
             words.append(f"play at the {JOINT_NAMES[s.chosen.candidate]} ({CANDIDATE}{tail}")
-        return words
+        return Wording(missing=words)
 
     def notes(self, fit: LateralFit) -> dict[str, str]:
         """The restitutions the recordings barely determine (their prior's value)."""

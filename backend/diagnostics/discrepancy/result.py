@@ -62,7 +62,10 @@ class Step(_Model):
     """An effect named by forward selection, with the round's trials."""
 
     effect: str
-    kind: Literal["structural", "parametric"]
+    kind: Literal["structural", "parametric", "sensor"] = Field(
+        description="structural: an effect switched on; parametric: a parameter freed (or an "
+        "effect of the base re-fitted); sensor: a fault of the stand's channels, not the car"
+    )
     joint: str | None = Field(None, description="joint_backlash: the joint named")
     params: dict[str, float] = Field(description="the effect's own fitted parameter")
     uncertainty: dict[str, float] = Field(description="1 sigma, same keys as params")

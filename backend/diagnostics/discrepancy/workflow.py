@@ -18,7 +18,14 @@ from backend.diagnostics.discrepancy.candidates import (
     Candidate,
     Structure,
 )
-from backend.diagnostics.discrepancy.engine import Named, finite, round_sig, rounded_list, run
+from backend.diagnostics.discrepancy.engine import (
+    Named,
+    Wording,
+    finite,
+    round_sig,
+    rounded_list,
+    run,
+)
 from backend.diagnostics.discrepancy.estimator import JointFit, RunData
 from backend.diagnostics.discrepancy.features import (
     CURVE_FEATURES,
@@ -62,7 +69,17 @@ CRITERION_DEFINITION = (
     "the noise level (normalised variance at most 1.5 and no residual region); a backward "
     f"pass then drops a named effect whose removal raises BIC by no more than {MARGIN:g}."
 )
-PARAMETER_UNITS = {"ats1_n": "N", "k2_scale": "-", "m1_kg": "kg", "m2_kg": "kg", "m3_kg": "kg"}
+PARAMETER_UNITS = {
+    "ats1_n": "N",
+    "k2_scale": "-",
+    "m1_kg": "kg",
+    "m2_kg": "kg",
+    "m3_kg": "kg",
+    "force_delay_s": "s",
+    "mains_hz": "Hz",
+    "mains_amplitude_n": "N",
+}
+MAINS_KEYS = ("mains_hz", "mains_amplitude_n")
 # The backward pass's refits without an effect.
 DROP_MAX_NFEV = 8
 DROP_TOLERANCE = 1e-2
@@ -185,21 +202,66 @@ class VerticalWorkflow:
         return Named(candidate.name, candidate.kind)
 
     def own(self, candidate: Candidate, values: dict[str, float]) -> dict[str, float]:
-        """The candidate's own parameter of a fit's values (empty for parameter-free ones)."""
+        """The candidate's own parameter of a fit's values (empty for parameter-free ones;
+        the mains lines' frequency and amplitude for mains interference)."""
+        if candidate.name == "mains_interference":
+            return {k: round_sig(values[k]) for k in MAINS_KEYS if k in values}
         name = candidate.parameter_name
         return {} if name is None else {name: round_sig(values[name])}
 
-    def words(self, selection: Selection[Candidate, JointFit]) -> list[str]:
-        """The names of the enlarged model's effects."""
-        return [c.name for c in selection.final.structure.added]
+    def words(self, selection: Selection[Candidate, JointFit]) -> Wording:
+        """The enlarged model's effects: missing, re-fitted (the value that moved), sensor."""
+        fit = selection.final
+        out = Wording()
+        for c in fit.structure.added:
+            if c.kind == "sensor":
+                out.sensor.append(self._fault(c, fit))
+            elif c.refits is not None and c.parameter_name is not None:
+                name = c.parameter_name
+                before = self.structure.car(1.0, {}, self.data.plate_masses_kg[0])
+                was = float(getattr(before, name))
+                unit = PARAMETER_UNITS[name]
+                out.refitted.append(
+                    f"{c.name} ({name} {was:.3g} -> {fit.params_[name]:.3g} "
+                    f"+/- {fit.uncertainty_[name]:.2g} {unit})"
+                )
+            else:
+                out.missing.append(c.name)
+        return out
+
+    @staticmethod
+    def _fault(c: Candidate, fit: JointFit) -> str:
+        """A sensor fault in words, with its fitted size."""
+        p, u = fit.params_, fit.uncertainty_
+        if c.name == "channel_delay":
+            d, s = p["force_delay_s"] * 1e3, u["force_delay_s"] * 1e3
+            way = "lags" if d >= 0 else "leads"
+            return (
+                f"the force channel {way} the displacement by {abs(d):.2f} ms (+/- {s:.2g} ms) "
+                f"({c.name})"
+            )
+        if "mains_amplitude_n" in p:
+            return (
+                f"mains hum of {p['mains_amplitude_n']:.1f} N at {p['mains_hz']:.1f} Hz on the "
+                f"force channel ({c.name})"
+            )
+        return c.name
 
     def notes(self, fit: JointFit) -> dict[str, str]:
         """None: every parameter is determined or its uncertainty says it is not."""
         return {}
 
     def enlarged(self, fit: JointFit, name: str, sources: list[str]) -> VehicleModel:
-        """The vehicle file with the named effects switched on and their parameters."""
-        named = [c.name for c in fit.structure.added]
+        """The vehicle file with the named effects switched on and their parameters.
+
+        Sensor faults are the stand's, not the car's: they change nothing in it.
+        """
+        named = [c.name for c in fit.structure.added if c.kind != "sensor"]
+        if not named:
+            faults = ", ".join(c.name for c in fit.structure.added)
+            raise ValueError(
+                f"only a sensor fault was named ({faults}): the vehicle model needs no change"
+            )
         desc = (
             f"{self.vehicle.name} ({self.model} model"
             + (f" without {', '.join(self.switched_off)}" if self.switched_off else "")

@@ -2513,9 +2513,10 @@ export interface components {
             effect: string;
             /**
              * Kind
+             * @description structural: an effect switched on; parametric: a parameter freed (or an effect of the base re-fitted); sensor: a fault of the stand's channels, not the car
              * @enum {string}
              */
-            kind: "structural" | "parametric";
+            kind: "structural" | "parametric" | "sensor";
             /**
              * Joint
              * @description joint_backlash: the joint named
