@@ -214,60 +214,55 @@ def _fits(
     vectorised call, so an accepted step has its Jacobian already; each fit stops on its
     own (`TOLERANCE`, `MAX_ITERATIONS`).
     """
-    lo, hi, h, offsets = _LOWER, _UPPER, _STEPS, _OFFSETS
     n = len(plates)
+    fixed = np.array([np.nan if m is None else m for m in plates])
+    free = np.isnan(fixed)
 
-    def at(
-        xs: list[NDArray[np.float64]], which: list[int]
-    ) -> list[tuple[NDArray, NDArray, float, float]]:
-        pts = np.concatenate([x + offsets for x in xs])
-        dh, aw = _point_parts(p, f, r, a, pts)
-        out = []
-        for k, j in enumerate(which):
-            rows = slice(5 * k, 5 * k + 5)
-            res, m3 = _with_plate(dh[rows], aw[rows], plates[j])
-            parts = _real(res)
-            r0 = parts[0]
-            jac = ((parts[1:] - r0) / h[:, None]).T
-            out.append((r0, jac, float(r0 @ r0), float(m3[0])))
-        return out
+    def at(xs: NDArray[np.float64], rows: NDArray[np.intp]) -> tuple[NDArray, ...]:
+        """Residuals, Jacobians, costs and plate masses at the points `xs` of fits `rows`."""
+        dh, aw = _point_parts(p, f, r, a, (xs[:, None, :] + _OFFSETS).reshape(-1, 4))
+        dh, aw = dh.reshape(rows.size, 5, -1), aw.reshape(rows.size, 5, -1)
+        solved = -np.sum(np.real(np.conj(aw) * dh), axis=-1) / np.sum(np.abs(aw) ** 2, axis=-1)
+        m3 = np.where(free[rows, None], solved, fixed[rows, None])
+        parts = _real(dh + m3[..., None] * aw)
+        r0 = parts[:, 0]
+        jac = np.swapaxes((parts[:, 1:] - r0[:, None]) / _STEPS[:, None], 1, 2)
+        return r0, jac, np.einsum("ij,ij->i", r0, r0), m3[:, 0]
 
-    xs = []
-    for m3_kg in plates:
+    xs = np.empty((n, 4))
+    for j, m3_kg in enumerate(plates):
         res, _ = _with_plate(*coarse, m3_kg)
         cost = np.sum(np.abs(res) ** 2, axis=-1)
         k = np.unravel_index(int(np.argmin(cost)), cost.shape)
-        xs.append(
-            np.array([np.log(M2_SCALES[k[0]]), np.log(K2_SCALES[k[1]]), np.log(THETA1S[k[2]]), 0.0])
+        xs[j] = [np.log(M2_SCALES[k[0]]), np.log(K2_SCALES[k[1]]), np.log(THETA1S[k[2]]), 0.0]
+    r0, jac, cost, m3 = at(xs, np.arange(n))
+    lam = np.full(n, 1e-2)
+    left = np.full(n, MAX_ITERATIONS)
+    active = np.arange(n)
+    while active.size:
+        J, res = jac[active], r0[active]
+        jtj = np.swapaxes(J, 1, 2) @ J
+        damping = lam[active, None] * np.einsum("kii->ki", jtj)
+        lhs = jtj + damping[:, :, None] * np.eye(4)
+        step = np.linalg.solve(lhs, -(np.swapaxes(J, 1, 2) @ res[..., None]))[..., 0]
+        trial = np.clip(xs[active] + step, _LOWER, _UPPER)
+        left[active] -= 1
+        r_t, jac_t, cost_t, m3_t = at(trial, active)
+        better = cost_t < cost[active]
+        up = active[better]
+        moved = np.max(np.abs(trial[better] - xs[up]), axis=1)
+        xs[up], r0[up], jac[up], cost[up], m3[up] = (
+            trial[better],
+            r_t[better],
+            jac_t[better],
+            cost_t[better],
+            m3_t[better],
         )
-    state = [list(v) for v in at(xs, list(range(n)))]
-    lam = [1e-2] * n
-    left = [MAX_ITERATIONS] * n
-    active = list(range(n))
-    while active:
-        trials = []
-        for j in active:
-            r0, jac = state[j][0], state[j][1]
-            jtj = jac.T @ jac
-            step = np.linalg.solve(jtj + lam[j] * np.diag(np.diag(jtj)), -(jac.T @ r0))
-            trials.append(np.clip(xs[j] + step, lo, hi))
-            left[j] -= 1
-        still = []
-        for j, trial, (r_t, jac_t, cost_t, m3_t) in zip(
-            active, trials, at(trials, active), strict=True
-        ):
-            if cost_t >= state[j][2]:
-                lam[j] *= 4.0
-            else:
-                moved = float(np.max(np.abs(trial - xs[j])))
-                xs[j], state[j] = trial, [r_t, jac_t, cost_t, m3_t]
-                lam[j] /= 3.0
-                if moved < TOLERANCE:
-                    continue
-            if left[j] > 0:
-                still.append(j)
-        active = still
-    return [_Fit(xs[j], state[j][2], state[j][3], state[j][1]) for j in range(n)]
+        lam[active] = np.where(better, lam[active] / 3.0, lam[active] * 4.0)
+        converged = np.zeros(n, bool)
+        converged[up] = moved < TOLERANCE
+        active = active[~converged[active] & (left[active] > 0)]
+    return [_Fit(xs[j], float(cost[j]), float(m3[j]), jac[j]) for j in range(n)]
 
 
 def _on_bound(x: NDArray[np.float64]) -> bool:
