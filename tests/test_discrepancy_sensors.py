@@ -135,6 +135,7 @@ def test_an_effect_of_the_base_set_to_the_wrong_value_is_refitted(tmp_path: Path
     saved = ModelLibrary((PACKAGE_DATA_DIR, tmp_path)).load("astra-60")
     assert isinstance(saved, VehicleModel)
     assert saved.lineage is not None and saved.lineage.effects_added == ("sliding_friction",)
+    assert "sliding_friction re-fitted" in saved.description
     assert abs(saved.nonlinear.ats1_n - 60.0) <= 3.0
 
 

@@ -219,10 +219,11 @@ class VerticalWorkflow:
             elif c.refits is not None and c.parameter_name is not None:
                 name = c.parameter_name
                 before = self.structure.car(1.0, {}, self.data.plate_masses_kg[0])
-                was = float(getattr(before, name))
+                was = getattr(before, name, None)
                 unit = PARAMETER_UNITS[name]
+                start = "" if was is None else f"{float(was):.3g} -> "
                 out.refitted.append(
-                    f"{c.name} ({name} {was:.3g} -> {fit.params_[name]:.3g} "
+                    f"{c.name} ({name} {start}{fit.params_[name]:.3g} "
                     f"+/- {fit.uncertainty_[name]:.2g} {unit})"
                 )
             else:
@@ -262,10 +263,17 @@ class VerticalWorkflow:
             raise ValueError(
                 f"only a sensor fault was named ({faults}): the vehicle model needs no change"
             )
+        added = [c.name for c in fit.structure.added if c.kind != "sensor" and c.refits is None]
+        refitted = [c.name for c in fit.structure.added if c.refits is not None]
+        changes = [
+            f"{', '.join(names)} {verb}"
+            for names, verb in ((added, "added"), (refitted, "re-fitted"))
+            if names
+        ]
         desc = (
             f"{self.vehicle.name} ({self.model} model"
             + (f" without {', '.join(self.switched_off)}" if self.switched_off else "")
-            + f") with {', '.join(named)} added by the discrepancy workflow"
+            + f") with {' and '.join(changes)} by the discrepancy workflow"
         )
         return enlarged_vehicle(self.vehicle, name, fit.params_, named, sources, desc)
 
