@@ -175,3 +175,16 @@ def test_mains_lines_are_solved_in_closed_form() -> None:
     assert fit.amplitudes_n[2] == pytest.approx(7.0, abs=4 * fit.sigma_n + 0.5)
     assert fit.sigma_n == pytest.approx(20.0 * np.sqrt(2.0 / t.size), rel=0.05)
     assert np.std(x - hum) == pytest.approx(20.0, rel=0.03)
+
+
+def test_a_lag_and_a_missing_effect_are_both_named() -> None:
+    # A 2 ms lag on a car whose base model lacks friction: the fault and the effect, each
+    # at its own size (the Astra's table friction is 40 N).
+    v = _astra()
+    rec, _, _ = simulated(Case("both", ASTRA, 0.3, seed=12))
+    prep = prepare(force_lag(2e-3)(rec))
+    res = run_discrepancy([("both", prep)], v, "nonlinear", ["sliding_friction"])
+    assert set(res.named_effects) == {"channel_delay", "sliding_friction"}, res.message
+    assert abs(res.parameters["force_delay_s"].value - 2e-3) <= 0.3e-3
+    assert abs(res.parameters["ats1_n"].value - v.nonlinear.ats1_n) <= 0.1 * v.nonlinear.ats1_n
+    assert "sensor problem" in res.message and "missing: sliding_friction" in res.message

@@ -35,9 +35,10 @@ from numpy.typing import NDArray
 from scipy.interpolate import CubicSpline
 
 from backend.diagnostics.curves import SweepCurves, sweep_curves
+from backend.diagnostics.prepared import PreparedRecording
 from backend.diagnostics.quality.mains import HARMONICS, MAINS_HZ, SEARCH_HALFWIDTH_HZ
 from backend.diagnostics.recording import rest_end_index
-from backend.diagnostics.replay_fit import ReplayModel
+from backend.diagnostics.replay_fit import FIT_BAND_HZ, ReplayModel, Target
 from backend.diagnostics.signals import AnalysisError, StandSignals, stand_signals
 from models.quarter_car import QuarterCar
 from models.simulate import Truth, run, run_many, to_recording
@@ -126,8 +127,13 @@ def _delayed(t: NDArray[np.float64], x: NDArray[np.float64], delay_s: float) -> 
 class SensedReplayModel(ReplayModel):
     """A replay model whose cars may be `SensedCar`s (plain QuarterCars as before)."""
 
-    def __init__(self, *args: object, **kwargs: object):
-        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+    def __init__(
+        self,
+        prep: PreparedRecording,
+        band_hz: tuple[float, float] = FIT_BAND_HZ,
+        target: Target | None = None,
+    ):
+        super().__init__(prep, band_hz, target)
         self._truths: OrderedDict[QuarterCar, Truth] = OrderedDict()
         self._truth_lock = threading.Lock()
         self._mains_hz: float | None = None
