@@ -13,10 +13,11 @@ own curve extraction, so it is fitted and scored like any effect:
   (least squares of the measured minus the simulated dynamic force on the line and its
   2nd and 3rd harmonics) from the end of the rest period on (where the plate moves:
   hum that only the running motor brings is there, and the rest period's check in
-  quality.mains cannot see it); the line's frequency is found once per recording, in
-  the spectrum of that difference, within `SEARCH_HALFWIDTH_HZ` of 50 and of 60 Hz. Where
-  the analysis already notched the measurement's hum (quality.mains), the same solution
-  takes the model's content at the lines out, which is what the notch did.
+  quality.mains cannot see it); the line's frequency is found once per recording (at
+  the candidate's first evaluation, against that model), in the spectrum of that
+  difference, within `SEARCH_HALFWIDTH_HZ` of 50 and of 60 Hz. Where the analysis
+  already notched the measurement's hum (quality.mains), the same solution takes the
+  model's steady content at the lines out, much as the notch did.
 
 The physics does not depend on the sensors, so a car's simulation is kept
 (`TRUTHS_KEPT`) and a sensor parameter's Jacobian column costs only an extraction.
