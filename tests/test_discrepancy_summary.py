@@ -6,10 +6,10 @@ from backend.cli.discrepancy_commands import _summary
 from backend.diagnostics.discrepancy.result import BaseRef, DiscrepancyResult, Step
 
 
-def _result(score_delta: float) -> DiscrepancyResult:
+def _result(score_delta: float, effect: str = "sliding_friction") -> DiscrepancyResult:
     step = Step.model_construct(
-        effect="sliding_friction",
-        kind="structural",
+        effect=effect,
+        kind="sensor" if effect == "channel_delay" else "structural",
         joint=None,
         params={},
         uncertainty={},
@@ -44,3 +44,9 @@ def test_a_model_not_saved_is_said_once_with_the_reason() -> None:
     text = _summary(_result(118.4))
     assert text.lower().count("not saved") == 1
     assert "not saved: no models directory configured" in text
+
+
+def test_a_sensor_fault_is_said_to_be_one() -> None:
+    text = _summary(_result(5000.0, "channel_delay"))
+    assert "named channel_delay - a sensor fault, not the car: BIC change -5000" in text
+    assert "sensor fault" not in _summary(_result(118.4))

@@ -68,6 +68,7 @@ def _summary(res: DiscrepancyResult) -> str:
             f"  named {s.effect}"
             + (f" at the {s.joint.replace('_', ' ')}" if s.joint else "")
             + (f" ({params})" if params else "")
+            + (" - a sensor fault, not the car" if s.kind == "sensor" else "")
             # The change of BIC the effect brings (negative: better), as the dashboard shows it.
             + f": BIC change {-s.score_delta:+.0f}, gap {s.gap_after:.2f}"
         )
