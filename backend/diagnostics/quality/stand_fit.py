@@ -13,7 +13,9 @@ The linear model (domain.md section 3) is fitted to F_md/zeta per cycle in `BAND
 (residuals relative to |F_md/zeta|) with the unsprung mass, the tyre stiffness, the
 suspension damping and the lag free (a coarse grid without lag, then Levenberg-Marquardt
 from its best point), twice: with the stated plate mass, and with m3 free (solved in
-closed form at every point: it enters linearly). A wrong plate mass shows as a much
+closed form at every point: it enters linearly). The two fits share the grid and run
+side by side in one vectorised loop (each step: both fits' points and forward steps in
+one evaluation). A wrong plate mass shows as a much
 better fit with m3 free (`PLATE_MISFIT_RATIO`); then the plate mass is suspect and the
 lag is the free fit's. Otherwise the stated plate mass stands and the lag is the first
 fit's: a car whose tyre or unsprung mass differs from its model moves the free m3 by a
