@@ -67,6 +67,7 @@ def test_a_hidden_force_lag_is_named_as_a_channel_delay(tmp_path: Path) -> None:
     assert not {"plate_mass", "unsprung_mass", "tyre_stiffness"} & set(res.named_effects)
     assert res.gap_after < 0.2 * res.gap_before, (res.gap_before, res.gap_after)
     assert "sensor problem" in res.message and "lags the displacement by 2.0" in res.message
+    assert "_" not in res.message.replace("channel_delay", ""), res.message
     # A stand fault changes nothing in the car's model: none is saved.
     assert res.saved_model is None and "sensor fault" in (res.saved_model_reason or "")
 
@@ -86,6 +87,7 @@ def test_mains_hum_the_rest_period_cannot_see_is_named_as_mains_interference() -
     # residual variance falls to a fraction of it.
     assert res.variance_after < 0.3 * res.variance_before
     assert "sensor problem" in res.message and "mains hum of" in res.message
+    assert "_" not in res.message.replace("mains_interference", ""), res.message
 
 
 @pytest.mark.parametrize("seed", [1, 2])
@@ -130,7 +132,9 @@ def test_an_effect_of_the_base_set_to_the_wrong_value_is_refitted(tmp_path: Path
     assert abs(step.params["ats1_n"] - 60.0) <= 3.0
     assert res.gap_reduction_pct is not None and res.gap_reduction_pct >= 90
     # The sentence says which parameter moved, from what to what.
-    assert "re-fitted: sliding_friction (ats1_n 40 -> 60" in res.message, res.message
+    assert "re-fitted: sliding_friction (Ats1 40 -> 60" in res.message, res.message
+    # No id but the effect's own in the sentence (the dashboard puts words for those).
+    assert "_" not in res.message.replace("sliding_friction", ""), res.message
     assert res.saved_model == "astra-60"
     saved = ModelLibrary((PACKAGE_DATA_DIR, tmp_path)).load("astra-60")
     assert isinstance(saved, VehicleModel)

@@ -76,7 +76,7 @@ class Wording:
     """What a selection named, as the verdict's sentence says it.
 
     `missing`: effects the base model lacks; `refitted`: effects the base has, with the
-    value that moved ("sliding_friction (ats1_n 40 -> 60 N)"); `sensor`: faults of the
+    value that moved ("sliding_friction (Ats1 40 -> 60 N)"); `sensor`: faults of the
     stand's channels, not of the car.
     """
 

@@ -80,6 +80,14 @@ PARAMETER_UNITS = {
     "mains_amplitude_n": "N",
 }
 MAINS_KEYS = ("mains_hz", "mains_amplitude_n")
+# A parameter in a sentence (the domain's symbols; the result's keys stay the ids).
+PARAMETER_WORDS = {
+    "ats1_n": "Ats1",
+    "k2_scale": "tyre stiffness scale",
+    "m1_kg": "m1",
+    "m2_kg": "m2",
+    "m3_kg": "m3",
+}
 # The backward pass's refits without an effect.
 DROP_MAX_NFEV = 8
 DROP_TOLERANCE = 1e-2
@@ -222,8 +230,9 @@ class VerticalWorkflow:
                 was = getattr(before, name, None)
                 unit = PARAMETER_UNITS[name]
                 start = "" if was is None else f"{float(was):.3g} -> "
+                said = PARAMETER_WORDS.get(name, name.replace("_", " "))
                 out.refitted.append(
-                    f"{c.name} ({name} {start}{fit.params_[name]:.3g} "
+                    f"{c.name} ({said} {start}{fit.params_[name]:.3g} "
                     f"+/- {fit.uncertainty_[name]:.2g} {unit})"
                 )
             else:
