@@ -13,7 +13,9 @@ The linear model (domain.md section 3) is fitted to F_md/zeta per cycle in `BAND
 (residuals relative to |F_md/zeta|) with the unsprung mass, the tyre stiffness, the
 suspension damping and the lag free (a coarse grid without lag, then Levenberg-Marquardt
 from its best point), twice: with the stated plate mass, and with m3 free (solved in
-closed form at every point: it enters linearly). A wrong plate mass shows as a much
+closed form at every point: it enters linearly). The two fits share the grid and run
+side by side in one vectorised loop (each step: both fits' points and forward steps in
+one evaluation). A wrong plate mass shows as a much
 better fit with m3 free (`PLATE_MISFIT_RATIO`); then the plate mass is suspect and the
 lag is the free fit's. Otherwise the stated plate mass stands and the lag is the first
 fit's: a car whose tyre or unsprung mass differs from its model moves the free m3 by a
@@ -65,6 +67,12 @@ MODEL_FLOOR_LAG_S = 0.13e-3
 TEMPLATE_FLOOR_LAG_S = 0.2e-3
 FLAG_MIN_KG = 1.5  # a plate-mass difference below this is within what the fit can tell
 CORRECT_MAX_SIGMA_KG = 0.8
+# The local fit's bounds and steps in its coordinates (log scales, lag in ms), and the
+# offsets of a point's forward steps.
+_LOWER = np.r_[np.log([M2_SCALES[0], K2_SCALES[0], THETA1S[0]]), LAG_BOUNDS_S[0] * 1e3]
+_UPPER = np.r_[np.log([M2_SCALES[-1], K2_SCALES[-1], THETA1S[-1]]), LAG_BOUNDS_S[1] * 1e3]
+_STEPS = np.array([LOG_STEP, LOG_STEP, LOG_STEP, LAG_STEP_S * 1e3])
+_OFFSETS = np.vstack([np.zeros(4), np.diag(_STEPS)])
 
 
 @dataclass(frozen=True)
@@ -105,6 +113,17 @@ class _Fit:
     jacobian: NDArray[np.float64]
 
 
+@dataclass(frozen=True)
+class _Grid:
+    """The linear parameters h_fdz reads, as arrays that broadcast (the grid or points)."""
+
+    m1_kg: NDArray[np.float64]
+    m2_kg: NDArray[np.float64]
+    k1_n_per_m: float
+    k2_n_per_m: NDArray[np.float64]
+    c2_n_s_per_m: float
+
+
 def _parts(
     p: LinearParams,
     f: NDArray[np.float64],
@@ -114,24 +133,43 @@ def _parts(
 ) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
     """The tyre-force part (H_Fdz e^(-i omega d) - R) / |R| and the plate's A e^(-i omega d) / |R|.
 
-    `axes`: unsprung-mass scales, tyre scales, relative dampings, lags (s); they broadcast
-    to a grid (with the cycles last). The residual for a plate mass m3 is the first plus
+    `axes`: unsprung-mass scales, tyre scales, relative dampings, lags (s), each already
+    shaped to broadcast against the others with the cycles last (a grid: `_grid_parts`;
+    a list of points: `_point_parts`). The residual for a plate mass m3 is the first plus
     m3 times the second.
     """
     m2s, k2s, thetas, lags = axes
     total = p.m1_kg + p.m2_kg
-    m2 = (p.m2_kg * m2s)[:, None, None, None, None]
-    grid = p.model_copy(  # model_copy does not validate: the grid broadcasts through h_fdz
-        update={
-            "m1_kg": total - m2,
-            "m2_kg": m2,
-            "k2_n_per_m": p.k2_n_per_m * k2s[:, None, None, None],
-        }
-    )
-    c1 = (thetas * critical_damping_n_s_per_m(p))[:, None, None]
+    m2 = p.m2_kg * m2s
+    grid = _Grid(total - m2, m2, p.k1_n_per_m, p.k2_n_per_m * k2s, p.c2_n_s_per_m)
+    c1 = thetas * critical_damping_n_s_per_m(p)
     w = 1.0 / np.abs(r)
-    rot = np.exp(-2j * np.pi * f * lags[:, None]) * w
-    return h_fdz(grid, f, c1) * rot - r * w, a * rot
+    rot = np.exp(-2j * np.pi * f * lags) * w
+    return h_fdz(grid, f, c1) * rot - r * w, a * rot  # type: ignore[arg-type]
+
+
+def _grid_parts(
+    p: LinearParams,
+    f: NDArray[np.float64],
+    r: NDArray[np.complex128],
+    a: NDArray[np.complex128],
+    axes: list[NDArray[np.float64]],
+) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
+    """`_parts` on the grid of the `axes` (unsprung-mass scales, tyre scales, relative
+    dampings, lags in s), shape (m2, k2, theta1, lag, cycle)."""
+    m2s, k2s, thetas, lags = axes
+    return _parts(
+        p,
+        f,
+        r,
+        a,
+        [
+            m2s[:, None, None, None, None],
+            k2s[:, None, None, None],
+            thetas[:, None, None],
+            lags[:, None],
+        ],
+    )
 
 
 def _with_plate(
@@ -150,61 +188,90 @@ def _real(res: NDArray[np.complex128]) -> NDArray[np.float64]:
     return np.concatenate([res.real, res.imag], axis=-1)
 
 
-def _fit(
+def _point_parts(
     p: LinearParams,
     f: NDArray[np.float64],
     r: NDArray[np.complex128],
     a: NDArray[np.complex128],
-    m3_kg: float | None,
+    x: NDArray[np.float64],
+) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
+    """`_parts` at a list of points `x` (rows: log m2 scale, log k2 scale, log theta1, lag
+    in ms) instead of a grid: one row of cycles per point."""
+    cols = [np.exp(x[:, 0]), np.exp(x[:, 1]), np.exp(x[:, 2]), x[:, 3] * 1e-3]
+    return _parts(p, f, r, a, [c[:, None] for c in cols])
+
+
+def _fits(
+    p: LinearParams,
+    f: NDArray[np.float64],
+    r: NDArray[np.complex128],
+    a: NDArray[np.complex128],
+    plates: list[float | None],
     coarse: tuple[NDArray[np.complex128], NDArray[np.complex128]],
-) -> _Fit:
-    """Levenberg-Marquardt on all four from the best point of the `coarse` grid (no lag).
+) -> list[_Fit]:
+    """Levenberg-Marquardt on all four from the best point of the `coarse` grid (no lag),
+    for each plate mass of `plates` (None: m3 solved at every point), side by side.
 
-    Each step evaluates the trial point and its four forward steps as one 2x2x2x2 grid
-    (one vectorised call), so an accepted step has its Jacobian already.
+    Each step evaluates every fit's trial point and its four forward steps in one
+    vectorised call, so an accepted step has its Jacobian already; each fit stops on its
+    own (`TOLERANCE`, `MAX_ITERATIONS`).
     """
-    res, _ = _with_plate(*coarse, m3_kg)
-    cost = np.sum(np.abs(res) ** 2, axis=-1)
-    k = np.unravel_index(int(np.argmin(cost)), cost.shape)
-    x0 = np.array([np.log(M2_SCALES[k[0]]), np.log(K2_SCALES[k[1]]), np.log(THETA1S[k[2]]), 0.0])
-    lo = np.r_[np.log([M2_SCALES[0], K2_SCALES[0], THETA1S[0]]), LAG_BOUNDS_S[0] * 1e3]
-    hi = np.r_[np.log([M2_SCALES[-1], K2_SCALES[-1], THETA1S[-1]]), LAG_BOUNDS_S[1] * 1e3]
-    h = np.array([LOG_STEP, LOG_STEP, LOG_STEP, LAG_STEP_S * 1e3])
+    n = len(plates)
+    fixed = np.array([np.nan if m is None else m for m in plates])
+    free = np.isnan(fixed)
 
-    def at(x: NDArray[np.float64]) -> tuple[NDArray, NDArray, float, float]:
-        grid = [np.array([xi, xi + hi_]) for xi, hi_ in zip(x, h, strict=True)]
-        axes = [*(np.exp(g) for g in grid[:3]), grid[3] * 1e-3]
-        res, m3 = _with_plate(*_parts(p, f, r, a, axes), m3_kg)
-        r0 = _real(res[0, 0, 0, 0])
-        steps = [res[1, 0, 0, 0], res[0, 1, 0, 0], res[0, 0, 1, 0], res[0, 0, 0, 1]]
-        jac = np.column_stack([_real(c) - r0 for c in steps]) / h
-        return r0, jac, float(r0 @ r0), float(m3[0, 0, 0, 0])
+    def at(xs: NDArray[np.float64], rows: NDArray[np.intp]) -> tuple[NDArray, ...]:
+        """Residuals, Jacobians, costs and plate masses at the points `xs` of fits `rows`."""
+        dh, aw = _point_parts(p, f, r, a, (xs[:, None, :] + _OFFSETS).reshape(-1, 4))
+        dh, aw = dh.reshape(rows.size, 5, -1), aw.reshape(rows.size, 5, -1)
+        solved = -np.sum(np.real(np.conj(aw) * dh), axis=-1) / np.sum(np.abs(aw) ** 2, axis=-1)
+        m3 = np.where(free[rows, None], solved, fixed[rows, None])
+        parts = _real(dh + m3[..., None] * aw)
+        r0 = parts[:, 0]
+        jac = np.swapaxes((parts[:, 1:] - r0[:, None]) / _STEPS[:, None], 1, 2)
+        return r0, jac, np.einsum("ij,ij->i", r0, r0), m3[:, 0]
 
-    x = x0
-    r0, jac, cost_x, m3_x = at(x)
-    lam = 1e-2
-    for _ in range(MAX_ITERATIONS):
-        jtj = jac.T @ jac
-        step = np.linalg.solve(jtj + lam * np.diag(np.diag(jtj)), -(jac.T @ r0))
-        trial = np.clip(x + step, lo, hi)
-        r_t, jac_t, cost_t, m3_t = at(trial)
-        if cost_t >= cost_x:
-            lam *= 4.0
-            continue
-        moved = float(np.max(np.abs(trial - x)))
-        x, r0, jac, cost_x, m3_x = trial, r_t, jac_t, cost_t, m3_t
-        lam /= 3.0
-        if moved < TOLERANCE:
-            break
-    return _Fit(x, cost_x, m3_x, jac)
+    xs = np.empty((n, 4))
+    for j, m3_kg in enumerate(plates):
+        res, _ = _with_plate(*coarse, m3_kg)
+        cost = np.sum(np.abs(res) ** 2, axis=-1)
+        k = np.unravel_index(int(np.argmin(cost)), cost.shape)
+        xs[j] = [np.log(M2_SCALES[k[0]]), np.log(K2_SCALES[k[1]]), np.log(THETA1S[k[2]]), 0.0]
+    r0, jac, cost, m3 = at(xs, np.arange(n))
+    lam = np.full(n, 1e-2)
+    left = np.full(n, MAX_ITERATIONS)
+    active = np.arange(n)
+    while active.size:
+        J, res = jac[active], r0[active]
+        jtj = np.swapaxes(J, 1, 2) @ J
+        damping = lam[active, None] * np.einsum("kii->ki", jtj)
+        lhs = jtj + damping[:, :, None] * np.eye(4)
+        step = np.linalg.solve(lhs, -(np.swapaxes(J, 1, 2) @ res[..., None]))[..., 0]
+        trial = np.clip(xs[active] + step, _LOWER, _UPPER)
+        left[active] -= 1
+        r_t, jac_t, cost_t, m3_t = at(trial, active)
+        better = cost_t < cost[active]
+        up = active[better]
+        moved = np.max(np.abs(trial[better] - xs[up]), axis=1)
+        xs[up], r0[up], jac[up], cost[up], m3[up] = (
+            trial[better],
+            r_t[better],
+            jac_t[better],
+            cost_t[better],
+            m3_t[better],
+        )
+        lam[active] = np.where(better, lam[active] / 3.0, lam[active] * 4.0)
+        converged = np.zeros(n, bool)
+        converged[up] = moved < TOLERANCE
+        active = active[~converged[active] & (left[active] > 0)]
+    return [_Fit(xs[j], float(cost[j]), float(m3[j]), jac[j]) for j in range(n)]
 
 
 def _on_bound(x: NDArray[np.float64]) -> bool:
     """The unsprung mass or the tyre at the grid's edge: a car the model cannot follow."""
-    return bool(
-        np.isclose(x[0], np.log(M2_SCALES[[0, -1]])).any()
-        or np.isclose(x[1], np.log(K2_SCALES[[0, -1]])).any()
-    )
+    # np.isclose's tolerances, on plain floats.
+    edges = ((x[0], _LOWER[0]), (x[0], _UPPER[0]), (x[1], _LOWER[1]), (x[1], _UPPER[1]))
+    return any(abs(v - e) <= 1e-8 + 1e-5 * abs(e) for v, e in edges)
 
 
 def estimate_stand(
@@ -242,10 +309,12 @@ def estimate_stand(
     sel = sel[np.linspace(0, sel.size - 1, min(sel.size, MAX_CYCLES)).round().astype(int)]
     f, r = c.f_hz[sel], c.ratio_md[sel]
     a = (c.ratio_md[sel] - c.ratio_dz[sel]) / stated_kg
-    coarse = _parts(p, f, r, a, [M2_SCALES, K2_SCALES, THETA1S, np.zeros(1)])
-    stated = _fit(p, f, r, a, stated_kg, coarse)
+    coarse = _grid_parts(p, f, r, a, [M2_SCALES, K2_SCALES, THETA1S, np.zeros(1)])
     # A class template makes no plate-mass claim: no free fit to compare with.
-    free = _fit(p, f, r, a, None, coarse) if basis == "model" else stated
+    stated, *others = _fits(
+        p, f, r, a, [stated_kg, None] if basis == "model" else [stated_kg], coarse
+    )
+    free = others[0] if others else stated
     plate_suspect = free.cost < PLATE_MISFIT_RATIO**2 * stated.cost
     best = free if plate_suspect else stated
     n = f.size
