@@ -92,6 +92,77 @@ def _fit_cycles(
     return coef, mean, counts
 
 
+@nb.njit(cache=True, nogil=True, inline="always")
+def _basis(t: float, t0: float, tc: float, w: float, n_harm: int, basis: NDArray) -> None:
+    """The basis of `_fit_cycles` at time t (constant, trend, harmonics), computed alike."""
+    tau = t - t0
+    basis[0] = 1.0
+    basis[1] = t - tc
+    c1 = np.cos(w * tau)
+    s1 = np.sin(w * tau)
+    ch, sh = c1, s1
+    for h in range(n_harm):
+        basis[2 + 2 * h] = ch
+        basis[3 + 2 * h] = sh
+        ch, sh = ch * c1 - sh * s1, sh * c1 + ch * s1
+
+
+@nb.njit(cache=True, nogil=True)
+def _fundamental_weights(
+    t: NDArray, t_start: NDArray, t_end: NDArray, n_harm: int
+) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """Per-sample weights w with c_1 = sum w y of each cycle's `_fit_cycles` fundamental.
+
+    The least-squares fit of a cycle is linear in the signal: its fundamental is
+    (G^-1 B)_cos - i (G^-1 B)_sin applied to the samples, with B the basis and G = B B^T.
+    Returns the real and imaginary weights per sample (zero outside the cycles) and the
+    first and one-past-last sample index of each cycle.
+    """
+    n = t.shape[0]
+    n_cyc = t_start.shape[0]
+    p = 2 + 2 * n_harm
+    wr = np.zeros(n)
+    wi = np.zeros(n)
+    first = np.zeros(n_cyc, dtype=np.int64)
+    stop = np.zeros(n_cyc, dtype=np.int64)
+    basis = np.empty(p)
+    i = 0
+    for k in range(n_cyc):
+        t0 = t_start[k]
+        t1 = t_end[k]
+        w = 2.0 * np.pi / (t1 - t0)
+        tc = 0.5 * (t0 + t1)
+        while i < n and t[i] < t0:
+            i += 1
+        j = i
+        while j < n and t[j] < t1:
+            j += 1
+        first[k] = i
+        stop[k] = j
+        if j - i < p + 2:
+            continue
+        g = np.zeros((p, p))
+        for m in range(i, j):
+            _basis(t[m], t0, tc, w, n_harm, basis)
+            for a in range(p):
+                for b in range(a, p):
+                    g[a, b] += basis[a] * basis[b]
+        for a in range(p):
+            for b in range(a):
+                g[a, b] = g[b, a]
+        g_inv = np.linalg.inv(g)
+        for m in range(i, j):
+            _basis(t[m], t0, tc, w, n_harm, basis)
+            re = 0.0
+            im = 0.0
+            for a in range(p):
+                re += g_inv[2, a] * basis[a]
+                im -= g_inv[3, a] * basis[a]
+            wr[m] = re
+            wi[m] = im
+    return wr, wi, first, stop
+
+
 @dataclass(frozen=True)
 class CycleFit:
     """Per-cycle harmonic fit of several channels over a sweep."""
@@ -224,3 +295,60 @@ def rundown_fit(
         mean=full.mean[:, m],
     )
     return full, down
+
+
+@dataclass(frozen=True)
+class FundamentalProjector:
+    """The per-cycle fundamental of `fit_cycles` on fixed cycles, as a linear map.
+
+    Signals that share one reference (model runs on one plate motion) share its cycles;
+    their fundamentals are then weighted sums of the samples, computed once per cycle set.
+    """
+
+    f_hz: NDArray[np.float64]  # cycle frequencies
+    weights: NDArray[np.complex128]  # per sample from `start` to `stop`
+    offsets: NDArray[np.int64]  # first sample of each cycle, from `start`
+    start: int
+    stop: int
+
+    def fundamentals(self, y: NDArray[np.float64]) -> NDArray[np.complex128]:
+        """Complex fundamental amplitude per cycle of `y` (..., n_samples), in y's unit."""
+        seg = np.asarray(y)[..., self.start : self.stop] * self.weights
+        return np.add.reduceat(seg, self.offsets, axis=-1)
+
+
+def fundamental_projector(
+    t_s: NDArray[np.float64],
+    t_start_s: NDArray[np.float64],
+    t_end_s: NDArray[np.float64],
+    n_harmonics: int = 3,
+) -> FundamentalProjector:
+    """The linear map of signals sampled at `t_s` to their fundamentals on given cycles.
+
+    Parameters
+    ----------
+    t_s : ndarray
+        Sample times, s.
+    t_start_s, t_end_s : ndarray
+        Start and end of each cycle (increasing, not overlapping, each with at least
+        2 n_harmonics + 4 samples: the cycles `fit_cycles` keeps), s.
+    n_harmonics : int
+        Harmonics of the per-cycle fit the fundamental comes from.
+    """
+    t0 = np.ascontiguousarray(t_start_s, dtype=np.float64)
+    if t0.size == 0:
+        raise ValueError("no cycles to project on")
+    wr, wi, first, stop = _fundamental_weights(
+        np.ascontiguousarray(t_s, dtype=np.float64),
+        t0,
+        np.ascontiguousarray(t_end_s, dtype=np.float64),
+        n_harmonics,
+    )
+    lo, hi = int(first[0]), int(stop[-1])
+    return FundamentalProjector(
+        f_hz=1.0 / (np.asarray(t_end_s, float) - t0),
+        weights=(wr + 1j * wi)[lo:hi],
+        offsets=first - lo,
+        start=lo,
+        stop=hi,
+    )

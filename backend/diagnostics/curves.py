@@ -9,12 +9,13 @@ from numpy.typing import NDArray
 from scipy.signal import sosfiltfilt
 
 from backend.diagnostics.signals import AnalysisError, StandSignals, lowpass_sos
-from models.harmonics import CycleFit, rundown_fit
+from models.harmonics import CycleFit, FundamentalProjector, fundamental_projector, rundown_fit
 from models.phase import phase_angle_deg, uncorrected_phase_angle_deg
 
 ADHESION_LOWPASS_HZ = 30.0  # domain.md section 8: per-cycle minimum of F_op low-passed at 30 Hz
 CONTACT_LOST_FRACTION_OF_LOAD = 0.02  # F_op below 2 % of N_st counts as the tyre off the plate
 N_HARMONICS = 3
+MIN_RUNDOWN_CYCLES = 10
 
 
 @dataclass(frozen=True)
@@ -66,16 +67,20 @@ def _per_cycle_mean(x: NDArray, t: NDArray, t0: NDArray, t1: NDArray) -> NDArray
     return np.where(i1 > i0, sums / np.maximum(n, 1), np.nan)
 
 
+def _check_rundown(down: CycleFit) -> None:
+    if down.f_hz.size < MIN_RUNDOWN_CYCLES:
+        raise AnalysisError(
+            "no_rundown",
+            f"found {down.f_hz.size} plate cycles after the hold: the recording has no run-down",
+        )
+
+
 def sweep_curves(sig: StandSignals) -> SweepCurves:
     """Fit every plate cycle and derive the curves of the run-down."""
     full, down = rundown_fit(
         sig.t_s, sig.zeta_m, np.vstack([sig.zeta_m, sig.f_dz_n, sig.f_md_n]), N_HARMONICS
     )
-    if down.f_hz.size < 10:
-        raise AnalysisError(
-            "no_rundown",
-            f"found {down.f_hz.size} plate cycles after the hold: the recording has no run-down",
-        )
+    _check_rundown(down)
     z1 = down.fundamental(0)
     ratio_dz = down.fundamental(1) / z1
     ratio_md = down.fundamental(2) / z1
@@ -116,20 +121,69 @@ def _lowpass(x: NDArray, fs: float) -> NDArray:
     return sosfiltfilt(lowpass_sos(ADHESION_LOWPASS_HZ, fs), x)
 
 
-def _hold(full: CycleFit, down: CycleFit) -> tuple[float, float, float]:
-    """F_dz and zeta fundamental amplitudes over the steady top-frequency hold (median)."""
+def _hold_cycles(full: CycleFit, down: CycleFit) -> NDArray[np.int64]:
+    """Indices in `full` of the steady top-frequency hold's cycles (after it settled)."""
     top = full.f_hz.max()
     hold = (full.f_hz >= 0.97 * top) & (full.t_end_s <= down.t_start_s[0] + 1e-9)
     if hold.sum() < 3:
         raise AnalysisError("no_hold", "the recording has no steady hold at the top frequency")
     # Skip the first cycles of the hold: the car is still settling from the spin-up.
     idx = np.nonzero(hold)[0]
-    idx = idx[len(idx) // 3 :]
+    return idx[len(idx) // 3 :]
+
+
+def _hold(full: CycleFit, down: CycleFit) -> tuple[float, float, float]:
+    """F_dz and zeta fundamental amplitudes over the steady top-frequency hold (median)."""
+    idx = _hold_cycles(full, down)
     return (
         float(np.median(np.abs(full.coef[1, idx, 0]))),
         float(np.median(np.abs(full.coef[0, idx, 0]))),
         float(np.median(full.f_hz[idx])),
     )
+
+
+@dataclass(frozen=True)
+class PhaseCurves:
+    """The run-down's per-cycle F_dz/zeta and Phi(f): what a model fit compares."""
+
+    f_hz: NDArray[np.float64]
+    ratio_dz: NDArray[np.complex128]  # F_dz / zeta fundamental, N/m
+    phi_deg: NDArray[np.float64]
+
+
+class RundownProjector:
+    """`sweep_curves`' F_dz/zeta and Phi for F_dz signals on one plate motion, fast.
+
+    Model runs on one replayed plate motion share its cycles: the per-cycle fit of
+    F_dz is then a fixed linear map (`models.harmonics.FundamentalProjector`), and the
+    curves of a run cost a weighted sum of its samples instead of a fit per cycle. The
+    same cycles, fit and conventions as `sweep_curves` (to rounding).
+
+    Raises
+    ------
+    AnalysisError
+        As `sweep_curves` would for any signal on this plate motion: "no_rundown" or
+        "no_hold".
+    """
+
+    def __init__(self, t_s: NDArray[np.float64], zeta_m: NDArray[np.float64]):
+        full, down = rundown_fit(t_s, zeta_m, zeta_m[None, :], N_HARMONICS)
+        _check_rundown(down)
+        _hold_cycles(full, down)
+        self.projector: FundamentalProjector = fundamental_projector(
+            t_s, down.t_start_s, down.t_end_s, N_HARMONICS
+        )
+        self.f_hz = self.projector.f_hz
+        self.zeta_fundamental_m = self.projector.fundamentals(zeta_m)
+
+    def ratio_dz(self, f_dz_n: NDArray[np.float64]) -> NDArray[np.complex128]:
+        """F_dz/zeta fundamental per cycle of one signal or of rows (..., n_samples), N/m."""
+        return self.projector.fundamentals(f_dz_n) / self.zeta_fundamental_m
+
+    def curves(self, f_dz_n: NDArray[np.float64]) -> PhaseCurves:
+        """The phase curves of one F_dz signal (N) on this plate motion."""
+        ratio = self.ratio_dz(f_dz_n)
+        return PhaseCurves(self.f_hz, ratio, phase_angle_deg(self.f_hz, ratio))
 
 
 def eusama_adhesion(curves: SweepCurves, band_hz: tuple[float, float]) -> tuple[float, int]:

@@ -20,9 +20,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
-from backend.diagnostics.curves import SweepCurves, sweep_curves
+from backend.diagnostics.curves import PhaseCurves, RundownProjector, SweepCurves, sweep_curves
 from backend.diagnostics.prepared import PreparedRecording, ProgressFn
-from backend.diagnostics.signals import AnalysisError, stand_signals
+from backend.diagnostics.signals import AnalysisError, derived_acceleration_m_s2, stand_signals
 from backend.diagnostics.stats import (
     inflated_sigma,
     integrated_autocorrelation,
@@ -39,6 +39,7 @@ from models.simulate import (
     run_many,
     to_recording,
 )
+from models.vehicle import G
 
 FIT_BAND_HZ = (3.0, 20.0)
 # Bounds of the parameters every quarter-car replay fit frees: damper scale and friction.
@@ -50,6 +51,9 @@ ATS1_STEP_N = 3.0
 MAX_NFEV = 30
 MIN_SIGMA_PHI_DEG = 0.02
 MIN_SIGMA_LOG_MAG = 2e-4
+
+# Simulated curves: the full extraction's, or the phase curves alone (measured targets).
+Curves = SweepCurves | PhaseCurves
 
 
 class Target(Protocol):
@@ -76,7 +80,7 @@ class MeasuredCurves:
     mask: NDArray[np.bool_]  # which cycles of the full run-down are in the fit band
     n_cycles: int  # run-down cycles of the measurement
 
-    def on_target(self, c: SweepCurves) -> tuple[NDArray, NDArray]:
+    def on_target(self, c: Curves) -> tuple[NDArray, NDArray]:
         """Model Phi and ln|F_dz/zeta| at the measured cycles of the fit band."""
         phi, lm = c.phi_deg, np.log(np.abs(c.ratio_dz))
         if c.f_hz.size == self.n_cycles and np.allclose(
@@ -90,7 +94,7 @@ class MeasuredCurves:
             np.interp(self.f_hz, c.f_hz[order], lm[order]),
         )
 
-    def residuals(self, c: SweepCurves | None) -> NDArray[np.float64]:
+    def residuals(self, c: Curves | None) -> NDArray[np.float64]:
         """Normalised residuals (model - measurement) / scatter, Phi then ln|F_dz/zeta|."""
         if c is None:
             return np.full(2 * self.f_hz.size, 1e3)
@@ -124,13 +128,62 @@ def measured_curves(curves: SweepCurves, band_hz: tuple[float, float]) -> Measur
     )
 
 
+class _SimulatedStand:
+    """The phase curves of model runs on one replayed excitation, as the stand reports them.
+
+    What `to_recording` and `stand_signals` do to a simulated run (the plate-inertia
+    correction with the recording's plate mass and acceleration channel, or the derived
+    acceleration) done on its contact force, then `RundownProjector`: the same curves as
+    the full extraction, at a fraction of its cost. `projector` is None when the plate
+    motion has no run-down or hold (the full extraction would fail for every car).
+    """
+
+    def __init__(self, exc: Excitation, sensors: SensorOptions):
+        m = exc.motion
+        sl = slice(None, None, 2 * exc.every)
+        t = m.t_s[sl] - m.t_s[0]
+        self.zeta_ddot_m_s2 = m.zeta_ddot_m_s2[sl]
+        # The acceleration the simulated stand's signals are corrected with.
+        self.acc_m_s2 = (
+            self.zeta_ddot_m_s2
+            if sensors.accelerometer
+            else derived_acceleration_m_s2(t, m.zeta_m[sl])
+        )
+        self.meta_plate_mass_kg = sensors.plate_mass_meta_kg
+        try:
+            self.projector: RundownProjector | None = RundownProjector(t, m.zeta_m[sl])
+        except AnalysisError:
+            self.projector = None
+
+    def f_dz_n(self, qc: QuarterCar, contact_n: NDArray[np.float64]) -> NDArray[np.float64]:
+        """F_dz the simulated stand reports for a run's contact force, N.
+
+        Up to a constant (the static force's rounding in the metadata), which the
+        per-cycle fit's constant term absorbs.
+        """
+        m3 = qc.measured_plate_mass_kg
+        m3_meta = m3 if self.meta_plate_mass_kg is None else self.meta_plate_mass_kg
+        f_opm = contact_n + m3 * (self.zeta_ddot_m_s2 + G)
+        return f_opm - (qc.static_load_n + m3 * G) - m3_meta * self.acc_m_s2
+
+    def curves(self, qc: QuarterCar, contact_n: NDArray[np.float64]) -> PhaseCurves | None:
+        """The run's phase curves, None where the full extraction finds none."""
+        m3 = qc.measured_plate_mass_kg
+        m3_meta = m3 if self.meta_plate_mass_kg is None else self.meta_plate_mass_kg
+        if self.projector is None or qc.static_load_n + (m3 - m3_meta) * G <= 0:
+            return None
+        return self.projector.curves(self.f_dz_n(qc, contact_n))
+
+
 @dataclass(frozen=True)
 class _Replay:
     """What every replay fit of one prepared recording shares: its replayed excitation and
-    the simulated curves per car (they do not depend on the fit's target)."""
+    the simulated curves per car (they do not depend on the fit's target): the full
+    extraction's, and the phase curves of the fast one."""
 
     exc: Excitation
     curves: dict[QuarterCar, SweepCurves | None]
+    phase: dict[QuarterCar, PhaseCurves | None]
 
 
 _REPLAYS: dict[int, _Replay] = {}  # by id of the PreparedRecording, dropped with it
@@ -142,7 +195,7 @@ def _replay_of(prep: PreparedRecording) -> _Replay:
     with _REPLAYS_LOCK:
         replay = _REPLAYS.get(id(prep))
         if replay is None:
-            replay = _Replay(replay_excitation(prep.recording), {})
+            replay = _Replay(replay_excitation(prep.recording), {}, {})
             _REPLAYS[id(prep)] = replay
             weakref.finalize(prep, _REPLAYS.pop, id(prep), None)
         return replay
@@ -156,6 +209,10 @@ class ReplayModel:
     fit's), so a car met again (a start point, a Jacobian column, the identified car
     that the friction fit starts from) is not simulated twice; each model keeps its
     own target's residuals.
+
+    A model fitted to the measured phase curves (the default target) compares them
+    with the fast extraction of the simulated phase curves (`_SimulatedStand`); a
+    model with another target gets the full extraction (`sweep_curves`) of each run.
 
     The cars' `plate_mass_kg` is the plate's true moving mass; the simulated stand
     corrects its force with the recording's plate mass, as the measuring stand did.
@@ -171,7 +228,6 @@ class ReplayModel:
         self.band_hz = band_hz
         replay = _replay_of(prep)
         self.exc = replay.exc
-        self._simulated = replay.curves
         self.plate_mass_kg = prep.signals.plate_mass_kg
         # The simulated stand reports like the measuring one: with an accelerometer
         # channel only if the recording had one (else zeta'' is derived in both).
@@ -183,8 +239,13 @@ class ReplayModel:
         self.target: Target = (
             measured_curves(prep.phase_curves, band_hz) if target is None else target
         )
+        self.phase_only = isinstance(self.target, MeasuredCurves)
+        self._simulated: dict[QuarterCar, Curves | None] = (
+            replay.phase if self.phase_only else replay.curves  # type: ignore[assignment]
+        )
+        self._stand = _SimulatedStand(self.exc, self.sensors) if self.phase_only else None
         self.n_evaluations = 0
-        self._seen: dict[QuarterCar, tuple[SweepCurves | None, NDArray[np.float64]]] = {}
+        self._seen: dict[QuarterCar, tuple[Curves | None, NDArray[np.float64]]] = {}
         self._count_lock = threading.Lock()  # threads may simulate cars of one model
 
     def pending(self, cars: Sequence[QuarterCar]) -> list[QuarterCar]:
@@ -210,18 +271,23 @@ class ReplayModel:
         with self._count_lock:
             self.n_evaluations += len(todo)
         for qc, tr in zip(todo, truths, strict=True):
-            c: SweepCurves | None = None
-            if np.all(np.isfinite(tr.contact_force_n)):
-                try:
-                    # A simulated stand has no sensor faults: the curves without the checks.
-                    c = sweep_curves(stand_signals(to_recording(qc, tr, self.sensors)))
-                except AnalysisError:
-                    c = None
+            c = self._extract(qc, tr) if np.all(np.isfinite(tr.contact_force_n)) else None
             self._simulated[qc] = c
             self._seen[qc] = (c, self.target.residuals(c))
 
-    def curves(self, cars: Sequence[QuarterCar]) -> list[SweepCurves | None]:
-        """Simulated per-cycle curves of each car through the measurement's extraction."""
+    def _extract(self, qc: QuarterCar, tr: Truth) -> Curves | None:
+        """The run's curves through the measurement's extraction (None: it finds none)."""
+        if self._stand is not None:
+            return self._stand.curves(qc, tr.contact_force_n)
+        try:
+            # A simulated stand has no sensor faults: the curves without the checks.
+            return sweep_curves(stand_signals(to_recording(qc, tr, self.sensors)))
+        except AnalysisError:
+            return None
+
+    def curves(self, cars: Sequence[QuarterCar]) -> list[Curves | None]:
+        """Simulated per-cycle curves of each car through the measurement's extraction:
+        the phase curves for a model fitted to them, else the full `SweepCurves`."""
         self.simulate(cars)
         return [self._seen[qc][0] for qc in cars]
 
@@ -275,7 +341,7 @@ class FitOutcome:
     cost: float
     residual_variance: float  # per degree of freedom
     autocorrelation_time: float
-    curves: tuple[SweepCurves | None, ...]  # per model, at the solution
+    curves: tuple[Curves | None, ...]  # per model, at the solution
     residuals: tuple[NDArray[np.float64], ...]  # per model, at the solution
     jacobian: NDArray[np.float64]  # of the concatenated residuals, at the solution
     nfev: int

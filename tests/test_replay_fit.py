@@ -1,0 +1,68 @@
+"""The replay fit's fast curve extraction against the full one and against numpy's lstsq.
+
+References: the per-cycle fundamental of an independent least-squares fit (numpy's
+`lstsq` on the basis of the module docstring of models/harmonics.py), and the full
+extraction of a simulated stand recording (`to_recording` -> `stand_signals` ->
+`sweep_curves`), which the fast path replaces for model runs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from backend.diagnostics.curves import RundownProjector, sweep_curves
+from backend.diagnostics.prepared import prepare
+from backend.diagnostics.replay_fit import ReplayModel
+from backend.diagnostics.signals import stand_signals
+from models.harmonics import cycle_edges_s, fundamental_projector
+from models.quarter_car import QuarterCar
+from models.simulate import SensorOptions, run, simulate_standard_test, to_recording
+from models.vehicle import load_vehicle
+
+
+def test_projected_fundamental_is_the_least_squares_fit_of_each_cycle() -> None:
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 4.0, 1e-3)
+    f = 6.0 - 1.0 * t  # a sweep from 6 to 2 Hz
+    phase = 2 * np.pi * np.cumsum(f) * 1e-3
+    ref = np.sin(phase)
+    y = 3.0 * np.sin(phase + 0.4) + 0.5 * np.sin(2 * phase) + 0.2 * t + rng.normal(0, 0.1, t.size)
+    edges = cycle_edges_s(t, ref)
+    proj = fundamental_projector(t, edges[:-1], edges[1:], n_harmonics=3)
+    got = proj.fundamentals(y)
+    for k in range(edges.size - 1):
+        t0, t1 = edges[k], edges[k + 1]
+        sel = (t >= t0) & (t < t1)
+        w = 2 * np.pi / (t1 - t0)
+        tau = t[sel] - t0
+        cols = [np.ones(tau.size), t[sel] - 0.5 * (t0 + t1)]
+        for n in range(1, 4):
+            cols += [np.cos(n * w * tau), np.sin(n * w * tau)]
+        sol = np.linalg.lstsq(np.column_stack(cols), y[sel], rcond=None)[0]
+        np.testing.assert_allclose(got[k], sol[2] - 1j * sol[3], rtol=1e-9)
+
+
+@pytest.mark.parametrize("accelerometer", [True, False])
+def test_fast_phase_curves_equal_the_full_extraction_of_the_simulated_recording(
+    accelerometer: bool,
+) -> None:
+    v = load_vehicle("opel-astra-van-rear")
+    measured, _ = simulate_standard_test(
+        QuarterCar.from_vehicle(v, 0.4, ats1_n=40.0),
+        SensorOptions(seed=5, accelerometer=accelerometer),
+    )
+    model = ReplayModel(prepare(measured))
+    car = QuarterCar.from_vehicle(v, 0.6, ats1_n=25.0, plate_mass_kg=model.plate_mass_kg)
+    (fast,) = model.curves([car])
+    full = sweep_curves(stand_signals(to_recording(car, run(car, model.exc), model.sensors)))
+    assert fast is not None
+    np.testing.assert_array_equal(fast.f_hz, full.f_hz)
+    np.testing.assert_allclose(fast.ratio_dz, full.ratio_dz, rtol=1e-9)
+    np.testing.assert_allclose(fast.phi_deg, full.phi_deg, rtol=0, atol=1e-9)
+
+
+def test_a_plate_motion_without_a_rundown_has_no_fast_projector() -> None:
+    t = np.arange(0.0, 3.0, 1e-3)
+    with pytest.raises(ValueError, match="run-down"):
+        RundownProjector(t, 0.003 * np.sin(2 * np.pi * 25.0 * t))
