@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 from models.damping import theta1_for_scale
 from models.effects import Effect
 from models.excitation import StandardTest
-from models.harmonics import rundown_fit
+from models.harmonics import fundamental_projector, rundown_fit
 from models.linear import critical_damping_n_s_per_m, phase_curve
 from models.phase import DEFAULT_BAND_HZ, PhaseMinimum, find_phi_min, phase_angle_deg
 from models.quarter_car import ModelKind, QuarterCar, effects_for
@@ -129,6 +129,28 @@ def truth_phase_minimum(
     return find_phi_min(down.f_hz, phi, band_hz, REFINE_HALFWIDTH_HZ)
 
 
+def truth_phase_minima(
+    truths: Sequence[Truth], band_hz: tuple[float, float] = DEFAULT_BAND_HZ
+) -> list[PhaseMinimum | None]:
+    """`truth_phase_minimum` of simulated tests on one excitation, sharing its cycles.
+
+    The runs' plate motion is the same, so are its cycles: each run's per-cycle
+    fundamental is a weighted sum of its samples (`fundamental_projector`).
+    """
+    if not truths:
+        return []
+    t, zeta = truths[0].t_s, truths[0].zeta_m
+    _, down = rundown_fit(t, zeta, zeta[None, :])
+    if down.f_hz.size == 0:
+        return [truth_phase_minimum(tr, band_hz) for tr in truths]
+    proj = fundamental_projector(t, down.t_start_s, down.t_end_s)
+    ratios = proj.fundamentals(np.stack([tr.f_dz_n for tr in truths])) / proj.fundamentals(zeta)
+    return [
+        find_phi_min(proj.f_hz, phase_angle_deg(proj.f_hz, r), band_hz, REFINE_HALFWIDTH_HZ)
+        for r in ratios
+    ]
+
+
 def nonlinear_curve(
     vehicle: VehicleModel,
     band_hz: tuple[float, float] = DEFAULT_BAND_HZ,
@@ -147,8 +169,7 @@ def nonlinear_curve(
         progress(f"simulating {len(cars)} standard tests of {vehicle.name}")
     truths = run_many(cars, exc)
     points = []
-    for (s, in_table), qc, tr in zip(scales, cars, truths, strict=True):
-        m = truth_phase_minimum(tr, band_hz)
+    for (s, in_table), qc, m in zip(scales, cars, truth_phase_minima(truths, band_hz), strict=True):
         points.append(_point(qc.theta1, s, in_table, m))
     return CalibrationCurve(vehicle.name, "nonlinear", tuple(points))
 

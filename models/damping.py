@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy.special import gammaln
 
 from models.linear import critical_damping_n_s_per_m
@@ -25,7 +27,9 @@ def _half_cycle_integral(w: float) -> float:
     return float(np.sqrt(np.pi) * np.exp(gammaln((w + 2) / 2) - gammaln((w + 3) / 2)))
 
 
-def equivalent_c1_n_s_per_m(vehicle: VehicleModel, damper_scale: float, v_amp_m_s: float) -> float:
+def equivalent_c1_n_s_per_m(
+    vehicle: VehicleModel, damper_scale: float, v_amp_m_s: float | NDArray[np.float64]
+) -> Any:
     """Linear damping that dissipates the power-law damper's energy per cycle.
 
     Parameters
@@ -34,8 +38,13 @@ def equivalent_c1_n_s_per_m(vehicle: VehicleModel, damper_scale: float, v_amp_m_
         Vehicle whose damper law (c_u, c_o, W_u, W_o, i_z) is used.
     damper_scale : float
         Multiplier of the reference damper force.
-    v_amp_m_s : float
+    v_amp_m_s : float or ndarray
         Amplitude of the sinusoidal suspension velocity u1', m/s.
+
+    Returns
+    -------
+    float or ndarray
+        The equivalent damping c1, N s/m, of the shape of `v_amp_m_s`.
     """
     nl = vehicle.nonlinear
     comp = (
@@ -61,7 +70,7 @@ def _fit(vehicle: VehicleModel) -> Linearisation:
     ckr = critical_damping_n_s_per_m(vehicle.linear)
     # The velocity amplitude at which the power-law damper has that slope, for the report.
     grid = np.geomspace(1e-3, 5.0, 4000)
-    per_scale = np.array([equivalent_c1_n_s_per_m(vehicle, 1.0, v) for v in grid]) / ckr
+    per_scale = equivalent_c1_n_s_per_m(vehicle, 1.0, grid) / ckr
     v = float(grid[np.argmin(np.abs(per_scale - slope))])
     return Linearisation(v_amp_m_s=v, slope_per_scale=slope)
 
