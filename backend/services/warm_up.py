@@ -24,14 +24,20 @@ WARM_UP_VEHICLE = "opel-agila-rear"
 def warm_up(friction: bool = False) -> float:
     """Read and analyse one simulated recording as an upload does; the seconds it took.
 
-    Compiles (or loads from numba's cache, NUMBA_CACHE_DIR) every kernel of that path;
-    with `friction` also those of the friction job the worker runs after an upload.
+    Compiles (or loads from numba's cache, NUMBA_CACHE_DIR) every kernel of that path,
+    for a car with its vehicle model (whose calibration curves it computes) and one
+    without; with `friction` also those of the friction job the worker runs after an
+    upload (identification and friction separation).
     """
     t0 = time.perf_counter()
-    qc = QuarterCar.from_vehicle(load_vehicle(WARM_UP_VEHICLE), 1.0)
+    vehicle = load_vehicle(WARM_UP_VEHICLE)
+    qc = QuarterCar.from_vehicle(vehicle, 1.0)
     simulated, _ = simulate_standard_test(qc, SensorOptions(seed=1, wheel="RL"))
     rec, issues = read_recording(to_csv(simulated).encode())
-    prep = prepare(rec, None, None, Notice.of_issues(issues))
+    notices = Notice.of_issues(issues)
+    # As an upload for a car with its model: its calibration curves and model checks.
+    analyze_prepared(prepare(rec, None, None, notices, vehicle), vehicle)
+    prep = prepare(rec, None, None, notices)
     fast = analyze_prepared(prep, None)
     if friction:
         complete_analysis(prep, fast, None, fast.band_hz, friction=True)
