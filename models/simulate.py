@@ -35,6 +35,12 @@ NOISE_SIGMA_LATERAL_FORCE_N = NOISE_SIGMA_FORCE_N
 NOISE_SIGMA_LATERAL_DISPLACEMENT_M = NOISE_SIGMA_DISPLACEMENT_M
 
 
+# A replayed plate counts as moving once it is this share of its amplitude away from its
+# start; the integration starts `STILL_MARGIN_S` earlier (the car rests before).
+STILL_FRACTION = 0.02
+STILL_MARGIN_S = 0.2
+
+
 @dataclass(frozen=True)
 class Excitation:
     """Plate motion on the integrator's half-step grid, prepared once and reused per run."""
@@ -43,6 +49,9 @@ class Excitation:
     step_s: float
     every: int  # integrator steps per output sample
     sample_rate_hz: float
+    # Steps before the plate moves (a multiple of `every`): the car rests in static
+    # equilibrium there, and the integration starts at this step.
+    still_steps: int = 0
 
     @property
     def output_times_s(self) -> NDArray[np.float64]:
@@ -96,12 +105,28 @@ def stepped_sine_excitation(
     return Excitation(stepped_sine_motion(f_hz, amplitude_m, t), h, every, sample_rate_hz)
 
 
+def _still_steps(zeta_half: NDArray, h: float, every: int) -> int:
+    """Steps (a multiple of `every`) before the plate starts to move, less a margin."""
+    lo, hi = np.percentile(zeta_half, [0.5, 99.5])
+    moving = np.abs(zeta_half - zeta_half[0]) > STILL_FRACTION * 0.5 * (hi - lo)
+    if not moving.any():
+        return 0
+    steps = int(np.argmax(moving)) // 2 - math.ceil(STILL_MARGIN_S / h)
+    return max(0, steps // every * every)
+
+
 def replay_excitation(rec: Recording, max_step_s: float = MAX_STEP_S) -> Excitation:
-    """The recording's own plate displacement as the excitation, output on its time base."""
+    """The recording's own plate displacement as the excitation, output on its time base.
+
+    The model car rests in static equilibrium while the recorded plate stands still (the
+    rest period at the start, up to `STILL_MARGIN_S` before the plate moves): its
+    response to the sensor noise there is far below the noise, and it is not integrated.
+    """
     t_rec = rec.time_s - rec.time_s[0]
     fs = rec.sample_rate_hz
     t, h, every = _grid(float(t_rec[-1]), fs, max_step_s)
-    return Excitation(replay_motion(t_rec, rec.plate_displacement_m, t), h, every, fs)
+    motion = replay_motion(t_rec, rec.plate_displacement_m, t)
+    return Excitation(motion, h, every, fs, _still_steps(motion.zeta_m, h, every))
 
 
 @dataclass(frozen=True)
@@ -121,23 +146,39 @@ class Truth:
 
 def run(qc: QuarterCar, exc: Excitation) -> Truth:
     """Integrate the quarter car over a prepared excitation from static equilibrium."""
-    m = exc.motion
-    y0 = qc.static_state(float(m.zeta_m[0]))
+    m, i0 = exc.motion, 2 * exc.still_steps
+    y0 = qc.static_state(float(m.zeta_m[i0]))
     states, contact = kernel.integrate(
-        qc.kernel_params(), m.zeta_m, m.zeta_dot_m_s, exc.step_s, y0, exc.every
+        qc.kernel_params(), m.zeta_m[i0:], m.zeta_dot_m_s[i0:], exc.step_s, y0, exc.every
     )
-    return _truth(qc, exc, states, contact, y0)
+    return _truth(qc, exc, *_at_rest_before(qc, exc, states, contact, y0), y0)
 
 
 def run_many(cars: list[QuarterCar], exc: Excitation) -> list[Truth]:
     """`run` for several cars on one excitation, in parallel on the machine's cores."""
-    m = exc.motion
+    m, i0 = exc.motion, 2 * exc.still_steps
     params = np.stack([qc.kernel_params() for qc in cars])
-    y0s = np.stack([qc.static_state(float(m.zeta_m[0])) for qc in cars])
+    y0s = np.stack([qc.static_state(float(m.zeta_m[i0])) for qc in cars])
     states, contact = kernel.integrate_many(
-        params, m.zeta_m, m.zeta_dot_m_s, exc.step_s, y0s, exc.every
+        params, m.zeta_m[i0:], m.zeta_dot_m_s[i0:], exc.step_s, y0s, exc.every
     )
-    return [_truth(qc, exc, states[i], contact[i], y0s[i]) for i, qc in enumerate(cars)]
+    return [
+        _truth(qc, exc, *_at_rest_before(qc, exc, states[i], contact[i], y0s[i]), y0s[i])
+        for i, qc in enumerate(cars)
+    ]
+
+
+def _at_rest_before(
+    qc: QuarterCar, exc: Excitation, states: NDArray, contact: NDArray, y0: NDArray
+) -> tuple[NDArray, NDArray]:
+    """The outputs of the still steps (the car at rest: state y0, contact N_st) first."""
+    n = exc.still_steps // exc.every
+    if n == 0:
+        return states, contact
+    return (
+        np.concatenate([np.broadcast_to(y0, (n, 4)), states]),
+        np.concatenate([np.full(n, qc.static_load_n), contact]),
+    )
 
 
 def _truth(

@@ -3,10 +3,14 @@
 References: the per-cycle fundamental of an independent least-squares fit (numpy's
 `lstsq` on the basis of the module docstring of models/harmonics.py), and the full
 extraction of a simulated stand recording (`to_recording` -> `stand_signals` ->
-`sweep_curves`), which the fast path replaces for model runs.
+`sweep_curves`), which the fast path replaces for model runs; and the run integrated
+from the recording's first sample, which the replay replaces by a car at rest until
+the plate moves.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -15,6 +19,7 @@ from backend.diagnostics.curves import RundownProjector, sweep_curves
 from backend.diagnostics.prepared import prepare
 from backend.diagnostics.replay_fit import ReplayModel
 from backend.diagnostics.signals import stand_signals
+from models.excitation import StandardTest
 from models.harmonics import cycle_edges_s, fundamental_projector
 from models.quarter_car import QuarterCar
 from models.simulate import SensorOptions, run, simulate_standard_test, to_recording
@@ -66,3 +71,25 @@ def test_a_plate_motion_without_a_rundown_has_no_fast_projector() -> None:
     t = np.arange(0.0, 3.0, 1e-3)
     with pytest.raises(ValueError, match="run-down"):
         RundownProjector(t, 0.003 * np.sin(2 * np.pi * 25.0 * t))
+
+
+def test_the_replay_rests_until_the_plate_moves_and_the_curves_stay_those_of_the_full_run() -> None:
+    v = load_vehicle("opel-agila-rear")
+    test = StandardTest(rest_s=2.0)
+    measured, _ = simulate_standard_test(
+        QuarterCar.from_vehicle(v, 1.0), SensorOptions(seed=9), test=test
+    )
+    model = ReplayModel(prepare(measured))
+    exc = model.exc
+    # The rest is skipped up to the margin before the spin-up (which starts at rest_s).
+    still_s = exc.still_steps * exc.step_s
+    assert test.rest_s - 0.3 < still_s < test.rest_s
+    assert exc.still_steps % exc.every == 0
+    car = QuarterCar.from_vehicle(v, 0.5, ats1_n=60.0, plate_mass_kg=model.plate_mass_kg)
+    from_zero = replace(exc, still_steps=0)
+    (fast,) = model.curves([car])
+    full = sweep_curves(stand_signals(to_recording(car, run(car, from_zero), model.sensors)))
+    assert fast is not None
+    # Far below the measured scatter (0.02 deg at the least, MIN_SIGMA_PHI_DEG).
+    np.testing.assert_allclose(fast.phi_deg, full.phi_deg, rtol=0, atol=1e-4)
+    np.testing.assert_allclose(fast.ratio_dz, full.ratio_dz, rtol=1e-6)

@@ -9,11 +9,11 @@ friction amplitude Ats1 free, then reports how much Phi_min the fitted friction 
 Method
 ------
 - The model is driven by the recording's own plate motion (`replay_excitation`, built
-  once per call), and its simulated stand recording goes through the same extraction
-  as the measurement (the plate-inertia correction and the per-cycle fit, as the fixed
-  linear map the replayed plate motion's cycles make of it: replay_fit), so the
-  systematic effects of the extraction (cycle edges, trend terms, the sweep's
-  transient) appear in both and cancel.
+  once per call; the car rests until the plate moves), and its simulated stand
+  recording goes through the same extraction as the measurement (the plate-inertia
+  correction and the per-cycle fit, as the fixed linear map the replayed plate
+  motion's cycles make of it: replay_fit), so the systematic effects of the extraction
+  (cycle edges, trend terms, the sweep's transient) appear in both and cancel.
 - The model car is the vehicle's full non-linear model with its unsprung mass and the
   sprung mass that carries the measured static load (a loaded car keeps its model
   otherwise). On an identified model the damper scale is relative to the class
