@@ -2,7 +2,9 @@
 
 Fixed-step classical Runge-Kutta on absolute coordinates (zeta1, zeta1', zeta2, zeta2').
 The plate's displacement and velocity are given on the half-step grid, so every
-Runge-Kutta stage sees the exact excitation.
+Runge-Kutta stage sees the exact excitation. Compiled with numpy's error model: a
+division by zero gives inf or nan (which the callers check) instead of a test and a
+branch at every division; the results are otherwise the same to the bit.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ P_TYRE_NONLINEAR, P_K2, P_AS2, P_BS2, P_CS2, P_C2, P_R, P_WHEEL_HOP = range(22, 
 N_PARAMS = 30
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def spring_force(p: NDArray, u1: float) -> float:
     """Suspension spring force F_s1 at deflection u1 (compression positive), N."""
     if p[P_SPRING_PROGRESSIVE] == 0.0:
@@ -31,7 +33,7 @@ def spring_force(p: NDArray, u1: float) -> float:
     return ((p[P_A2S1] * u1 + p[P_B2S1]) * u1 + p[P_C2S1]) * u1 + p[P_D2S1]
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def tyre_spring_force(p: NDArray, u2: float) -> float:
     """Tyre radial spring force F_s2 at deflection u2, N."""
     if p[P_TYRE_NONLINEAR] == 0.0:
@@ -39,7 +41,7 @@ def tyre_spring_force(p: NDArray, u2: float) -> float:
     return ((p[P_AS2] * u2 + p[P_BS2]) * u2 + p[P_CS2]) * u2
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def _forces(
     p: NDArray, z1: float, v1: float, z2: float, v2: float, z: float, zd: float
 ) -> tuple[float, float]:
@@ -67,7 +69,7 @@ def _forces(
     return f_susp, _contact(p, z2, v2, z, zd)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def _contact(p: NDArray, z2: float, v2: float, z: float, zd: float) -> float:
     """Tyre contact force N (zero when the wheel lifts off, if wheel hop is modelled), N."""
     d = z - z2 + p[P_R]
@@ -79,7 +81,7 @@ def _contact(p: NDArray, z2: float, v2: float, z: float, zd: float) -> float:
     return tyre_spring_force(p, d) + p[P_C2] * dd
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def _accel(
     p: NDArray, z1: float, v1: float, z2: float, v2: float, z: float, zd: float
 ) -> tuple[float, float]:
@@ -89,7 +91,7 @@ def _accel(
 
 
 # nogil: fits evaluate several recordings' cars in threads at once.
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def integrate(
     p: NDArray, zeta_half: NDArray, zeta_dot_half: NDArray, h: float, y0: NDArray, every: int
 ) -> tuple[NDArray, NDArray]:
@@ -136,7 +138,7 @@ def integrate(
     return states, contact
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, error_model="numpy", parallel=True)
 def integrate_many(
     params: NDArray, zeta_half: NDArray, zeta_dot_half: NDArray, h: float, y0s: NDArray, every: int
 ) -> tuple[NDArray, NDArray]:
@@ -153,7 +155,7 @@ def integrate_many(
     return states, contact
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _rhs(p: NDArray, y: NDArray, z: float, zd: float) -> NDArray:
     a1, a2 = _accel(p, y[0], y[1], y[2], y[3], z, zd)
     out = np.empty(4)
