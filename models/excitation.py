@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -128,6 +129,15 @@ def stepped_sine_motion(
     return PlateMotion(t, zeta, zeta_dot, zeta_ddot, np.full_like(t, f_hz))
 
 
+@lru_cache(maxsize=16)
+def _lowpass_sos(cutoff_hz: float, fs: float) -> NDArray[np.float64]:
+    """4th-order Butterworth low-pass sections, designed once per (cutoff, rate): the
+    design costs as much as the filtering."""
+    from scipy.signal import butter
+
+    return butter(4, cutoff_hz, fs=fs, output="sos")
+
+
 def replay_motion(
     t_rec_s: NDArray, zeta_rec_m: NDArray, t_s: NDArray, cutoff_hz: float = 60.0
 ) -> PlateMotion:
@@ -137,14 +147,13 @@ def replay_motion(
     sensor noise out of the derived velocity, then interpolated with a cubic spline.
     """
     from scipy.interpolate import CubicSpline
-    from scipy.signal import butter, sosfiltfilt
+    from scipy.signal import sosfiltfilt
 
     t_rec = np.asarray(t_rec_s, dtype=float)
     z = np.asarray(zeta_rec_m, dtype=float)
     fs = (len(t_rec) - 1) / (t_rec[-1] - t_rec[0])
     if cutoff_hz < 0.45 * fs:
-        sos = butter(4, cutoff_hz, fs=fs, output="sos")
-        z = sosfiltfilt(sos, z - z[0]) + z[0]
+        z = sosfiltfilt(_lowpass_sos(cutoff_hz, fs), z - z[0]) + z[0]
     spline = CubicSpline(t_rec, z)
     t = np.asarray(t_s, dtype=float)
     return PlateMotion(t, spline(t), spline(t, 1), spline(t, 2), np.full_like(t, np.nan))

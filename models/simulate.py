@@ -107,7 +107,7 @@ def stepped_sine_excitation(
 
 def _still_steps(zeta_half: NDArray, h: float, every: int) -> int:
     """Steps (a multiple of `every`) before the plate starts to move, less a margin."""
-    lo, hi = np.percentile(zeta_half, [0.5, 99.5])
+    lo, hi = np.percentile(zeta_half[:: 2 * every], [0.5, 99.5])  # amplitude at the samples
     moving = np.abs(zeta_half - zeta_half[0]) > STILL_FRACTION * 0.5 * (hi - lo)
     if not moving.any():
         return 0

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from functools import cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -12,6 +13,12 @@ from scipy.signal import savgol_filter
 # Per-cycle scatter: local cubic fit over this many cycles, robust sigma over a window.
 SCATTER_FIT_CYCLES = 11
 SCATTER_WINDOW_CYCLES = 31
+
+
+@cache
+def _self_weight(w: int) -> float:
+    """The weight of a point on its own value in a cubic Savitzky-Golay fit over w points."""
+    return float(savgol_filter(np.eye(w)[w // 2], w, 3)[w // 2])
 
 
 def robust_scatter(x: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -27,8 +34,7 @@ def robust_scatter(x: NDArray[np.float64]) -> NDArray[np.float64]:
         s = float(np.std(x)) if n > 1 else 0.0
         return np.full(n, s)
     r = x - savgol_filter(x, w, 3, mode="interp")
-    h = savgol_filter(np.eye(w)[w // 2], w, 3)[w // 2]  # the fit's weight on its own point
-    a = np.abs(r) / math.sqrt(max(1.0 - h, 1e-3))
+    a = np.abs(r) / math.sqrt(max(1.0 - _self_weight(w), 1e-3))
     half = SCATTER_WINDOW_CYCLES // 2
     out = np.empty(n)
     # Full windows at once (one vectorised median); the shortened ones at the ends singly.
