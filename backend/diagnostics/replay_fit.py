@@ -179,11 +179,19 @@ class _SimulatedStand:
 class _Replay:
     """What every replay fit of one prepared recording shares: its replayed excitation and
     the simulated curves per car (they do not depend on the fit's target): the full
-    extraction's, and the phase curves of the fast one."""
+    extraction's, and the phase curves of the fast one, whose setup it keeps too."""
 
     exc: Excitation
     curves: dict[QuarterCar, SweepCurves | None]
     phase: dict[QuarterCar, PhaseCurves | None]
+    stands: dict[SensorOptions, _SimulatedStand]
+
+    def stand(self, sensors: SensorOptions) -> _SimulatedStand:
+        """The fast extraction of runs on this replay as `sensors` report them."""
+        with _REPLAYS_LOCK:
+            if sensors not in self.stands:
+                self.stands[sensors] = _SimulatedStand(self.exc, sensors)
+            return self.stands[sensors]
 
 
 _REPLAYS: dict[int, _Replay] = {}  # by id of the PreparedRecording, dropped with it
@@ -195,7 +203,7 @@ def _replay_of(prep: PreparedRecording) -> _Replay:
     with _REPLAYS_LOCK:
         replay = _REPLAYS.get(id(prep))
         if replay is None:
-            replay = _Replay(replay_excitation(prep.recording), {}, {})
+            replay = _Replay(replay_excitation(prep.recording), {}, {}, {})
             _REPLAYS[id(prep)] = replay
             weakref.finalize(prep, _REPLAYS.pop, id(prep), None)
         return replay
@@ -243,7 +251,7 @@ class ReplayModel:
         self._simulated: dict[QuarterCar, Curves | None] = (
             replay.phase if self.phase_only else replay.curves  # type: ignore[assignment]
         )
-        self._stand = _SimulatedStand(self.exc, self.sensors) if self.phase_only else None
+        self._stand = replay.stand(self.sensors) if self.phase_only else None
         self.n_evaluations = 0
         self._seen: dict[QuarterCar, tuple[Curves | None, NDArray[np.float64]]] = {}
         self._count_lock = threading.Lock()  # threads may simulate cars of one model
