@@ -155,7 +155,7 @@ class SensedReplayModel(ReplayModel):
             return
         truths = self._truths_of(list(dict.fromkeys(c.car for c in sensed)), parallel)
         for c in sensed:
-            curves = self._extract(c, truths[c.car])
+            curves = self._sensed_curves(c, truths[c.car])
             self._seen[c] = (curves, self.target.residuals(curves))  # type: ignore[index]
 
     def _truths_of(self, cars: list[QuarterCar], parallel: bool) -> dict[QuarterCar, Truth]:
@@ -179,7 +179,7 @@ class SensedReplayModel(ReplayModel):
                 self._truths.popitem(last=False)
         return known
 
-    def _extract(self, c: SensedCar, truth: Truth) -> SweepCurves | None:
+    def _sensed_curves(self, c: SensedCar, truth: Truth) -> SweepCurves | None:
         """The sensed car's curves: its stand recording with the faults, then the extraction."""
         if not np.all(np.isfinite(truth.contact_force_n)):
             return None
