@@ -33,9 +33,12 @@ def get_test_session(
     response_class=Response,
     responses={200: {"content": {"application/pdf": {}}, "description": "The report"}},
 )
-def get_report(test_session_id: DbId, principal: UserPrincipal, session: SessionDep) -> Response:
+def get_report(
+    test_session_id: DbId, principal: UserPrincipal, session: SessionDep, language: LanguageDep
+) -> Response:
     """The inspection report of the visit as a PDF."""
-    report = session_report(session, principal.workshop_id, test_session_id)
+    # In the request's language: Accept-Language, else the user's choice, else the workshop's.
+    report = session_report(session, principal.workshop_id, test_session_id, language)
     return Response(
         report.pdf,
         media_type="application/pdf",
