@@ -71,9 +71,10 @@ messages: $(STAMP)
 				--no-fuzzy-matching --ignore-obsolete --no-wrap; \
 		else $(BIN)/pybabel init -D $$domain -l $$lang -i $(LOCALE)/$$domain.pot -d $(LOCALE) \
 				--no-wrap; fi; \
-	done; $(BIN)/pybabel compile -D $$domain -d $(LOCALE); done
+	done; done
 	@# Dates the tools stamp would make every run a change (and a merge conflict).
 	sed -i '/^"POT-Creation-Date: /d; /^"PO-Revision-Date: /d' $(LOCALE)/*/LC_MESSAGES/*.po
+	for domain in shocklab report; do $(BIN)/pybabel compile -D $$domain -d $(LOCALE); done
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run_all.py

@@ -2,46 +2,18 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from backend.cli.output import fail, print_json
+from backend.cli.output import LangOpt, cli_language, print_json
 from backend.cli.output import settings as _settings
-from backend.i18n import DEFAULT_LANGUAGE, LANGUAGES, Language, parse_language
-
-LangOpt = Annotated[
-    str | None,
-    typer.Option(
-        "--lang",
-        help="en, de or pl (default: the language of LC_ALL, else LANG, else en)",
-        show_default=False,
-    ),
-]
 
 
 def register(app: typer.Typer) -> None:
     """Add the report command to the CLI."""
     app.command("report")(report)
-
-
-def cli_language(option: str | None) -> Language:
-    """The language of the command's output: --lang, else the environment's locale.
-
-    LC_ALL overrides LANG (POSIX); a locale the product does not speak ("C", "fr_FR") means
-    English.
-    """
-    if option is not None:
-        if option not in LANGUAGES:
-            fail(f"--lang must be one of {', '.join(LANGUAGES)}, got {option!r}")
-        return option  # type: ignore[return-value]
-    for name in ("LC_ALL", "LANG"):
-        value = os.environ.get(name)
-        if value:
-            return parse_language(value.split(".", 1)[0]) or DEFAULT_LANGUAGE
-    return DEFAULT_LANGUAGE
 
 
 def report(

@@ -39,7 +39,9 @@ def workshop_info(workshop: Workshop) -> WorkshopInfo:
     )
 
 
-def _previous(session: Session, workshop_id: int, view: SessionView) -> PreviousVisit | None:
+def _previous(
+    session: Session, workshop_id: int, view: SessionView, language: Language
+) -> PreviousVisit | None:
     """The vehicle's last visit before this one that has a result, for comparison."""
     earlier = [
         p
@@ -50,7 +52,7 @@ def _previous(session: Session, workshop_id: int, view: SessionView) -> Previous
         return None
     last = earlier[-1].test_session_id
     points = [p for p in earlier if p.test_session_id == last]
-    verdict = session_view(session, workshop_id, last).vehicle_verdict
+    verdict = session_view(session, workshop_id, last, language).vehicle_verdict
     return PreviousVisit(
         tested_at=datetime.fromisoformat(points[0].tested_at),
         phi_min_deg={p.wheel: p.phi_min_deg for p in points},
@@ -66,7 +68,7 @@ def session_report(
 ) -> Report:
     """The PDF inspection report of one visit (each wheel's current measurement), in
     `language` (the API passes the request's, the CLI its --lang)."""
-    view = session_view(session, workshop_id, test_session_id)
+    view = session_view(session, workshop_id, test_session_id, language)
     workshop = session.get(Workshop, workshop_id)
     assert workshop is not None  # the caller's own workshop
     v = view.vehicle
@@ -92,7 +94,7 @@ def session_report(
         wheels=wheels,
         axle_verdicts=view.axle_verdicts,
         vehicle_verdict=view.vehicle_verdict,
-        previous=_previous(session, workshop_id, view),
+        previous=_previous(session, workshop_id, view, language),
     )
     return Report(
         render_inspection_report(data, language),

@@ -40,12 +40,12 @@ const unusable: PhaseResult = {
   },
   friction: null,
   model: { name: null, identified: false, parameters: null, uncertainties: null },
-  warnings: [{ code: "displacement_inverted", message: "re-test: the displacement signal is inverted" }],
+  warnings: [{ code: "displacement_inverted", message: "re-test: the displacement signal is inverted", template: null, params: null }],
   data_quality: {
     status: "unusable",
     checks: [
-      { code: "accelerometer_agrees", passed: true, value: 1, limit: "gain 1", message: "agrees" },
-      { code: "displacement_inverted", passed: false, value: 0.99, limit: 0.75, message: "re-test: the displacement signal is inverted" },
+      { code: "accelerometer_agrees", passed: true, value: 1, limit: "gain 1", message: "agrees", template: null, params: null },
+      { code: "displacement_inverted", passed: false, value: 0.99, limit: 0.75, message: "re-test: the displacement signal is inverted", template: null, params: null },
     ],
   },
   verdict: {

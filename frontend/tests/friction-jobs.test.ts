@@ -19,6 +19,10 @@ const base: FrictionResult = {
   warning: null,
   message: null,
   job_id: null,
+  warning_template: null,
+  warning_params: null,
+  message_template: null,
+  message_params: null,
 };
 
 const job = (status: Job["status"], progress = 0, extra: Partial<Job> = {}): Job => ({

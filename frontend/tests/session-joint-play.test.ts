@@ -62,6 +62,8 @@ const jointPlay: JointPlayResult = {
     {
       code: "joint_play_suspected",
       message: "joint play suspected: W_y departs from the sound corner beyond this measurement's scatter (216.0 sigma); most likely bush_damage (100%)",
+      template: null,
+      params: null,
     },
   ],
   static_load_n: 2163.1,
@@ -94,6 +96,8 @@ const jointPlay: JointPlayResult = {
     confidence: 0.998,
     departure_from_good_sigma: 216,
     warning: "joint play suspected: W_y departs from the sound corner beyond this measurement's scatter (216.0 sigma); most likely bush_damage (100%)",
+    warning_template: null,
+    warning_params: null,
     play_probability: 0.999,
     recommended_mode: null,
     references: [

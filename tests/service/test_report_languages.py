@@ -13,7 +13,7 @@ from pypdf import PdfReader
 from typer.testing import CliRunner
 
 from backend.cli.main import app as cli
-from backend.cli.report_commands import cli_language
+from backend.cli.output import cli_language
 from backend.settings import Settings
 from tests.service.conftest import LiveServer, Tenant, make_tenant, random_vin
 from tests.service.recordings import recording_csv
@@ -148,6 +148,7 @@ def test_the_cli_language_comes_from_lc_all_then_lang(
     monkeypatch: pytest.MonkeyPatch, lc_all: str, lang: str, expected: str
 ) -> None:
     monkeypatch.setenv("LC_ALL", lc_all)
+    monkeypatch.delenv("LC_MESSAGES", raising=False)
     monkeypatch.setenv("LANG", lang)
     assert cli_language(None) == expected
     assert cli_language("pl") == "pl"

@@ -361,6 +361,8 @@ export const de = {
   "sim.storing": "Wird gespeichert\u2026",
   "disc.jointPlayTest": "Gelenkspielprüfung: {condition}",
   "disc.candidate.joint_backlash": "Gelenkspiel (ein Spiel an einem Gelenk)",
+  "disc.candidate.channel_delay": "Verzögerung des Kraftkanals (ein Sensorfehler des Prüfstands)",
+  "disc.candidate.mains_interference": "Netzbrummen auf dem Kraftkanal (ein Sensorfehler des Prüfstands)",
   "joint.ball_joint": "Führungsgelenk (seitliches Spiel, Querlenker zu Achsschenkel)",
   "joint.bush": "Lenkerlager (seitliches Spiel, Querlenker zu Karosserie)",
   "joint.top_mount": "Domlager (vertikales Spiel der Kolbenstange)",

@@ -372,6 +372,8 @@ export const en = {
   // Model check (discrepancy)
   "disc.jointPlayTest": "joint-play test: {condition}",
   "disc.candidate.joint_backlash": "Joint play (a clearance at one joint)",
+  "disc.candidate.channel_delay": "Force channel delay (a stand sensor fault)",
+  "disc.candidate.mains_interference": "Mains hum on the force channel (a stand sensor fault)",
   "joint.ball_joint": "ball joint (lateral play, arm to knuckle)",
   "joint.bush": "arm bushes (lateral play, arm to body)",
   "joint.top_mount": "strut top mount (vertical play of the damper rod)",

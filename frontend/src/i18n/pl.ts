@@ -361,6 +361,8 @@ export const pl = {
   "sim.storing": "Zapisywanie\u2026",
   "disc.jointPlayTest": "badanie luzów: {condition}",
   "disc.candidate.joint_backlash": "Luz w przegubie (luz w jednym przegubie)",
+  "disc.candidate.channel_delay": "Opóźnienie kanału siły (usterka czujnika stanowiska)",
+  "disc.candidate.mains_interference": "Zakłócenia sieciowe w kanale siły (usterka czujnika stanowiska)",
   "joint.ball_joint": "sworzeń wahacza (luz poprzeczny, wahacz\u2013zwrotnica)",
   "joint.bush": "tuleje wahacza (luz poprzeczny, wahacz\u2013nadwozie)",
   "joint.top_mount": "górne mocowanie amortyzatora (luz pionowy tłoczyska)",

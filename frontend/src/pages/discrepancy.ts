@@ -52,6 +52,8 @@ export function testSummary(p: HistoryPoint): string {
 /** Candidates of the lateral workflow (a MacPherson corner model), not engine effects. */
 const CANDIDATE_LABELS: Record<string, MessageKey> = {
   joint_backlash: "disc.candidate.joint_backlash",
+  channel_delay: "disc.candidate.channel_delay",
+  mains_interference: "disc.candidate.mains_interference",
 };
 
 /** The joints of a MacPherson corner model, as the technician checks them. */
