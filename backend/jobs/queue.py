@@ -10,6 +10,8 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from datetime import timedelta
 from functools import cached_property
 from typing import Any
@@ -17,7 +19,7 @@ from typing import Any
 from huey import Huey, PostgresHuey, SqliteHuey
 from huey.api import TaskWrapper
 from huey.consumer import Consumer
-from sqlalchemy import event
+from sqlalchemy import event, text
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session
 
@@ -48,6 +50,26 @@ RESEND_INTERVAL_S = 60.0
 # and queues them again: one indexed query, so often enough that a sibling worker picks
 # them up within seconds.
 ABANDONED_CHECK_S = 5.0
+
+# The advisory lock that serialises the creation of the queue's tables on PostgreSQL.
+_SCHEMA_LOCK_KEY = 0x5348_4F43  # "SHOC"
+
+
+@contextmanager
+def _queue_schema_lock(database: Database) -> Iterator[None]:
+    """Hold a PostgreSQL advisory lock while huey creates its tables.
+
+    Two processes (a server and its worker, two replicas) creating them at the same moment
+    collide inside PostgreSQL's CREATE TABLE IF NOT EXISTS (a unique violation in pg_type).
+    """
+    with database.engine.connect() as conn:
+        conn.execute(text("SELECT pg_advisory_lock(:key)"), {"key": _SCHEMA_LOCK_KEY})
+        try:
+            yield
+        finally:
+            conn.execute(text("SELECT pg_advisory_unlock(:key)"), {"key": _SCHEMA_LOCK_KEY})
+            conn.commit()
+
 
 # Polling of the SQLite queue when idle, seconds (PostgreSQL is woken by LISTEN/NOTIFY).
 _CONSUMER_OPTIONS: dict[str, Any] = {
@@ -99,12 +121,13 @@ class JobQueue:
             path = private_sqlite_file(self.settings.ensure_data_dir() / QUEUE_FILE)
             huey = SqliteHuey(QUEUE_NAME, filename=str(path), fsync=True, results=False)
         else:
-            huey = PostgresHuey(
-                QUEUE_NAME,
-                dsn=_libpq_dsn(self.database.url),
-                table_prefix=QUEUE_TABLE_PREFIX,
-                results=False,
-            )
+            with _queue_schema_lock(self.database):
+                huey = PostgresHuey(
+                    QUEUE_NAME,
+                    dsn=_libpq_dsn(self.database.url),
+                    table_prefix=QUEUE_TABLE_PREFIX,
+                    results=False,
+                )
         return huey.task(name=TASK_NAME)(self._execute)
 
     @property
@@ -127,7 +150,12 @@ class JobQueue:
 
     def _send_pending(self, session: Session) -> None:
         for workshop_id, job_id, kind in session.info.pop(_PENDING_KEY, ()):
-            self._send(workshop_id, job_id, kind)
+            try:
+                self._send(workshop_id, job_id, kind)
+            except Exception:
+                # The job is committed: failing the request now would answer 500 for what
+                # is stored. Its message is sent again by a worker's sweep (resend_lost).
+                log.exception("job %d: its queue message was not sent; a worker resends it", job_id)
 
     def _drop_pending(self, session: Session) -> None:
         session.info.pop(_PENDING_KEY, None)

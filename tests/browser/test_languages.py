@@ -21,6 +21,7 @@ from typing import Any
 
 import pytest
 from playwright.sync_api import expect
+from pypdf import PdfReader
 
 from tests.browser.conftest import PASSWORD, Service, screenshot, sign_in
 from tests.live_service import shocklab_json
@@ -49,6 +50,9 @@ SESSION_WORDS = {
         "balance": "Różnica między lewym a prawym kołem osi (EGEA)",
     },
 }
+
+# The report's title in each language (backend/i18n/locale/*/LC_MESSAGES/report.po).
+REPORT_TITLE = {"de": "Fahrwerkprüfung", "pl": "Protokół badania zawieszenia"}
 
 LAYOUT_SIZES = [(1280, 800), (768, 1024)]
 TWO_SHOPS = "two-shops@browser.test"
@@ -113,6 +117,13 @@ def _session_in(page: Any, service: Service, lang: str) -> None:
         rl.get_by_test_id("verdict").inner_text().strip()
         == (by_wheel["RL"]["result"]["verdict"]["headline"])
     )
+    # The PDF the button downloads is in the same language, its verdict the API's words.
+    with page.expect_download() as dl:
+        page.get_by_role("button", name=words["report"]).click()
+    text = " ".join(p.extract_text() for p in PdfReader(dl.value.path()).pages)
+    flat = " ".join(text.split())
+    assert REPORT_TITLE[lang] in flat, flat[:300]
+    assert " ".join(body["vehicle_verdict"]["headline"].split()) in flat
     # Every API answer of the page came in the chosen language.
     assert answers, "the page made no API request"
     wrong = [(url, got) for url, got in answers if got != lang]

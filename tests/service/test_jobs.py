@@ -204,3 +204,57 @@ def test_a_job_queued_for_a_while_can_be_retried(make_settings: Callable[..., Se
             r = http.post(f"/api/v1/jobs/{recent}/retry", headers=tenant.technician)
             assert r.status_code == 409
             assert r.json()["error"]["code"] == "job_not_failed"
+
+
+def test_processes_starting_at_once_create_the_queue_tables_without_a_collision(
+    make_settings: Callable[..., Settings],
+) -> None:
+    # A server and its worker (or two replicas) open the queue at the same moment; on
+    # PostgreSQL their CREATE TABLE IF NOT EXISTS collided (a unique violation in pg_type)
+    # and the upload whose commit opened the queue answered 500.
+    settings = make_settings(worker_threads=0)
+    database = Database(settings.database_url)
+    upgrade(database.engine)
+    queues = [JobQueue(settings, database) for _ in range(6)]
+    start, failures = threading.Barrier(len(queues)), []
+
+    def open_queue(queue: JobQueue) -> None:
+        start.wait()
+        try:
+            queue.huey.pending_count()
+        except Exception as exc:
+            failures.append(exc)
+
+    threads = [threading.Thread(target=open_queue, args=(q,)) for q in queues]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not failures
+    for q in queues:
+        q.close()
+    database.dispose()
+
+
+def test_a_message_that_fails_to_send_after_the_commit_is_sent_again_by_the_sweep(
+    make_settings: Callable[..., Settings], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    database, queue, workshop_id = _queue_without_consumer(make_settings, "lost-send")
+    queue.huey.pending_count()  # the queue exists; only the send fails
+
+    def broken(*args: Any, **kwargs: Any) -> None:
+        raise ConnectionError("the queue is unreachable")
+
+    with monkeypatch.context() as m:
+        m.setattr(queue, "_send", broken)
+        with database.session() as session:
+            job_id = enqueue(session, workshop_id, "test.fails_first", {}).id
+            session.commit()  # does not raise: the job is stored
+    assert queue.huey.pending_count() == 0
+    with database.session() as session:
+        assert JobRepository(session, workshop_id).get(job_id).status.value == "queued"
+    monkeypatch.setattr(queue_module, "LOST_MESSAGE_AFTER", timedelta(0))
+    assert queue.resend_lost() == 1
+    assert queue.huey.pending_count() == 1
+    queue.close()
+    database.dispose()
