@@ -230,9 +230,18 @@ MESSAGE_ARGUMENT = {
     "ServiceBusyError": 0,
     "sample_error": 4,
     "_meta_error": 3,
+    "Region": 8,  # a discrepancy residual's sentence (discrepancy/where.py)
 }
 FINDING_ARGUMENT = {"ok": 3, "fail": 3}  # Finding.ok / Finding.fail (quality/findings.py)
 WORDED_KEYWORDS = {"message", "warning"}  # Notice(message=...), FrictionResult(warning=...)
+WORDED_CALLS = (
+    "Notice",
+    "DataCheck",
+    "FrictionResult",
+    "Finding",
+    "WhereItem",
+    "DiscrepancyResult",
+)
 
 
 def _bare(node: ast.expr | None) -> bool:
@@ -263,7 +272,7 @@ def _bare_messages(path: Path) -> list[str]:
             args.append(node.args[i] if i is not None and len(node.args) > i else None)
         if name == "Finding" and attr in FINDING_ARGUMENT and len(node.args) > 3:
             args.append(node.args[FINDING_ARGUMENT[attr]])
-        if attr is None and name in ("Notice", "DataCheck", "FrictionResult", "Finding"):
+        if attr is None and name in WORDED_CALLS:
             args += [k.value for k in node.keywords if k.arg in WORDED_KEYWORDS]
         found += [f"{path}:{node.lineno}" for a in args if _bare(a)]
     return found
@@ -287,9 +296,11 @@ def test_the_static_check_finds_a_bare_message(tmp_path: Path) -> None:
         "raise ApiError(404, 'gone', 'not here')\n"
         "Finding.fail('c', 1.0, 2.0, 'plain words')\n"
         "Notice(code='y', message=Msg('fine'))\n"
+        "WhereItem(feature='phi', message=f'{label} is higher')\n"
+        "Region('phi', 3.0, 4.0, 1.0, 'deg', 12.0, 40.0, 41.0, 'Phi is higher')\n"
         "raise ApiError(404, 'gone', Msg('not here'))\n"
     )
-    assert len(_bare_messages(sample)) == 3
+    assert len(_bare_messages(sample)) == 5
 
 
 def test_joint_play_words_read_in_each_language(worn: AnalysisResult) -> None:
@@ -342,3 +353,134 @@ def test_joint_play_words_read_in_each_language(worn: AnalysisResult) -> None:
     assert "4,2 Sigma" in de.lateral.warning and "Spiel am Führungsgelenk" in de.lateral.warning
     assert pl.warnings[0].message.endswith("najbardziej prawdopodobne: luz na sworzniu wahacza")
     assert en.lateral is not None and en.lateral.warning == str(warning)
+
+
+# The model-discrepancy result's words.
+
+
+def test_discrepancy_sentences_keep_their_english_and_read_in_german_and_polish() -> None:
+    from backend.diagnostics.discrepancy.engine import Wording, verdict
+    from backend.diagnostics.discrepancy.where import _words
+
+    delay = Msg(
+        "the force channel lags the displacement by {delay:.2f} ms (+/- {sigma:.2g} ms) ({effect})",
+        delay=1.234,
+        sigma=0.05,
+        effect="channel_delay",
+    )
+    kind, said = verdict(0.4567, False, Wording(missing=["sliding_friction"], sensor=[delay]))
+    assert kind == "partly_explained"
+    # The English sentence exactly as the f-strings wrote it before languages.
+    assert said.render("en") == (
+        "a sensor problem, not the car: the force channel lags the displacement by 1.23 ms "
+        "(+/- 0.05 ms) (channel_delay) - run the stand self-test and test again; missing: "
+        "sliding_friction; a gap of 0.46 remains that no candidate explains"
+    )
+    assert said.render("de") == (
+        "ein Sensorproblem, nicht das Fahrzeug: der Kraftkanal läuft dem Weg um 1,23\u00a0ms "
+        "(±\u00a00,05\u00a0ms) nach (channel_delay) – Selbsttest des Prüfstands ausführen und "
+        "erneut prüfen; fehlt: sliding_friction; es bleibt eine Abweichung von 0,46, die kein "
+        "Kandidat erklärt"
+    )
+    assert said.render("pl").startswith("problem z czujnikiem, nie z pojazdem: kanał siły ")
+    phi = _words("phi", 2.25, 6.0, 8.0, 40.0, 42.25)
+    assert phi.render("en") == "Phi is 2.2 deg higher in the model at 6-8 Hz"
+    assert phi.render("de") == "Φ: im Modell bei 6–8\u00a0Hz um 2,2° höher"
+    contact = _words("contact_loss", 5.0, 3.0, 4.0, 0.25, 0.3)
+    assert contact.render("en") == (
+        "the tyre leaves the plate for 25% of each cycle at 3-4 Hz in the measurement, for "
+        "30% in the model"
+    )
+    assert contact.render("pl").startswith("opona traci kontakt z płytą przy 3–4\u00a0Hz")
+
+
+def test_a_stored_discrepancy_result_is_worded_again_with_the_same_codes() -> None:
+    from backend.diagnostics.discrepancy.engine import where_items
+    from backend.diagnostics.discrepancy.lateral import PLAY_AT, PLAY_AT_EITHER
+    from backend.diagnostics.discrepancy.result import DiscrepancyResult
+    from backend.diagnostics.discrepancy.where import Region, _words
+
+    region = Region("w_y", 6.0, 8.0, -12.5, "%", 14.0, 0.2, 0.175, _words("w_y", -12.5, 6, 8, 0, 0))
+    play = Msg(
+        "{play} ({effect}; {also} fits about as well: W_y cannot tell them apart, check both)",
+        play=Msg(PLAY_AT["ball_joint"]),
+        also=Msg(PLAY_AT_EITHER[("bush", "top_mount")]),
+        effect="joint_backlash",
+    )
+    message = Msg("{what}; with it the model matches to the noise level", what=[play])
+    built = DiscrepancyResult.model_validate(
+        {
+            "vehicle": "citroen-ax-front",
+            "recordings": ["a.csv"],
+            "workflow": "lateral",
+            "base": {"model": "macpherson", "effects": [], "condition": "good"},
+            "where": where_items([region]),
+            "gap_definition": "RMS",
+            "gap_before": 3.0,
+            "steps": [],
+            "named_effects": ["joint_backlash"],
+            "removed_effects": [],
+            "gap_after": 0.9,
+            "gap_reduction_pct": 70.0,
+            "variance_before": 9.0,
+            "variance_after": 1.0,
+            "verdict": "explained",
+            "message": message,
+            "stop_reason": "noise_level",
+            "last_trials": [],
+            "where_after": [],
+            "features": [],
+            "contributions": [],
+            "parameters": {},
+            "damper_scales": {},
+            "damper_scale_uncertainty": [],
+            "theta1": {},
+            "curves": {},
+            "scalars": {},
+            "criterion": {"margin": 10.0, "definition": "BIC"},
+            "saved_model_reason": "nothing was added to the base model",
+            "evaluations": 1,
+            "elapsed_s": 1.0,
+        }
+    )
+    stored = json.loads(built.model_dump_json())  # as the run's row keeps it
+    res = DiscrepancyResult.model_validate(stored)
+    assert res.message == (
+        "play at the ball joint (joint_backlash; play at the arm bushes or the strut top mount "
+        "fits about as well: W_y cannot tell them apart, check both); with it the model "
+        "matches to the noise level"
+    )
+    assert res.where[0].message == "the lateral index W_y is 12.5 % lower in the model at 6-8 Hz"
+    de, pl = res.in_language("de"), res.in_language("pl")  # type: ignore[arg-type]
+    assert de.message.startswith("Spiel am Führungsgelenk (joint_backlash; Spiel an den ")
+    assert pl.where[0].message == (
+        "wskaźnik poprzeczny W_y: wartość w modelu przy 6–8\u00a0Hz niższa o 12,5\u00a0%"
+    )
+    assert de.saved_model_reason == "dem Basismodell wurde nichts hinzugefügt"
+    assert (de.verdict, de.where[0].feature, de.where[0].difference) == (
+        res.verdict,
+        res.where[0].feature,
+        res.where[0].difference,
+    )
+    assert res.in_language("en") == res  # type: ignore[arg-type]
+
+
+def test_the_discrepancy_cli_speaks_polish_with_lang_pl_and_keeps_the_codes(
+    tmp_path: Path,
+) -> None:
+    path = tmp_path / "astra.csv"
+    path.write_bytes(recording_csv(vehicle="opel-astra-van-rear", scale=0.3, seed=31))
+    run = ("discrepancy", str(path), "--vehicle", "opel-astra-van-rear")
+    run += ("--without", "sliding_friction")
+    polish = _cli(*run, "--lang", "pl")
+    english = _cli(*run)
+    assert "named sliding_friction" in english and "gap before " in english
+    assert "wskazano sliding_friction" in polish and "rozbieżność przed " in polish
+    assert "brakuje: sliding_friction" in polish and "missing:" not in polish
+    assert "gdzie: " in polish and "where: " not in polish
+    pl = json.loads(_cli(*run, "--json", "--lang", "pl"))
+    en = json.loads(_cli(*run, "--json"))
+    assert pl["named_effects"] == en["named_effects"] == ["sliding_friction"]
+    assert pl["verdict"] == en["verdict"] and pl["message_template"] == en["message_template"]
+    assert [w["feature"] for w in pl["where"]] == [w["feature"] for w in en["where"]]
+    assert pl["message"].startswith("brakuje: sliding_friction")

@@ -13,12 +13,27 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from backend.cli.output import clear_errors, fail, invalid_input, print_json, progress
+from backend.cli.output import (
+    LangOpt,
+    clear_errors,
+    cli_language,
+    fail,
+    invalid_input,
+    print_json,
+    progress,
+)
 from backend.cli.output import settings as cli_settings
 
 if TYPE_CHECKING:
     from backend.diagnostics.discrepancy.result import DiscrepancyResult
+    from backend.i18n import Language
     from backend.services.discrepancy_jobs import StoredRecording
+
+
+def N_(msgid: str) -> str:  # noqa: N802 - the gettext marker `make messages` extracts
+    """Mark a msgid here without importing backend.i18n (`shocklab --help` stays fast)."""
+    return msgid
+
 
 NAME_PATTERN = r"^[a-z0-9][a-z0-9._-]{0,63}$"
 
@@ -43,19 +58,51 @@ def _stored(path: Path, json_out: bool) -> StoredRecording:
     return StoredRecording(str(path), rec, None, None, tuple(Notice.of_issues(issues)))
 
 
-def _summary(res: DiscrepancyResult) -> str:
+# A joint named by the lateral workflow, in the summary's words.
+AT_JOINT = {
+    "ball_joint": N_("at the ball joint"),
+    "bush": N_("at the bush"),
+    "top_mount": N_("at the top mount"),
+}
+
+
+def _summary(res: DiscrepancyResult, language: Language = "en") -> str:
+    """The result for a person in `language` (its sentences already worded in it)."""
+    from backend.i18n import Msg, gettext
+
+    def say(template: str, **params: object) -> str:
+        return Msg(template, **params).render(language)
+
     if res.workflow == "lateral":
-        base = f"MacPherson corner, {res.base.condition} condition as the base (W_y)"
+        base = say(
+            N_("MacPherson corner, {condition} condition as the base (W_y)"),
+            condition=res.base.condition,
+        )
+    elif res.base.effects:
+        base = say(N_("{model} base ({effects:,})"), model=res.base.model, effects=res.base.effects)
     else:
-        base = f"{res.base.model} base ({', '.join(res.base.effects) or 'no effects'})"
+        base = say(N_("{model} base (no effects)"), model=res.base.model)
+    before, after, pct = res.gap_before, res.gap_after, res.gap_reduction_pct
     lines = [
-        f"{res.vehicle}: {base}, {len(res.recordings)} recording(s)",
-        f"  gap before {res.gap_before:.2f}, after {res.gap_after:.2f}"
+        say(
+            N_("{vehicle}: {base}, {count} recording(s)"),
+            vehicle=res.vehicle,
+            base=base,
+            count=len(res.recordings),
+        ),
+        "  "
         + (
-            f" ({res.gap_reduction_pct:.0f} % smaller)" if res.gap_reduction_pct is not None else ""
+            say(N_("gap before {before:.2f}, after {after:.2f}"), before=before, after=after)
+            if pct is None
+            else say(
+                N_("gap before {before:.2f}, after {after:.2f} ({pct:.0f} % smaller)"),
+                before=before,
+                after=after,
+                pct=pct,
+            )
         ),
     ]
-    lines += [f"  where: {w.message}" for w in res.where[:8]]
+    lines += ["  " + say(N_("where: {message}"), message=w.message) for w in res.where[:8]]
     for s in res.steps:
         units = {
             k: f" {p.unit}" if p.unit not in ("1", "-") else "" for k, p in res.parameters.items()
@@ -64,21 +111,37 @@ def _summary(res: DiscrepancyResult) -> str:
             f"{k} {v:.4g} +/- {s.uncertainty.get(k, float('nan')):.2g}{units.get(k, '')}"
             for k, v in s.params.items()
         )
+        what = s.effect
+        if s.joint:
+            joint = AT_JOINT.get(s.joint)
+            what += " " + (
+                gettext(language, joint) if joint else f"at the {s.joint.replace('_', ' ')}"
+            )
+        what += f" ({params})" if params else ""
+        if s.kind == "sensor":
+            what += " - " + gettext(language, "a sensor fault, not the car")
+        # The change of BIC the effect brings (negative: better), as the dashboard shows it.
         lines.append(
-            f"  named {s.effect}"
-            + (f" at the {s.joint.replace('_', ' ')}" if s.joint else "")
-            + (f" ({params})" if params else "")
-            + (" - a sensor fault, not the car" if s.kind == "sensor" else "")
-            # The change of BIC the effect brings (negative: better), as the dashboard shows it.
-            + f": BIC change {-s.score_delta:+.0f}, gap {s.gap_after:.2f}"
+            "  "
+            + say(
+                N_("named {what}: BIC change {bic:+.0f}, gap {gap:.2f}"),
+                what=what,
+                bic=-s.score_delta,
+                gap=s.gap_after,
+            )
         )
     if res.removed_effects:
-        lines.append(f"  dropped again as redundant: {', '.join(res.removed_effects)}")
+        lines.append(
+            "  " + say(N_("dropped again as redundant: {effects:,}"), effects=res.removed_effects)
+        )
     lines.append(f"  {res.message}")
     if res.saved_model:
-        lines.append(f"  saved as {res.saved_model} ({res.saved_model_path})")
+        lines.append(
+            "  "
+            + say(N_("saved as {name} ({path})"), name=res.saved_model, path=res.saved_model_path)
+        )
     elif res.saved_model_reason:
-        lines.append(f"  not saved: {res.saved_model_reason}")
+        lines.append("  " + say(N_("not saved: {reason}"), reason=res.saved_model_reason))
     return "\n".join(lines)
 
 
@@ -104,6 +167,7 @@ def discrepancy(
         typer.Option("--save-as", help="save the enlarged model in SHOCKLAB_MODELS_DIR as NAME"),
     ] = None,
     json_out: Annotated[bool, typer.Option("--json", help="print JSON")] = False,
+    lang: LangOpt = None,
 ) -> None:
     """Compare recordings with a base model and name the physical effects it misses."""
     from backend.services.discrepancy_jobs import (
@@ -113,6 +177,7 @@ def discrepancy(
     )
     from models.vehicle import VehicleModelError
 
+    language = cli_language(lang)
     if base not in ("linear", "nonlinear"):
         fail(f"--base must be linear or nonlinear, got {base!r}")
     settings = cli_settings()
@@ -143,7 +208,8 @@ def discrepancy(
         invalid_input(exc.cause.to_dict(), exc.label, json_out)
     except ValueError as exc:
         fail(str(exc))
+    res = res.in_language(language)
     if json_out:
         print_json(res.model_dump(mode="json"))
     else:
-        typer.echo(_summary(res))
+        typer.echo(_summary(res, language))

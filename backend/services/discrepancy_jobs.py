@@ -21,6 +21,7 @@ from backend.diagnostics.prepared import PreparedRecording, prepare
 from backend.diagnostics.recording import read_recording
 from backend.diagnostics.result import Notice
 from backend.diagnostics.signals import AnalysisError
+from backend.i18n import N_
 from backend.jobs import JobContext, job_kind
 from backend.services.analysis_jobs import stand_defaults
 from backend.services.view_models import DISCREPANCY_RUN, DiscrepancyRunOutcome
@@ -176,7 +177,7 @@ def run_discrepancy_job(ctx: JobContext, payload: dict[str, Any]) -> dict[str, A
     run_id = int(payload["run_id"])
     with ctx.session() as s:
         request = dict(DiscrepancyRunRepository(s, ctx.workshop_id).get(run_id).request)
-    ctx.progress(0.01, "loading the recordings")
+    ctx.progress(0.01, N_("loading the recordings"))
     recordings, model_name = _recordings(ctx, [int(i) for i in request["measurement_ids"]])
     vehicle = ctx.models.load(model_name)
     # The enlarged model is the workshop's own: saved where only its library looks.

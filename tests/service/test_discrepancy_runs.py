@@ -222,3 +222,52 @@ def test_a_joint_play_model_needs_lateral_recordings(client: httpx.Client, tenan
         headers=tenant.technician,
     )
     assert listed.json() == []
+
+
+def test_a_run_fetched_in_german_has_german_sentences_and_the_same_codes(
+    client: httpx.Client, tenant: Tenant
+) -> None:
+    vin = _vehicle(client, tenant)
+    ids = [_upload(client, tenant, vin, 0.3, 41), _upload(client, tenant, vin, 0.5, 42)]
+    r = _start_run(client, tenant, ids)
+    assert r.status_code == 202, r.text
+    run_id = r.json()["id"]
+    english = _finished(client, tenant, run_id)
+    assert english["status"] == "done", english["error"]
+    german = client.get(
+        f"/api/v1/discrepancy-runs/{run_id}",
+        headers={**tenant.technician, "Accept-Language": "de"},
+    )
+    assert german.headers["content-language"] == "de"
+    listed = client.get(
+        "/api/v1/discrepancy-runs",
+        params={"vehicle_id": english["vehicle_id"]},
+        headers={**tenant.technician, "Accept-Language": "pl"},
+    ).json()
+    en, de, pl = english["result"], german.json()["result"], listed[0]["result"]
+
+    def codes(res: dict[str, Any]) -> Any:
+        return (
+            res["verdict"],
+            res["stop_reason"],
+            res["named_effects"],
+            [s["effect"] for s in res["steps"]],
+            [(w["feature"], w["f_lo_hz"], w["difference"]) for w in res["where"]],
+            res["message_template"],
+            res["message_params"],
+            res["gap_after"],
+        )
+
+    assert codes(de) == codes(en) == codes(pl)
+    assert en["named_effects"] == ["sliding_friction"]
+    # English is the sentence it always was; German and Polish say it in their words, the
+    # effect's code kept.
+    assert en["message"].startswith("missing: sliding_friction; ")
+    assert de["message"].startswith("fehlt: sliding_friction; ")
+    assert pl["message"].startswith("brakuje: sliding_friction; ")
+    assert en["where"], "the base without friction misses the recordings somewhere"
+    for e, d in zip(en["where"], de["where"], strict=True):
+        assert "model" in e["message"] and "Modell" in d["message"]
+        assert d["message"] != e["message"]
+        assert d["template"] == e["template"] and d["params"] == e["params"]
+    assert de["saved_model_reason"] is None and de["saved_model"] == en["saved_model"]

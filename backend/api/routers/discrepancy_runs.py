@@ -10,9 +10,10 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from backend.api.deps import Models, SessionDep, UserPrincipal, repository
 from backend.api.errors import ApiError
+from backend.api.language import LanguageDep
 from backend.api.schemas import ERROR_RESPONSES, MAX_DB_INT, DbId
 from backend.diagnostics.discrepancy.result import DiscrepancyResult
-from backend.i18n import Msg
+from backend.i18n import DEFAULT_LANGUAGE, Language, Msg, gettext
 from backend.jobs import enqueue
 from backend.services.discrepancy_jobs import DISCREPANCY_RUN, request_problem
 from backend.storage.models import DiscrepancyRun, JobStatus
@@ -70,8 +71,14 @@ class DiscrepancyRunOut(BaseModel):
     created_at: datetime
 
 
-def _out(run: DiscrepancyRun, jobs: JobRepository) -> DiscrepancyRunOut:
+def _out(
+    run: DiscrepancyRun, jobs: JobRepository, language: Language = DEFAULT_LANGUAGE
+) -> DiscrepancyRunOut:
+    """A stored run as the API shows it: its result's sentences and a progress stage the
+    catalogue knows in `language`, its codes and numbers as stored."""
     job = jobs.get(run.job_id) if run.job_id is not None else None
+    message = None if job is None else job.message
+    result = None if run.result is None else DiscrepancyResult.model_validate(run.result)
     return DiscrepancyRunOut(
         id=run.id,
         vehicle_id=run.vehicle_id,
@@ -79,9 +86,9 @@ def _out(run: DiscrepancyRun, jobs: JobRepository) -> DiscrepancyRunOut:
         request=DiscrepancyRunCreate.model_validate(run.request),
         status="unknown" if job is None else job.status,
         progress=1.0 if job is None else job.progress,
-        message=None if job is None else job.message,
+        message=gettext(language, message) if message else message,
         error=None if job is None else job.error,
-        result=None if run.result is None else DiscrepancyResult.model_validate(run.result),
+        result=None if result is None else result.in_language(language),
         created_at=run.created_at,
     )
 
@@ -126,6 +133,7 @@ def create_discrepancy_run(
     principal: UserPrincipal,
     session: SessionDep,
     models: Models,
+    language: LanguageDep,
 ) -> DiscrepancyRunOut:
     """Queue a comparison of one vehicle's recordings with its vehicle model."""
     ids = list(dict.fromkeys(body.measurement_ids))
@@ -151,7 +159,7 @@ def create_discrepancy_run(
     job = enqueue(session, principal.workshop_id, DISCREPANCY_RUN, {"run_id": run.id})
     run.job_id = job.id
     session.commit()
-    return _out(run, JobRepository(session, principal.workshop_id))
+    return _out(run, JobRepository(session, principal.workshop_id), language)
 
 
 @router.get("")
@@ -159,13 +167,17 @@ def list_discrepancy_runs(
     runs: Runs,
     principal: UserPrincipal,
     vehicle_id: Annotated[int, Query(ge=1, description="the vehicle whose runs to list")],
+    language: LanguageDep,
 ) -> list[DiscrepancyRunOut]:
-    """A vehicle's runs, oldest first."""
+    """A vehicle's runs, oldest first, their words in the request's language."""
     jobs = JobRepository(runs.session, principal.workshop_id)
-    return [_out(r, jobs) for r in runs.for_vehicle(vehicle_id)]
+    return [_out(r, jobs, language) for r in runs.for_vehicle(vehicle_id)]
 
 
 @router.get("/{run_id}")
-def get_discrepancy_run(run_id: DbId, runs: Runs, principal: UserPrincipal) -> DiscrepancyRunOut:
-    """A run with its job's progress and, once done, the same result as the CLI prints."""
-    return _out(runs.get(run_id), JobRepository(runs.session, principal.workshop_id))
+def get_discrepancy_run(
+    run_id: DbId, runs: Runs, principal: UserPrincipal, language: LanguageDep
+) -> DiscrepancyRunOut:
+    """A run with its job's progress and, once done, the same result as the CLI prints
+    (its sentences in the request's language, its codes and effects the same)."""
+    return _out(runs.get(run_id), JobRepository(runs.session, principal.workshop_id), language)

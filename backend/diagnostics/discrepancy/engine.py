@@ -35,6 +35,7 @@ from backend.diagnostics.discrepancy.selection import (
     forward_selection,
 )
 from backend.diagnostics.discrepancy.where import Region
+from backend.i18n import N_, Msg
 from models.vehicle import Vehicle
 
 
@@ -80,47 +81,57 @@ class Wording:
     stand's channels, not of the car.
     """
 
-    missing: list[str] = field(default_factory=list)
-    refitted: list[str] = field(default_factory=list)
-    sensor: list[str] = field(default_factory=list)
+    missing: list[Msg | str] = field(default_factory=list)
+    refitted: list[Msg | str] = field(default_factory=list)
+    sensor: list[Msg | str] = field(default_factory=list)
 
     def __bool__(self) -> bool:
         return bool(self.missing or self.refitted or self.sensor)
 
 
-def verdict(gap: float, at_noise_level: bool, named: Wording) -> tuple[str, str]:
+def verdict(gap: float, at_noise_level: bool, named: Wording) -> tuple[str, Msg]:
     """The verdict and its sentence from the final gap, the noise check and what was named."""
     if not named:
         if at_noise_level:
-            return "nothing_missing", (
+            return "nothing_missing", Msg(
                 "the base model matches the recordings to the noise level: nothing missing"
             )
         if gap < 0.005:
-            return "unexplained", (
+            return "unexplained", Msg(
                 "the base model misses the recordings in the regions listed, though not over "
                 "all features (gap 0.00), and no candidate effect or sensor fault explains it "
                 "by the margin"
             )
-        return "unexplained", (
-            f"the base model misses the recordings (gap {gap:.2f}) and no candidate effect "
-            "or sensor fault explains it by the margin"
+        return "unexplained", Msg(
+            "the base model misses the recordings (gap {gap:.2f}) and no candidate effect "
+            "or sensor fault explains it by the margin",
+            gap=gap,
         )
     parts = []
     if named.sensor:
         parts.append(
-            f"a sensor problem, not the car: {', '.join(named.sensor)} - run the stand "
-            "self-test and test again"
+            Msg(
+                "a sensor problem, not the car: {faults:,} - run the stand self-test and test "
+                "again",
+                faults=named.sensor,
+            )
         )
     if named.missing:
-        parts.append(f"missing: {', '.join(named.missing)}")
+        parts.append(Msg("missing: {effects:,}", effects=named.missing))
     if named.refitted:
-        parts.append(f"re-fitted: {', '.join(named.refitted)}")
-    what = "; ".join(parts)
+        parts.append(Msg("re-fitted: {effects:,}", effects=named.refitted))
     if at_noise_level:
         count = len(named.missing) + len(named.refitted) + len(named.sensor)
-        them = "it" if count == 1 else "them"
-        return "explained", f"{what}; with {them} the model matches to the noise level"
-    return "partly_explained", f"{what}; a gap of {gap:.2f} remains that no candidate explains"
+        if count == 1:
+            return "explained", Msg(
+                "{what}; with it the model matches to the noise level", what=parts
+            )
+        return "explained", Msg(
+            "{what}; with them the model matches to the noise level", what=parts
+        )
+    return "partly_explained", Msg(
+        "{what}; a gap of {gap:.2f} remains that no candidate explains", what=parts, gap=gap
+    )
 
 
 class ReportedFit(Fit, Protocol):
@@ -230,9 +241,13 @@ def _saved(
 ) -> tuple[str | None, str | None, str | None]:
     """The saved model's name and path, or why there is none."""
     if not workflow.added(final):
-        return None, None, "nothing was added to the base model"
+        return None, None, N_("nothing was added to the base model")
     if save_as is None or models_dir is None:
-        return None, None, "not requested" if save_as is None else "no models directory configured"
+        return (
+            None,
+            None,
+            N_("not requested") if save_as is None else N_("no models directory configured"),
+        )
     say(0.97, f"saving the enlarged model as {save_as}")
     try:
         path = save_vehicle(workflow.enlarged(final, save_as, sources), models_dir)
@@ -281,7 +296,7 @@ def run(
         )
     kind, message = verdict(gap_after, sel.at_noise_level, workflow.words(sel))
     saved, path, reason = _saved(workflow, final, save_as, models_dir, sources, say)
-    say(1.0, "done")
+    say(1.0, N_("done"))
     notes = workflow.notes(final)
     return DiscrepancyResult(
         vehicle=vehicle_name,

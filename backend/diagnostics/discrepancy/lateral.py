@@ -81,12 +81,27 @@ from backend.diagnostics.discrepancy.selection import (
 )
 from backend.diagnostics.discrepancy.where import Region
 from backend.diagnostics.lateral import LATERAL_BAND_HZ
+from backend.i18n import N_, Msg
 from models.recording import recording_sha256
 from models.vehicle import MacPhersonVehicle
 
 CANDIDATE = "joint_backlash"
 JOINTS = ("ball_joint", "bush", "top_mount")
 JOINT_NAMES = {"ball_joint": "ball joint", "bush": "arm bushes", "top_mount": "strut top mount"}
+# Play at a joint (at two, of aliases) in the verdict's sentence.
+PLAY_AT = {
+    "ball_joint": N_("play at the ball joint"),
+    "bush": N_("play at the arm bushes"),
+    "top_mount": N_("play at the strut top mount"),
+}
+PLAY_AT_EITHER = {
+    ("ball_joint", "bush"): N_("play at the ball joint or the arm bushes"),
+    ("ball_joint", "top_mount"): N_("play at the ball joint or the strut top mount"),
+    ("bush", "ball_joint"): N_("play at the arm bushes or the ball joint"),
+    ("bush", "top_mount"): N_("play at the arm bushes or the strut top mount"),
+    ("top_mount", "ball_joint"): N_("play at the strut top mount or the ball joint"),
+    ("top_mount", "bush"): N_("play at the strut top mount or the arm bushes"),
+}
 START_DAMPER_SCALES = (0.7, 1.0, 1.4)  # the base fit's first batch, per recording
 # Trials within this BIC of the best are aliases: "positive" but not "strong" evidence
 # between them (Kass and Raftery 1995). Lateral play at the ball joint and at the arm
@@ -112,7 +127,7 @@ CRITERION_DEFINITION = (
     "noise level (normalised variance at most {var:g} and no residual region)."
 )
 
-UNDETERMINED_NOTE = (
+UNDETERMINED_NOTE = N_(
     "the W_y curves barely depend on it: the value is its prior's (the joint's material "
     "pair) within the prior's spread"
 )
@@ -188,15 +203,23 @@ class LateralWorkflow:
 
     def words(self, selection: Selection[str, LateralFit]) -> Wording:
         """Each joint named, with its aliases (`ALIAS_MARGIN`): "check both"."""
-        words = []
+        words: list[Msg | str] = []
         for s in selection.steps:
-            also = " or the ".join(JOINT_NAMES[j] for j in s.aliases)
-            tail = (
-                f"; play at the {also} fits about as well: W_y cannot tell them apart, check both)"
-                if also
-                else ")"
+            values = {"play": Msg(PLAY_AT[s.chosen.candidate]), "effect": CANDIDATE}
+            if not s.aliases:
+                words.append(Msg("{play} ({effect})", **values))
+                continue
+            also = Msg(PLAY_AT[s.aliases[0]])
+            if len(s.aliases) > 1:
+                also = Msg(PLAY_AT_EITHER[tuple(s.aliases[:2])])
+            words.append(
+                Msg(
+                    "{play} ({effect}; {also} fits about as well: W_y cannot tell them apart, "
+                    "check both)",
+                    also=also,
+                    **values,
+                )
             )
-            words.append(f"play at the {JOINT_NAMES[s.chosen.candidate]} ({CANDIDATE}{tail}")
         return Wording(missing=words)
 
     def notes(self, fit: LateralFit) -> dict[str, str]:

@@ -8,9 +8,19 @@ optional, so a vertical run's JSON is what it always was plus `workflow`.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from backend.diagnostics.result import (
+    Params,
+    _params_field,
+    _template_field,
+    _Worded,
+    split_words,
+    words_of,
+)
+from backend.i18n import DEFAULT_LANGUAGE, Language, text
 
 
 class _Model(BaseModel):
@@ -31,7 +41,7 @@ class BaseRef(_Model):
     )
 
 
-class WhereItem(_Model):
+class WhereItem(_Worded, _Model):
     """A feature's significant residual in a band, in numbers and words."""
 
     feature: str
@@ -43,6 +53,8 @@ class WhereItem(_Model):
     measured: float
     model: float
     message: str
+    template: str | None = _template_field()
+    params: Params | None = _params_field()
 
 
 class CandidateTrial(_Model):
@@ -167,6 +179,8 @@ class DiscrepancyResult(_Model):
     variance_after: float
     verdict: Literal["nothing_missing", "explained", "partly_explained", "unexplained"]
     message: str
+    message_template: str | None = _template_field()
+    message_params: Params | None = _params_field()
     stop_reason: Literal["noise_level", "no_candidate_passes", "no_candidates_left"]
     last_trials: list[CandidateTrial] = Field(description="the round that named nothing, if any")
     where_after: list[WhereItem] = Field(description="residual regions of the enlarged model")
@@ -186,3 +200,31 @@ class DiscrepancyResult(_Model):
     saved_model_reason: str | None = None
     evaluations: int = Field(description="model simulations run")
     elapsed_s: float
+
+    @model_validator(mode="before")
+    @classmethod
+    def _message_of_msg(cls, data: Any) -> Any:
+        # Built with message=Msg(...): the English text, and the template to word it later.
+        return split_words(data, "message", "message_")
+
+    def in_language(self, language: Language) -> DiscrepancyResult:
+        """The same with its sentences in `language`: the verdict's, the residual regions',
+        the parameters' notes; codes, effects and numbers unchanged (English: unchanged)."""
+        if language == DEFAULT_LANGUAGE:
+            return self
+        update: dict[str, Any] = {
+            "where": [w.in_language(language) for w in self.where],
+            "where_after": [w.in_language(language) for w in self.where_after],
+            "parameters": {
+                k: p.model_copy(update={"note": text(p.note, language)})
+                if p.note is not None
+                else p
+                for k, p in self.parameters.items()
+            },
+        }
+        if self.saved_model_reason is not None:
+            update["saved_model_reason"] = text(self.saved_model_reason, language)
+        if self.message_template is not None:
+            words = words_of(self.message_template, self.message_params, self.message)
+            update["message"] = text(words, language)
+        return self.model_copy(update=update)

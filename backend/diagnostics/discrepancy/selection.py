@@ -31,6 +31,8 @@ from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass
 from typing import Generic, Literal, Protocol, TypeVar
 
+from backend.i18n import N_
+
 # BIC difference for "very strong" evidence (Kass and Raftery 1995): the odds of the
 # enlarged model over the current one exceed e^5 ~ 150 to 1.
 MARGIN = 10.0
@@ -253,7 +255,7 @@ def forward_selection(
         current = best.fit
         known[frozenset(problem.added(current))] = current
     if problem.drop_redundant:
-        say(0.92, "checking each named effect is still needed")
+        say(0.92, N_("checking each named effect is still needed"))
     removed: list[C] = []
     drops = _drop_one(problem, known, current, say)
     while problem.drop_redundant and drops and min(t.score_delta for t in drops) <= MARGIN:
@@ -263,7 +265,7 @@ def forward_selection(
         drops = _drop_one(problem, known, current, say)
     if removed:
         # The backward pass fitted loosely: the final model is fitted to convergence.
-        say(0.95, "refitting the final model")
+        say(0.95, N_("refitting the final model"))
         current = problem.refit(current, lambda m: say(0.95, m))
     quiet = at_noise_level(problem, current)
     if quiet:

@@ -31,6 +31,7 @@ from backend.diagnostics.discrepancy.features import (
     display_values,
     scalar_values,
 )
+from backend.i18n import N_, Msg
 
 BIN_HZ = 1.0
 Z_BIN = 4.0
@@ -65,7 +66,7 @@ class Region:
     significance: float  # excess chi^2 in its standard deviations
     measured: float  # mean displayed value in the band
     model: float
-    message: str
+    message: Msg
 
 
 @dataclass(frozen=True)
@@ -115,33 +116,64 @@ def _difference(name: str, meas: NDArray, model: NDArray) -> float:
     return float(np.mean(model - meas))
 
 
-def _words(name: str, d: float, lo: float, hi: float, meas: float, model: float) -> str:
-    band = f"at {lo:g}-{hi:g} Hz"
-    more = "higher" if d > 0 else "lower"
+# The features' names in the residuals' sentences (the engineers' symbols kept).
+LABEL_WORDS = {
+    "phi": N_("Phi"),
+    "phi_m": N_("Phi_m (uncorrected)"),
+    "dyn_stiffness": N_("dynamic stiffness |F_dz/zeta|"),
+    "harmonic2": N_("2nd harmonic of the contact force"),
+    "harmonic3": N_("3rd harmonic of the contact force"),
+    "contact_loss": N_("contact-loss fraction"),
+    "eusama": N_("EUSAMA adhesion"),
+    "phi_min": N_("Phi_min"),
+    "w_y": N_("lateral index W_y"),
+}
+
+
+def _label(name: str) -> Msg:
     label = FEATURE_BY_NAME[name].label if name in FEATURE_BY_NAME else OTHER_LABELS[name]
+    return Msg(LABEL_WORDS.get(name, label))
+
+
+def _words(name: str, d: float, lo: float, hi: float, meas: float, model: float) -> Msg:
+    higher = d > 0
+    values = {"label": _label(name), "size": abs(d), "lo": lo, "hi": hi}
+    values |= {"measured": meas, "model": model}
     if name in ("phi", "phi_m"):
-        return f"{label} is {abs(d):.1f} deg {more} in the model {band}"
+        return (
+            Msg("{label} is {size:.1f} deg higher in the model at {lo:g}-{hi:g} Hz", **values)
+            if higher
+            else Msg("{label} is {size:.1f} deg lower in the model at {lo:g}-{hi:g} Hz", **values)
+        )
     if name in ("dyn_stiffness", "w_y"):
-        return f"the {label} is {abs(d):.1f} % {more} in the model {band}"
+        return (
+            Msg("the {label} is {size:.1f} % higher in the model at {lo:g}-{hi:g} Hz", **values)
+            if higher
+            else Msg("the {label} is {size:.1f} % lower in the model at {lo:g}-{hi:g} Hz", **values)
+        )
     if name in HARMONIC_FEATURES:
         if model < 0.5 * meas:
-            return (
-                f"measured {label} {band} ({meas:.1%} of the fundamental) that the model lacks"
-                f" ({model:.1%})"
+            return Msg(
+                "measured {label} at {lo:g}-{hi:g} Hz ({measured:.1%} of the fundamental) that "
+                "the model lacks ({model:.1%})",
+                **values,
             )
         if meas < 0.5 * model:
-            return (
-                f"the model has a {label} {band} ({model:.1%} of the fundamental) that the "
-                f"measurement lacks ({meas:.1%})"
+            return Msg(
+                "the model has a {label} at {lo:g}-{hi:g} Hz ({model:.1%} of the fundamental) "
+                "that the measurement lacks ({measured:.1%})",
+                **values,
             )
-        return (
-            f"the {label} differs in the model {band} ({model:.1%} of the fundamental, "
-            f"measured {meas:.1%})"
+        return Msg(
+            "the {label} differs in the model at {lo:g}-{hi:g} Hz ({model:.1%} of the "
+            "fundamental, measured {measured:.1%})",
+            **values,
         )
     if name == "contact_loss":
-        return (
-            f"the tyre leaves the plate for {meas:.0%} of each cycle {band} in the "
-            f"measurement, for {model:.0%} in the model"
+        return Msg(
+            "the tyre leaves the plate for {measured:.0%} of each cycle at {lo:g}-{hi:g} Hz in "
+            "the measurement, for {model:.0%} in the model",
+            **values,
         )
     raise ValueError(f"no words for feature {name!r}")
 
@@ -209,12 +241,33 @@ def _scalar_region(
         return None
     mm, mo = float(np.mean(meas)), float(np.mean(model))
     d = mo - mm
-    more = "higher" if d > 0 else "lower"
-    label = FEATURE_BY_NAME[name].label
+    values = {"label": _label(name), "size": abs(d), "model": mo, "measured": mm}
     if name == "eusama":
-        text = f"{label} is {abs(d):.0f} points {more} in the model ({mo:.0f} % vs {mm:.0f} %)"
+        text = (
+            Msg(
+                "{label} is {size:.0f} points higher in the model ({model:.0f} % vs "
+                "{measured:.0f} %)",
+                **values,
+            )
+            if d > 0
+            else Msg(
+                "{label} is {size:.0f} points lower in the model ({model:.0f} % vs "
+                "{measured:.0f} %)",
+                **values,
+            )
+        )
     else:
-        text = f"{label} is {abs(d):.1f} deg {more} in the model ({mo:.1f} vs {mm:.1f} deg)"
+        text = (
+            Msg(
+                "{label} is {size:.1f} deg higher in the model ({model:.1f} vs {measured:.1f} deg)",
+                **values,
+            )
+            if d > 0
+            else Msg(
+                "{label} is {size:.1f} deg lower in the model ({model:.1f} vs {measured:.1f} deg)",
+                **values,
+            )
+        )
     lo, hi = SEARCH_BAND_HZ
     return Region(name, lo, hi, d, DIFFERENCE_UNITS[name], max(z), mm, mo, text)
 

@@ -46,6 +46,7 @@ from backend.diagnostics.discrepancy.result import (
 from backend.diagnostics.discrepancy.selection import MARGIN, FractionFn, MessageFn, Selection
 from backend.diagnostics.discrepancy.where import Region, localise
 from backend.diagnostics.prepared import PreparedRecording
+from backend.i18n import N_, Msg
 from models.effects import Effect
 from models.quarter_car import ModelKind, effects_for
 from models.recording import recording_sha256
@@ -83,7 +84,7 @@ MAINS_KEYS = ("mains_hz", "mains_amplitude_n")
 # A parameter in a sentence (the domain's symbols; the result's keys stay the ids).
 PARAMETER_WORDS = {
     "ats1_n": "Ats1",
-    "k2_scale": "tyre stiffness scale",
+    "k2_scale": N_("tyre stiffness scale"),
     "m1_kg": "m1",
     "m2_kg": "m2",
     "m3_kg": "m3",
@@ -229,31 +230,52 @@ class VerticalWorkflow:
                 before = self.structure.car(1.0, {}, self.data.plate_masses_kg[0])
                 was = getattr(before, name, None)
                 unit = PARAMETER_UNITS[name]
-                start = "" if was is None else f"{float(was):.3g} -> "
-                said = PARAMETER_WORDS.get(name, name.replace("_", " "))
+                said = Msg(PARAMETER_WORDS.get(name, name.replace("_", " ")))
+                values = {
+                    "effect": c.name,
+                    "parameter": said,
+                    "value": fit.params_[name],
+                    "uncertainty": fit.uncertainty_[name],
+                    "unit": unit,
+                }
                 out.refitted.append(
-                    f"{c.name} ({said} {start}{fit.params_[name]:.3g} "
-                    f"+/- {fit.uncertainty_[name]:.2g} {unit})"
+                    Msg("{effect} ({parameter} {value:.3g} +/- {uncertainty:.2g} {unit})", **values)
+                    if was is None
+                    else Msg(
+                        "{effect} ({parameter} {was:.3g} -> {value:.3g} +/- {uncertainty:.2g} "
+                        "{unit})",
+                        was=float(was),
+                        **values,
+                    )
                 )
             else:
                 out.missing.append(c.name)
         return out
 
     @staticmethod
-    def _fault(c: Candidate, fit: JointFit) -> str:
+    def _fault(c: Candidate, fit: JointFit) -> Msg | str:
         """A sensor fault in words, with its fitted size."""
         p, u = fit.params_, fit.uncertainty_
         if c.name == "channel_delay":
             d, s = p["force_delay_s"] * 1e3, u["force_delay_s"] * 1e3
-            way = "lags" if d >= 0 else "leads"
-            return (
-                f"the force channel {way} the displacement by {abs(d):.2f} ms (+/- {s:.2g} ms) "
-                f"({c.name})"
+            values = {"delay": abs(d), "sigma": s, "effect": c.name}
+            if d >= 0:
+                return Msg(
+                    "the force channel lags the displacement by {delay:.2f} ms (+/- {sigma:.2g} "
+                    "ms) ({effect})",
+                    **values,
+                )
+            return Msg(
+                "the force channel leads the displacement by {delay:.2f} ms (+/- {sigma:.2g} "
+                "ms) ({effect})",
+                **values,
             )
         if "mains_amplitude_n" in p:
-            return (
-                f"mains hum of {p['mains_amplitude_n']:.1f} N at {p['mains_hz']:.1f} Hz on the "
-                f"force channel ({c.name})"
+            return Msg(
+                "mains hum of {amplitude:.1f} N at {hz:.1f} Hz on the force channel ({effect})",
+                amplitude=p["mains_amplitude_n"],
+                hz=p["mains_hz"],
+                effect=c.name,
             )
         return c.name
 

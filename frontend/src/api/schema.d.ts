@@ -676,7 +676,7 @@ export interface paths {
         };
         /**
          * List Discrepancy Runs
-         * @description A vehicle's runs, oldest first.
+         * @description A vehicle's runs, oldest first, their words in the request's language.
          */
         get: operations["list_discrepancy_runs"];
         put?: never;
@@ -700,7 +700,8 @@ export interface paths {
         };
         /**
          * Get Discrepancy Run
-         * @description A run with its job's progress and, once done, the same result as the CLI prints.
+         * @description A run with its job's progress and, once done, the same result as the CLI prints
+         *     (its sentences in the request's language, its codes and effects the same).
          */
         get: operations["get_discrepancy_run"];
         put?: never;
@@ -1450,6 +1451,18 @@ export interface components {
             verdict: "nothing_missing" | "explained" | "partly_explained" | "unexplained";
             /** Message */
             message: string;
+            /**
+             * Message Template
+             * @description the message's English template (the catalogue's msgid), so a stored result can be worded in any language later; null in results stored before languages
+             */
+            message_template: string | null;
+            /**
+             * Message Params
+             * @description the template's parameters
+             */
+            message_params: {
+                [key: string]: boolean | number | string | components["schemas"]["NestedMessage"] | (boolean | number | string | components["schemas"]["NestedMessage"])[] | null;
+            } | null;
             /**
              * Stop Reason
              * @enum {string}
@@ -3017,6 +3030,18 @@ export interface components {
             model: number;
             /** Message */
             message: string;
+            /**
+             * Template
+             * @description the message's English template (the catalogue's msgid), so a stored result can be worded in any language later; null in results stored before languages
+             */
+            template: string | null;
+            /**
+             * Params
+             * @description the template's parameters
+             */
+            params: {
+                [key: string]: boolean | number | string | components["schemas"]["NestedMessage"] | (boolean | number | string | components["schemas"]["NestedMessage"])[] | null;
+            } | null;
         };
         /**
          * WorkshopOut
