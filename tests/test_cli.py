@@ -135,5 +135,16 @@ def test_analyze_says_plainly_why_a_recording_gets_no_grade(
     assert doc["grade"] is None and doc["egea_pass"] is None
     assert doc["data_quality"]["status"] == "unusable"
     check = doc["data_quality"]["checks"][0]
-    # The message with its template and parameters (worded again in any language on read).
-    assert {"code", "passed", "value", "limit", "message", "template", "params"} == set(check)
+    # The message with its template and parameters (worded again in any language on read),
+    # and a worded limit's (null for a number).
+    assert {
+        "code",
+        "passed",
+        "value",
+        "limit",
+        "message",
+        "template",
+        "params",
+        "limit_template",
+        "limit_params",
+    } == set(check)

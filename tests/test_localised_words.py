@@ -48,7 +48,11 @@ def _codes(r: AnalysisResult) -> Any:
     """Everything of a result that is for programs: codes, states and numbers."""
     return (
         [w.code for w in r.warnings],
-        [(c.code, c.passed, c.value, c.limit) for c in r.data_quality.checks],
+        # A worded limit is words for people: its template is the same, its text is not.
+        [
+            (c.code, c.passed, c.value, c.limit if c.limit_template is None else c.limit_template)
+            for c in r.data_quality.checks
+        ],
         r.data_quality.status,
         r.grade,
         None if r.verdict is None else (r.verdict.code, r.verdict.severity),
@@ -484,3 +488,27 @@ def test_the_discrepancy_cli_speaks_polish_with_lang_pl_and_keeps_the_codes(
     assert pl["verdict"] == en["verdict"] and pl["message_template"] == en["message_template"]
     assert [w["feature"] for w in pl["where"]] == [w["feature"] for w in en["where"]]
     assert pl["message"].startswith("brakuje: sliding_friction")
+
+
+def test_a_worded_limit_of_a_data_quality_check_reads_in_each_language(
+    worn: AnalysisResult,
+) -> None:
+    from backend.diagnostics.quality.plausibility import CONTACT_LOSS_FRACTION
+
+    pct = f"{CONTACT_LOSS_FRACTION:.0%}"
+    checks = {c.code: c for c in worn.data_quality.checks}
+    contact = checks["contact"]
+    # The English limit is what the f-string wrote; its template is kept to word it again.
+    assert contact.limit == f"{pct} of a cycle"
+    assert contact.limit_template == "{fraction:.0%} of a cycle"
+    stored = AnalysisResult.model_validate_json(worn.model_dump_json())
+    de, pl = in_language(stored, "de"), in_language(stored, "pl")
+    de_checks = {c.code: c for c in de.data_quality.checks}
+    pl_checks = {c.code: c for c in pl.data_quality.checks}
+    assert de_checks["contact"].limit == f"{pct} eines Zyklus"
+    assert pl_checks["contact"].limit == f"{pct} cyklu"
+    assert de_checks["phase_plausible"].limit == "0 bis 180° (±\u00a03°)"
+    assert checks["phase_plausible"].limit == "0 to 180 deg (+/- 3 deg)"
+    numeric = [c for c in worn.data_quality.checks if isinstance(c.limit, float)]
+    assert numeric and all(de_checks[c.code].limit == c.limit for c in numeric)
+    assert in_language(stored, "en").data_quality == stored.data_quality

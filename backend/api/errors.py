@@ -14,7 +14,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Match
 
 from backend.api.storage_health import RETRY_AFTER_S, storage_reason
-from backend.diagnostics.errors import CodedError
+from backend.diagnostics.errors import CodedError, worded
 from backend.i18n import DEFAULT_LANGUAGE, N_, Language, Msg, negotiate, text
 from backend.services.capacity import ServiceBusyError
 from backend.storage.errors import ConflictError, NotFoundError
@@ -132,14 +132,18 @@ def _in(request: Request, message: Msg | str) -> str:
 
 async def _api_error(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, ApiError)
-    message = exc.message_in(request_language(request))
-    return error_response(exc.status, exc.code, message, exc.headers, **exc.extra)
+    language = request_language(request)
+    message = exc.message_in(language)
+    return error_response(exc.status, exc.code, message, exc.headers, **worded(exc.extra, language))
 
 
 async def _coded(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, CodedError)
-    message = exc.message_in(request_language(request))
-    return error_response(domain_status(exc.code), exc.code, message, **exc.details)
+    language = request_language(request)
+    message = exc.message_in(language)
+    return error_response(
+        domain_status(exc.code), exc.code, message, **worded(exc.details, language)
+    )
 
 
 def allowed_methods(request: Request) -> str:

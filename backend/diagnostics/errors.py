@@ -28,5 +28,26 @@ class CodedError(Exception):
         return self.message if language == DEFAULT_LANGUAGE else text(self.words, language)
 
     def to_dict(self, language: Language = DEFAULT_LANGUAGE) -> dict[str, Any]:
-        """The error as a JSON-ready dict (details after code and message)."""
-        return {"code": self.code, "message": self.message_in(language), **self.details}
+        """The error as a JSON-ready dict (details after code and message, a message among
+        them worded in `language` too)."""
+        return {
+            "code": self.code,
+            "message": self.message_in(language),
+            **worded(self.details, language),
+        }
+
+    def as_detail(self) -> dict[str, Any]:
+        """The error as another error's `detail`: `to_dict()` with its message still a Msg,
+        so the edge that shows the outer error words the inner one in the same language."""
+        return {"code": self.code, "message": self.words, **self.details}
+
+
+def worded(value: Any, language: Language = DEFAULT_LANGUAGE) -> Any:
+    """`value` with every Msg in it (in dicts and lists too) worded in `language`."""
+    if isinstance(value, Msg):
+        return value.render(language)
+    if isinstance(value, dict):
+        return {k: worded(v, language) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [worded(v, language) for v in value]
+    return value

@@ -130,6 +130,26 @@ class DataCheck(_Worded, _Model):
     message: str
     template: str | None = _template_field()
     params: Params | None = _params_field()
+    limit_template: str | None = Field(
+        None,
+        description="a worded limit's English template (the catalogue's msgid), so it can be "
+        "worded in any language later; null for a number and in results stored before",
+    )
+    limit_params: Params | None = _params_field()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _limit_of_msg(cls, data: Any) -> Any:
+        # A worded limit given as a Msg: the English text, its template and parameters beside.
+        return split_words(data, "limit", "limit_")
+
+    def in_language(self, language: Language) -> Self:
+        """The same with `message` and a worded `limit` in `language` (English: unchanged)."""
+        worded = super().in_language(language)
+        if language == DEFAULT_LANGUAGE or self.limit_template is None:
+            return worded
+        words = words_of(self.limit_template, self.limit_params, str(self.limit))
+        return worded.model_copy(update={"limit": text(words, language)})
 
 
 DataStatus = Literal["ok", "doubtful", "unusable"]

@@ -297,7 +297,7 @@ def _parse(up: Upload) -> tuple[Recording, list[RecordingIssue], str]:
     try:
         rec, issues = read_upload(up.data, up.filename, up.max_bytes)
     except RecordingError as exc:
-        raise UploadError("invalid_recording", exc.words, detail=exc.to_dict()) from None
+        raise UploadError("invalid_recording", exc.words, detail=exc.as_detail()) from None
     file_wheel = rec.meta.wheel
     wheel = up.wheel or file_wheel
     if up.wheel is not None and up.wheel != file_wheel:
@@ -390,7 +390,7 @@ class _Parsed:
             prep = prepare(self.rec, known.plate_mass_kg, known.force_delay_s, self.notices, model)
             return analyze_prepared(prep, model)
         except AnalysisError as exc:
-            raise UploadError("invalid_recording", exc.words, detail=exc.to_dict()) from None
+            raise UploadError("invalid_recording", exc.words, detail=exc.as_detail()) from None
 
 
 def _ingest(session: Session, caller: Caller, up: Upload) -> Outcome:

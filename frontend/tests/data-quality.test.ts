@@ -44,8 +44,8 @@ const unusable: PhaseResult = {
   data_quality: {
     status: "unusable",
     checks: [
-      { code: "accelerometer_agrees", passed: true, value: 1, limit: "gain 1", message: "agrees", template: null, params: null },
-      { code: "displacement_inverted", passed: false, value: 0.99, limit: 0.75, message: "re-test: the displacement signal is inverted", template: null, params: null },
+      { code: "accelerometer_agrees", passed: true, value: 1, limit: "gain 1", message: "agrees", template: null, params: null, limit_template: null, limit_params: null },
+      { code: "displacement_inverted", passed: false, value: 0.99, limit: 0.75, message: "re-test: the displacement signal is inverted", template: null, params: null, limit_template: null, limit_params: null },
     ],
   },
   verdict: {

@@ -187,6 +187,12 @@ def test_errors_are_worded_in_polish_with_the_same_codes(
     )
     assert en["code"] == pl["code"] == "invalid_recording"
     assert (en["message"], pl["message"]) == ("the file is empty", "plik jest pusty")
+    # The reader's own error inside it is worded in the same language, its code the same.
+    assert en["detail"]["code"] == pl["detail"]["code"] == "empty_file"
+    assert (en["detail"]["message"], pl["detail"]["message"]) == (
+        "the file is empty",
+        "plik jest pusty",
+    )
     en, pl = both("GET", "/api/v1/vehicles", headers={})
     assert en["code"] == pl["code"] == "not_authenticated"
     assert pl["message"] == "wymagany jest token Bearer lub X-API-Key"

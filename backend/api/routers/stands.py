@@ -54,7 +54,7 @@ def stand_self_test(
         )
         cal = calibrate_stand(rec)
     except (RecordingError, AnalysisError) as exc:
-        raise ApiError(422, "invalid_recording", exc.words, detail=exc.to_dict()) from None
+        raise ApiError(422, "invalid_recording", exc.words, detail=exc.as_detail()) from None
     try:
         stand = StandRepository(session, principal.workshop_id).get_or_create(name)
     except ValueError as exc:

@@ -72,9 +72,10 @@ def check_accelerometer(
     fit = fit_accelerometer(c, plate_mass_kg)
     if fit is None:
         return rec, None
-    limit = (
-        f"gain 1 +/- {ACCELEROMETER_GAIN_TOLERANCE:g}, lag within "
-        f"{ACCELEROMETER_LAG_TOLERANCE_S * 1e3:g} ms"
+    limit = Msg(
+        "gain 1 +/- {gain:g}, lag within {lag_ms:g} ms",
+        gain=ACCELEROMETER_GAIN_TOLERANCE,
+        lag_ms=ACCELEROMETER_LAG_TOLERANCE_S * 1e3,
     )
     if fit.agrees:
         return rec, Finding.ok(

@@ -109,7 +109,7 @@ def delay_finding(
     est: DelayEstimate | None, assumed_s: float, corrected: bool, source: Msg | str
 ) -> Finding:
     """The channel-delay check as a finding: passed, suspected, or corrected."""
-    limit = "max(0.3 ms, 3 sigma of the estimate)"
+    limit = Msg("max(0.3 ms, 3 sigma of the estimate)")
     if est is None or not est.suspected:
         value = None if est is None else plain(est.lag_s * 1e3, 2)
         return Finding.ok(

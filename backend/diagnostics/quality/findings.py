@@ -23,12 +23,14 @@ class Finding:
     code: str
     passed: bool
     value: float | None
-    limit: str | float | None
+    limit: Msg | str | float | None
     message: Msg  # the words for people (the catalogue's template and its parameters)
     severity: Severity = "doubtful"
 
     @classmethod
-    def ok(cls, code: str, value: float | None, limit: str | float | None, message: Msg) -> Finding:
+    def ok(
+        cls, code: str, value: float | None, limit: Msg | str | float | None, message: Msg
+    ) -> Finding:
         """A passed check."""
         return cls(code, True, value, limit, message)
 
@@ -37,7 +39,7 @@ class Finding:
         cls,
         code: str,
         value: float | None,
-        limit: str | float | None,
+        limit: Msg | str | float | None,
         message: Msg,
         severity: Severity = "doubtful",
     ) -> Finding:

@@ -79,7 +79,7 @@ def remove_mains(rec: Recording, rest_end: int) -> tuple[Recording, Finding | No
         if name in rec.channels
         for line in find_lines(rec.channels[name][:rest], rec.sample_rate_hz, name)
     ]
-    limit = f"{DETECTION_SIGMA:g} standard errors of the noise"
+    limit = Msg("{sigma:g} standard errors of the noise", sigma=DETECTION_SIGMA)
     if not lines:
         return rec, Finding.ok(
             "mains_interference",

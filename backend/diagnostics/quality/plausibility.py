@@ -34,7 +34,7 @@ def contact_loss(c: SweepCurves, band_hz: tuple[float, float], minimum: PhaseMin
     band = c.in_band(band_hz)
     loss = np.where(band, c.contact_loss_fraction, np.nan)
     worst = float(np.nanmax(loss)) if np.isfinite(loss).any() else 0.0
-    limit = f"{CONTACT_LOSS_FRACTION:.0%} of a cycle"
+    limit = Msg("{fraction:.0%} of a cycle", fraction=CONTACT_LOSS_FRACTION)
     unc = minimum.uncertainty_deg
     undefined = minimum.phi_min_deg < 0 or unc is None or unc > CONTACT_LOSS_UNCERTAINTY_DEG
     if worst < CONTACT_LOSS_FRACTION or not undefined:
@@ -64,7 +64,7 @@ def passivity(c: SweepCurves, band_hz: tuple[float, float], displacement_ok: boo
     can produce (0 to 180 deg)."""
     phi = _smoothed(c.phi_deg[c.f_hz >= band_hz[0]])
     lo, hi = float(np.min(phi)), float(np.max(phi))
-    limit = f"0 to 180 deg (+/- {PASSIVITY_MARGIN_DEG:g} deg)"
+    limit = Msg("0 to 180 deg (+/- {margin:g} deg)", margin=PASSIVITY_MARGIN_DEG)
     out = max(-lo, hi - 180.0)
     if out <= PASSIVITY_MARGIN_DEG:
         return Finding.ok(
@@ -135,7 +135,7 @@ def theta1_in_table(vehicle: VehicleModel, theta1: float | None) -> Finding | No
         return None
     table = [s.theta1 for s in vehicle.damper.settings]
     lo, hi = min(table), max(table)
-    limit = f"{lo:.3f} to {hi:.3f}"
+    limit = Msg("{lo:.3f} to {hi:.3f}", lo=lo, hi=hi)
     if lo * (1 - THETA1_TABLE_TOLERANCE) <= theta1 <= hi * (1 + THETA1_TABLE_TOLERANCE):
         return Finding.ok(
             "theta1_in_table",

@@ -336,7 +336,7 @@ def estimate_stand(
 
 def plate_mass_finding(est: PlateMassEstimate, corrected: bool, source: Msg | str) -> Finding:
     """The plate-mass check against the recording's own estimate, as a finding."""
-    limit = f"max({FLAG_MIN_KG:g} kg, 3 sigma of the estimate)"
+    limit = Msg("max({minimum:g} kg, 3 sigma of the estimate)", minimum=FLAG_MIN_KG)
     diff = plain(est.difference_kg, 2)
     implied = Msg(
         "the recording implies a plate mass of {mass_kg:.1f} kg (+/- {sigma_kg:.1f} kg), not "

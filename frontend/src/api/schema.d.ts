@@ -1364,6 +1364,18 @@ export interface components {
             params: {
                 [key: string]: boolean | number | string | components["schemas"]["NestedMessage"] | (boolean | number | string | components["schemas"]["NestedMessage"])[] | null;
             } | null;
+            /**
+             * Limit Template
+             * @description a worded limit's English template (the catalogue's msgid), so it can be worded in any language later; null for a number and in results stored before
+             */
+            limit_template: string | null;
+            /**
+             * Limit Params
+             * @description the template's parameters
+             */
+            limit_params: {
+                [key: string]: boolean | number | string | components["schemas"]["NestedMessage"] | (boolean | number | string | components["schemas"]["NestedMessage"])[] | null;
+            } | null;
         };
         /**
          * DataQuality
