@@ -196,8 +196,11 @@ def discrepancy(
         if save_as in models.files():
             fail(f"a vehicle model named {save_as!r} exists already")
 
+    from backend.i18n import gettext
+
     def report(fraction: float, message: str) -> None:
-        progress(f"{fraction:4.0%} {message}")
+        # A stage the catalogue knows in the language; a stage naming a candidate stays as is.
+        progress(f"{fraction:4.0%} {gettext(language, message)}")
 
     recordings = [_stored(f, json_out) for f in files]
     try:

@@ -127,7 +127,7 @@ def run_for_vehicle(
     )
 
 
-MACPHERSON_WITHOUT = (
+MACPHERSON_WITHOUT = N_(
     "base.without switches off quarter-car effects: a MacPherson model's base is its good condition"
 )
 
