@@ -108,7 +108,13 @@ def _summary(res: DiscrepancyResult, language: Language = "en") -> str:
             k: f" {p.unit}" if p.unit not in ("1", "-") else "" for k, p in res.parameters.items()
         }
         params = ", ".join(
-            f"{k} {v:.4g} +/- {s.uncertainty.get(k, float('nan')):.2g}{units.get(k, '')}"
+            say(
+                N_("{name} {value:.4g} +/- {sigma:.2g}{unit}"),
+                name=k,
+                value=v,
+                sigma=s.uncertainty.get(k, float("nan")),
+                unit=units.get(k, ""),
+            )
             for k, v in s.params.items()
         )
         what = s.effect
