@@ -59,7 +59,6 @@ def _read(path: Path, json_out: bool, language: Language = "en"):  # type: ignor
     """Read and validate one file; invalid input exits 2 with the structured error."""
     from backend.diagnostics.recording import RecordingError, read_recording_file
     from backend.diagnostics.result import Notice
-    from backend.i18n import DEFAULT_LANGUAGE, Msg, gettext  # noqa: F401
 
     try:
         rec, issues = read_recording_file(path)
@@ -82,7 +81,6 @@ def _analyse(
     """The whole diagnosis of a read file; a recording it cannot analyse exits 2."""
     from backend.diagnostics.pipeline import analyze_recording
     from backend.diagnostics.signals import AnalysisError
-    from backend.i18n import DEFAULT_LANGUAGE, Msg, gettext  # noqa: F401
 
     rec, notices = read
     try:
@@ -103,14 +101,13 @@ DATA_STATUS_WORDS = {"ok": N_("ok"), "doubtful": N_("doubtful"), "unusable": N_(
 
 
 def _severity(severity: str, lang: Language) -> str:
-    from backend.i18n import DEFAULT_LANGUAGE, Msg, gettext  # noqa: F401
+    from backend.i18n import gettext
 
     return gettext(lang, SEVERITY_LABELS.get(severity, severity.upper()))
 
 
 def _verdict_lines(res, lang: Language = "en") -> list[str]:  # type: ignore[no-untyped-def]
     """The wheel's verdict headline and action, as every page and report shows them."""
-    from backend.i18n import DEFAULT_LANGUAGE, Msg, gettext  # noqa: F401
 
     v = res.verdict
     lines = [f"{res.wheel or '?'}  {_severity(v.severity, lang)}: {v.headline}"]
@@ -203,7 +200,7 @@ def _summary(res, lang: Language = "en") -> str:  # type: ignore[no-untyped-def]
 
 
 def _w_y_line(lat, lang: Language = "en") -> str:  # type: ignore[no-untyped-def]
-    from backend.i18n import DEFAULT_LANGUAGE, Msg, gettext  # noqa: F401
+    from backend.i18n import Msg
 
     if lat.condition == "inconclusive":
         verdict = Msg(
@@ -233,7 +230,7 @@ def _w_y_line(lat, lang: Language = "en") -> str:  # type: ignore[no-untyped-def
 def _joint_play_summary(res, lang: Language = "en") -> str:  # type: ignore[no-untyped-def]
     """A lateral-mode test: the joint condition in words instead of a phase-angle grade."""
     from backend.diagnostics.lateral import condition_words, retest_words
-    from backend.i18n import DEFAULT_LANGUAGE, Msg, gettext  # noqa: F401
+    from backend.i18n import Msg, gettext
 
     lat = res.lateral
     if lat.condition is None:
@@ -272,7 +269,7 @@ STATIC_LOAD_SOURCES = (N_("metadata"), N_("rest period"))
 
 
 def _num(x: float | None, lang: Language = "en") -> str:
-    from backend.i18n import DEFAULT_LANGUAGE, Msg, gettext  # noqa: F401
+    from backend.i18n import Msg, gettext
 
     if x is None:
         return gettext(lang, "outside the curve")
@@ -289,7 +286,7 @@ def analyze(
 ) -> None:
     """Analyse one wheel's stand recording: Phi_min, grades, adhesion, theta1, friction."""
     from backend.diagnostics.verdict import in_language
-    from backend.i18n import DEFAULT_LANGUAGE, Msg, gettext  # noqa: F401
+    from backend.i18n import DEFAULT_LANGUAGE
 
     language = cli_language(lang)
     model = _options(vehicle, band)
@@ -314,7 +311,7 @@ def analyze_axle(
     """Analyse both wheels of an axle: the EGEA left/right criteria and the axle verdict."""
     from backend.diagnostics.axle import axle_criteria, skipped_note
     from backend.diagnostics.verdict import axle_of_pair, axle_verdict, in_language
-    from backend.i18n import DEFAULT_LANGUAGE, Msg, gettext  # noqa: F401
+    from backend.i18n import DEFAULT_LANGUAGE, Msg
 
     language = cli_language(lang)
     model = _options(vehicle, band)
