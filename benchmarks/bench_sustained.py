@@ -126,6 +126,30 @@ def _job_rows(server: Server, job_ids: Sequence[int]) -> list[tuple[int, str, An
     return [(int(i), str(getattr(s, "value", s)), c, f) for i, s, c, f in rows]
 
 
+def tree_cpu_s(roots: Sequence[int]) -> float:
+    """CPU seconds (user + system) the processes `roots` and their descendants have used
+    so far, from Linux's /proc: the service's cost per test, whatever else the machine
+    runs (the database server's own processes are not among them)."""
+    parents: dict[int, tuple[int, int]] = {}
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            text = (d / "stat").read_text()
+        except OSError:  # ended meanwhile
+            continue
+        fields = text[text.rindex(")") + 2 :].split()
+        parents[int(d.name)] = (int(fields[1]), int(fields[11]) + int(fields[12]))
+    tree = set(roots)
+    grown = True
+    while grown:
+        children = {pid for pid, (ppid, _) in parents.items() if ppid in tree} - tree
+        tree |= children
+        grown = bool(children)
+    ticks = sum(t for pid, (_, t) in parents.items() if pid in tree)
+    return ticks / os.sysconf("SC_CLK_TCK")
+
+
 def _open(rows: Sequence[tuple[int, str, Any, Any]]) -> int:
     return sum(status not in ("done", "failed") for _, status, _, _ in rows)
 
@@ -164,9 +188,16 @@ def offered_load(
     return acks, errors, start, time.time()
 
 
-def bench_car(server: Server, car: str, items: Sequence[Item], vins: Sequence[str]) -> Result:
-    """One sustained run; every metric the issue asks for, gated on completed/s."""
+def bench_car(
+    server: Server, car: str, items: Sequence[Item], vins: Sequence[str], pids: Sequence[int]
+) -> Result:
+    """One sustained run; every metric the issue asks for, gated on completed/s.
+
+    `pids`: the service's processes (serve and any workers), whose CPU time is reported
+    per completed test.
+    """
     load_1m = os.getloadavg()[0]
+    cpu_start_s = tree_cpu_s(pids)
     acks, errors, start, end = offered_load(server, items, vins, RATE_PER_S)
     job_ids = [a.job_id for a in acks]
     backlog = _open(_job_rows(server, job_ids)) if job_ids else 0
@@ -175,6 +206,7 @@ def bench_car(server: Server, car: str, items: Sequence[Item], vins: Sequence[st
     while job_ids and _open(rows) and time.monotonic() < deadline:
         time.sleep(POLL_INTERVAL_S)
         rows = _job_rows(server, job_ids)
+    cpu_s = tree_cpu_s(pids) - cpu_start_s
     window_s = end - start
     done = [(c, f) for _, status, c, f in rows if status == "done"]
     latency_s = np.array([(f - c).total_seconds() for c, f in done])
@@ -197,6 +229,7 @@ def bench_car(server: Server, car: str, items: Sequence[Item], vins: Sequence[st
         "failed": sum(status == "failed" for _, status, _, _ in rows),
         "unfinished_after_drain": _open(rows),
         "load_1m": load_1m,
+        "service_cpu_ms_per_test": 1e3 * cpu_s / len(done) if done else None,
     }
     if errors:
         metrics["first_error"] = errors[0][:200]
@@ -282,8 +315,9 @@ def storage_result(server: Server, uploaded_bytes: Sequence[int], empty_bytes: i
 
 
 @contextmanager
-def workers(server: Server, n: int) -> Iterator[None]:
-    """`n` `shocklab worker` processes on the server's database until the block ends."""
+def workers(server: Server, n: int) -> Iterator[list[int]]:
+    """`n` `shocklab worker` processes on the server's database until the block ends; the
+    block gets their process ids."""
     procs = [
         subprocess.Popen(
             [SHOCKLAB, "worker", "--threads", "1"],
@@ -295,7 +329,7 @@ def workers(server: Server, n: int) -> Iterator[None]:
         for _ in range(n)
     ]
     try:
-        yield
+        yield [p.pid for p in procs]
     finally:
         for proc in procs:
             proc.terminate()
@@ -309,7 +343,10 @@ def run(backends: Sequence[str] = BACKENDS) -> list[dict[str, Any]]:
     results: list[Result] = []
     for b, backend in enumerate(backends):
         hosted = {} if WORKERS == 1 else {"SHOCKLAB_WORKER_THREADS": "0"}
-        with serve(backend, hosted) as server, workers(server, 0 if WORKERS == 1 else WORKERS):
+        with (
+            serve(backend, hosted) as server,
+            workers(server, 0 if WORKERS == 1 else WORKERS) as worker_pids,
+        ):
             provision(server, STANDS, 0)
             uploaded: list[int] = []
             empty_bytes = database_bytes(server)
@@ -319,7 +356,8 @@ def run(backends: Sequence[str] = BACKENDS) -> list[dict[str, Any]]:
                 with_model = car == "with_model"
                 items = recordings(n, 50_000 + 10_000 * (2 * b + c), with_model)
                 vins = add_vehicles(server, c * VEHICLES, VEHICLES, VEHICLE if with_model else None)
-                completed = bench_car(server, car, items, vins)
+                pids = [server.process.proc.pid, *worker_pids]
+                completed = bench_car(server, car, items, vins, pids)
                 results += [completed, p95_result(completed)]
                 uploaded += [len(i.data) for i in items]
             results.append(storage_result(server, uploaded, empty_bytes))

@@ -138,7 +138,8 @@ def integrate(
     return states, contact
 
 
-@nb.njit(cache=True, error_model="numpy", parallel=True)
+# nogil: a server hosting its job worker as threads keeps answering requests meanwhile.
+@nb.njit(cache=True, error_model="numpy", parallel=True, nogil=True)
 def integrate_many(
     params: NDArray, zeta_half: NDArray, zeta_dot_half: NDArray, h: float, y0s: NDArray, every: int
 ) -> tuple[NDArray, NDArray]:

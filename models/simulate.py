@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -49,8 +50,9 @@ class Excitation:
     step_s: float
     every: int  # integrator steps per output sample
     sample_rate_hz: float
-    # Steps before the plate moves (a multiple of `every`): the car rests in static
-    # equilibrium there, and the integration starts at this step.
+    # Steps not integrated (a multiple of `every`): before the plate moves, or before the
+    # part of the run a fit looks at (`started_at`). The car rests in static equilibrium
+    # there, and the integration starts at this step.
     still_steps: int = 0
 
     @property
@@ -60,6 +62,36 @@ class Excitation:
     @property
     def n_steps(self) -> int:
         return (self.motion.t_s.shape[0] - 1) // 2
+
+    def started_at(self, step: int) -> Excitation:
+        """The excitation integrated from the plate's first turn at or after `step` on.
+
+        The car starts there in static equilibrium on the plate at rest for an instant
+        (the start least abrupt); what comes before is of no interest to the caller.
+        """
+        first = max(step, self.still_steps) // self.every * self.every
+        zd = self.motion.zeta_dot_m_s[2 * first :: 2 * self.every]
+        turns = np.nonzero(np.signbit(zd[1:]) != np.signbit(zd[:-1]))[0]
+        if turns.size == 0:
+            return self
+        start = first + int(turns[0] + 1) * self.every
+        return dataclasses.replace(self, still_steps=start)
+
+    def coarsened(self) -> Excitation | None:
+        """The same plate motion at twice the step: every other point of the half-step grid.
+
+        The output samples stay the same; None when they would fall between steps (one
+        step per sample already).
+        """
+        if self.every % 2:
+            return None
+        m, sl = self.motion, slice(None, None, 2)
+        motion = PlateMotion(
+            m.t_s[sl], m.zeta_m[sl], m.zeta_dot_m_s[sl], m.zeta_ddot_m_s2[sl], m.f_hz[sl]
+        )
+        return Excitation(
+            motion, 2.0 * self.step_s, self.every // 2, self.sample_rate_hz, self.still_steps // 2
+        )
 
 
 def _grid(

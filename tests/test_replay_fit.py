@@ -22,7 +22,13 @@ from backend.diagnostics.signals import stand_signals
 from models.excitation import StandardTest
 from models.harmonics import cycle_edges_s, fundamental_projector
 from models.quarter_car import QuarterCar
-from models.simulate import SensorOptions, run, simulate_standard_test, to_recording
+from models.simulate import (
+    SensorOptions,
+    replay_excitation,
+    run,
+    simulate_standard_test,
+    to_recording,
+)
 from models.vehicle import load_vehicle
 
 
@@ -93,3 +99,68 @@ def test_the_replay_rests_until_the_plate_moves_and_the_curves_stay_those_of_the
     # Far below the measured scatter (0.02 deg at the least, MIN_SIGMA_PHI_DEG).
     np.testing.assert_allclose(fast.phi_deg, full.phi_deg, rtol=0, atol=1e-4)
     np.testing.assert_allclose(fast.ratio_dz, full.ratio_dz, rtol=1e-6)
+
+
+def test_the_coarse_search_model_follows_the_full_step_model_in_its_band() -> None:
+    """Twice the step, started late: in the fit band its Phi stays within the time-step
+    bias measured against a 4x finer reference, and it integrates less of the run."""
+    v = load_vehicle("opel-astra-van-rear")
+    measured, _ = simulate_standard_test(
+        QuarterCar.from_vehicle(v, 0.49, ats1_n=40.0), SensorOptions(seed=4)
+    )
+    model = ReplayModel(prepare(measured))
+    coarse = model.coarse()
+    assert coarse.exc.step_s == 2 * model.exc.step_s
+    # The output samples are the same, so the cycles are the same.
+    np.testing.assert_array_equal(coarse.exc.output_times_s, model.exc.output_times_s)
+    assert coarse.exc.still_steps * coarse.exc.step_s > model.exc.still_steps * model.exc.step_s
+    fine_ref = ReplayModel(prepare(measured))
+    finer = replace(
+        replay_excitation(measured, model.exc.step_s / 4), still_steps=0
+    )  # an independent 4x finer run from the first sample
+    for ats1 in (40.0, 150.0):
+        car = QuarterCar.from_vehicle(v, 0.3, ats1_n=ats1, plate_mass_kg=model.plate_mass_kg)
+        (full,) = fine_ref.curves([car])
+        (search,) = coarse.curves([car])
+        assert full is not None and search is not None
+        stand = model._stand
+        assert stand is not None
+        ref = stand.curves(car, run(car, finer).contact_force_n)
+        assert ref is not None
+        band = model.target.mask
+        bias_fine = np.abs(full.phi_deg[band] - ref.phi_deg[band]).max()
+        bias_coarse = np.abs(search.phi_deg[band] - ref.phi_deg[band]).max()
+        # RK4 with the friction's kinks converges at about first to second order here.
+        assert bias_fine < 0.1
+        assert bias_coarse < max(8 * bias_fine, 0.05), (ats1, bias_fine, bias_coarse)
+
+
+def test_a_coarse_search_ends_where_the_full_step_fit_does() -> None:
+    """The friction fit searched on the coarse model and finished by the full-step step
+    lands where a search on the full-step model alone lands, well within its sigma."""
+    from backend.diagnostics.replay_fit import ATS1_BOUNDS_N, SCALE_BOUNDS, fit_on_replay
+
+    v = load_vehicle("opel-agila-rear")
+    measured, _ = simulate_standard_test(
+        QuarterCar.from_vehicle(v, 0.3, ats1_n=60.0), SensorOptions(seed=8)
+    )
+    prep = prepare(measured, vehicle=v)
+    base = QuarterCar.from_vehicle(v, 0.3, plate_mass_kg=ReplayModel(prep).plate_mass_kg)
+
+    def fit(coarse: bool):
+        return fit_on_replay(
+            [ReplayModel(prep)],
+            lambda x: [base.with_(damper_scale=float(x[0]), ats1_n=float(x[1]))],
+            [np.array([0.3, 20.0]), np.array([0.25, 80.0])],
+            np.array([SCALE_BOUNDS[0], ATS1_BOUNDS_N[0]]),
+            np.array([SCALE_BOUNDS[1], ATS1_BOUNDS_N[1]]),
+            lambda x: np.array([max(0.02 * x[0], 1e-3), 3.0]),
+            np.array([0.03, 10.0]),
+            coarse=coarse,
+        )
+
+    full, quick = fit(False), fit(True)
+    assert abs(quick.x[1] - full.x[1]) < 0.1 * full.sigma[1]
+    assert abs(quick.x[0] - full.x[0]) < 0.1 * full.sigma[0]
+    np.testing.assert_allclose(quick.sigma, full.sigma, rtol=0.1)
+    assert abs(full.x[1] - 60.0) < 3 * full.sigma[1] + 1.0

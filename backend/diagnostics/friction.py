@@ -314,6 +314,7 @@ def _separate(
         x_scale,
         progress,
         "friction fit",
+        coarse=True,
     )
     notes: list[Msg] = []
     if fit.residual_variance > POOR_FIT_VARIANCE and not result.model.identified:
@@ -338,6 +339,7 @@ def _separate(
                 mean=np.array([0.0, 0.0, 1.0, 1.0]),
                 sigma=np.array([np.inf, np.inf, K2_PRIOR_SD, M2_PRIOR_SD]),
             ),
+            coarse=True,
         )
         if fit4.curves[0] is not None and fit4.cost < fit.cost:
             fit = fit4

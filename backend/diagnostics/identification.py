@@ -429,6 +429,7 @@ def _identify(prep: PreparedRecording, progress: ProgressFn | None) -> Identifie
         progress=progress,
         label="identification",
         max_nfev=REFINE_MAX_NFEV,
+        coarse=True,
     )
     x, s = fit.x, fit.sigma
     vehicle = vehicle_of(x)

@@ -8,6 +8,7 @@ bounded least squares fits its parameters to the measured per-cycle curves.
 
 from __future__ import annotations
 
+import math
 import os
 import threading
 import weakref
@@ -51,6 +52,17 @@ ATS1_STEP_N = 3.0
 MAX_NFEV = 30
 MIN_SIGMA_PHI_DEG = 0.02
 MIN_SIGMA_LOG_MAG = 2e-4
+# Fits that ask for it search on the model at twice the integration step (1 ms at 1 kHz),
+# at half the cost a run, then take one Gauss-Newton step on the model at the full step
+# from there. Against a 0.125 ms reference on the Astra Van's replay, Phi per cycle at
+# 1 ms is off by at most 0.03-0.05 deg with 40 N friction and 0.2-0.4 deg with 300 N
+# (0.01-0.08 deg at 0.5 ms): a smooth bias that moves the fitted parameters slightly,
+# and which the step on the full-step model removes. The coarse search also integrates
+# only from `SEARCH_WARMUP_S` before the first run-down cycle of its band (the hold at
+# the top and the run-down above the band are of no interest to it); the full-step model
+# integrates the whole run. 1.5 s is many times the slowest transient of the car
+# started at rest (the body's: about 0.3 s at theta1 0.3 and 1.2 Hz).
+SEARCH_WARMUP_S = 1.5
 
 # Simulated curves: the full extraction's, or the phase curves alone (measured targets).
 Curves = SweepCurves | PhaseCurves
@@ -166,20 +178,27 @@ class _SimulatedStand:
         f_opm = contact_n + m3 * (self.zeta_ddot_m_s2 + G)
         return f_opm - (qc.static_load_n + m3 * G) - m3_meta * self.acc_m_s2
 
-    def curves(self, qc: QuarterCar, contact_n: NDArray[np.float64]) -> PhaseCurves | None:
-        """The run's phase curves, None where the full extraction finds none."""
+    def curves(
+        self, qc: QuarterCar, contact_n: NDArray[np.float64], from_sample: int = 0
+    ) -> PhaseCurves | None:
+        """The run's phase curves (simulated from output sample `from_sample` on), None
+        where the full extraction finds none."""
         m3 = qc.measured_plate_mass_kg
         m3_meta = m3 if self.meta_plate_mass_kg is None else self.meta_plate_mass_kg
         if self.projector is None or qc.static_load_n + (m3 - m3_meta) * G <= 0:
             return None
-        return self.projector.curves(self.f_dz_n(qc, contact_n))
+        return self.projector.curves(self.f_dz_n(qc, contact_n), from_sample)
 
 
 @dataclass(frozen=True)
 class _Replay:
     """What every replay fit of one prepared recording shares: its replayed excitation and
     the simulated curves per car (they do not depend on the fit's target): the full
-    extraction's, and the phase curves of the fast one, whose setup it keeps too."""
+    extraction's, and the phase curves of the fast one, whose setup it keeps too.
+
+    The coarse replay (the excitation at twice the step) shares the setup of the fast
+    extraction with the full-step one: both report the same output samples.
+    """
 
     exc: Excitation
     curves: dict[QuarterCar, SweepCurves | None]
@@ -194,19 +213,54 @@ class _Replay:
             return self.stands[sensors]
 
 
-_REPLAYS: dict[int, _Replay] = {}  # by id of the PreparedRecording, dropped with it
+# By id of the PreparedRecording and the top of the band a coarse search fits (None: the
+# full-step replay), dropped with the recording.
+_REPLAYS: dict[tuple[int, float | None], _Replay | None] = {}
 _REPLAYS_LOCK = threading.Lock()
 
 
-def _replay_of(prep: PreparedRecording) -> _Replay:
-    """The recording's shared replay, built on first use and kept while `prep` lives."""
+def _replay_of(
+    prep: PreparedRecording,
+    search_top_hz: float | None = None,
+    cycles: RundownProjector | None = None,
+) -> _Replay | None:
+    """The recording's shared replay, built on first use and kept while `prep` lives.
+
+    With `search_top_hz` the coarse search's replay (twice the step, started late on the
+    run-down `cycles` when given, see `SEARCH_WARMUP_S`); None for a recording sampled
+    at one integration step a sample.
+    """
     with _REPLAYS_LOCK:
-        replay = _REPLAYS.get(id(prep))
-        if replay is None:
+        key = (id(prep), search_top_hz)
+        if key in _REPLAYS:
+            return _REPLAYS[key]
+        replay: _Replay | None
+        if search_top_hz is None:
             replay = _Replay(replay_excitation(prep.recording), {}, {}, {})
-            _REPLAYS[id(prep)] = replay
-            weakref.finalize(prep, _REPLAYS.pop, id(prep), None)
+        else:
+            full = _REPLAYS.get((id(prep), None))
+            assert full is not None  # a coarse model is made from a full-step one
+            exc = full.exc.coarsened()
+            replay = None
+            if exc is not None:
+                if cycles is not None:
+                    exc = _from_band(exc, cycles, search_top_hz)
+                replay = _Replay(exc, {}, {}, full.stands)
+        _REPLAYS[key] = replay
+        weakref.finalize(prep, _REPLAYS.pop, key, None)
         return replay
+
+
+def _from_band(exc: Excitation, cycles: RundownProjector, top_hz: float) -> Excitation:
+    """`exc` integrated from `SEARCH_WARMUP_S` before the first run-down cycle at or
+    below `top_hz` on."""
+    p = cycles.projector
+    in_band = np.nonzero(p.f_hz <= top_hz)[0]
+    if in_band.size == 0:
+        return exc
+    first_sample = p.start + int(p.offsets[in_band[0]])
+    sample = first_sample - math.ceil(SEARCH_WARMUP_S * exc.sample_rate_hz)
+    return exc.started_at(max(sample, 0) * exc.every)
 
 
 class ReplayModel:
@@ -231,10 +285,12 @@ class ReplayModel:
         prep: PreparedRecording,
         band_hz: tuple[float, float] = FIT_BAND_HZ,
         target: Target | None = None,
+        replay: _Replay | None = None,
     ):
         self.prep = prep
         self.band_hz = band_hz
-        replay = _replay_of(prep)
+        replay = _replay_of(prep) if replay is None else replay
+        assert replay is not None  # the full-step replay always exists
         self.exc = replay.exc
         self.plate_mass_kg = prep.signals.plate_mass_kg
         # The simulated stand reports like the measuring one: with an accelerometer
@@ -255,6 +311,20 @@ class ReplayModel:
         self.n_evaluations = 0
         self._seen: dict[QuarterCar, tuple[Curves | None, NDArray[np.float64]]] = {}
         self._count_lock = threading.Lock()  # threads may simulate cars of one model
+        self._coarse: ReplayModel | None = None
+
+    def coarse(self) -> ReplayModel:
+        """This model at twice the integration step (same target): itself where the
+        recording has one step a sample already."""
+        if self._coarse is None:
+            cycles = None if self._stand is None else self._stand.projector
+            replay = _replay_of(self.prep, self.band_hz[1], cycles)
+            self._coarse = (
+                self
+                if replay is None
+                else ReplayModel(self.prep, self.band_hz, self.target, replay)
+            )
+        return self._coarse
 
     def pending(self, cars: Sequence[QuarterCar]) -> list[QuarterCar]:
         """The cars (once each) whose curves are not known yet."""
@@ -286,7 +356,9 @@ class ReplayModel:
     def _extract(self, qc: QuarterCar, tr: Truth) -> Curves | None:
         """The run's curves through the measurement's extraction (None: it finds none)."""
         if self._stand is not None:
-            return self._stand.curves(qc, tr.contact_force_n)
+            return self._stand.curves(
+                qc, tr.contact_force_n, self.exc.still_steps // self.exc.every
+            )
         try:
             # A simulated stand has no sensor faults: the curves without the checks.
             return sweep_curves(stand_signals(to_recording(qc, tr, self.sensors)))
@@ -479,6 +551,7 @@ def fit_on_replay(
     max_nfev: int = MAX_NFEV,
     tol: float = 1e-4,
     prior: Prior | None = None,
+    coarse: bool = False,
 ) -> FitOutcome:
     """Bounded least squares of the models' curves to the measured ones, jointly.
 
@@ -503,7 +576,14 @@ def fit_on_replay(
         Relative tolerance on the parameters and on the cost (`xtol`, `ftol`).
     prior : Prior, optional
         Gaussian priors on parameters (what a vehicle model says of them).
+    coarse : bool
+        Search on the models at twice the integration step, then take one Gauss-Newton
+        step on the full-step models (the note at the constants); the uncertainty comes from the
+        coarse models' finite-difference Jacobian at the search's end.
     """
+    full = list(models)
+    if coarse:
+        models = [m.coarse() for m in full]
     x_starts = [np.clip(np.asarray(s, float), lower, upper) for s in starts]
     r_starts = evaluate_on_replay(models, make_cars, x_starts)
     with_prior = [
@@ -552,13 +632,37 @@ def fit_on_replay(
         max_nfev=max_nfev,
     )
     x = np.asarray(sol.x, float)
+    J = data_jac(x)
+    if coarse:
+        x = _full_step(full, make_cars, x, J, lower, upper, prior)
     return outcome_at(
-        models,
-        make_cars,
-        x,
-        data_jac(x),
-        int(sol.nfev),
-        bool(sol.status > 0),
-        str(sol.message),
-        prior,
+        full, make_cars, x, J, int(sol.nfev), bool(sol.status > 0), str(sol.message), prior
     )
+
+
+def _full_step(
+    models: Sequence[ReplayModel],
+    make_cars: CarsFn,
+    x: NDArray[np.float64],
+    jacobian: NDArray[np.float64],
+    lower: NDArray[np.float64],
+    upper: NDArray[np.float64],
+    prior: Prior | None,
+) -> NDArray[np.float64]:
+    """One Gauss-Newton step on the full-step models from the coarse search's solution.
+
+    The coarse model's bias is small and smooth in the parameters, so its Jacobian
+    serves; the step is kept only where it lowers the full-step cost.
+    """
+    J = jacobian if prior is None else np.vstack([jacobian, np.diag(1.0 / prior.sigma)])
+
+    def with_prior(r: NDArray[np.float64], at: NDArray[np.float64]) -> NDArray[np.float64]:
+        return r if prior is None else np.r_[r, prior.residuals(at)]
+
+    (r,) = evaluate_on_replay(models, make_cars, [x])
+    r = with_prior(r, x)
+    step = np.linalg.lstsq(J, -r, rcond=None)[0]
+    x_new = np.clip(x + step, lower, upper)
+    (r_new,) = evaluate_on_replay(models, make_cars, [x_new])
+    r_new = with_prior(r_new, x_new)
+    return x_new if float(r_new @ r_new) < float(r @ r) else x
