@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Iterable
+
 import numpy as np
 
 from backend import __version__
@@ -51,6 +54,17 @@ def _minimum(curves: SweepCurves, phi: np.ndarray, band: tuple[float, float]) ->
             ),
         )
     return m
+
+
+def _widened(minimum: PhaseMinimum, findings: Iterable[Finding]) -> PhaseMinimum:
+    """The minimum with what unsettled checks add to its uncertainty, in quadrature: its own
+    (the cycles' scatter) says nothing of a lag the checks could not confirm."""
+    extra = [f.extra_phi_min_uncertainty_deg for f in findings]
+    if not any(extra):
+        return minimum
+    own = minimum.uncertainty_deg or 0.0
+    total = float(np.sqrt(own**2 + sum(e**2 for e in extra)))
+    return dataclasses.replace(minimum, uncertainty_deg=total)
 
 
 def _finite_or_none(values: np.ndarray) -> list[float | None]:
@@ -173,8 +187,13 @@ def analyze_prepared(
         )
     grade: grading.Grade | None = grading.grade_phi_min(corr.phi_min_deg)
     quarter_car = kind.quarter_car
+    # The channel checks' extra uncertainty is known before theta1, whose tolerance at the
+    # curve's top is Phi_min's uncertainty (a Phi_min a lag may have raised is within it).
+    # The curve checks come after theta1 and add none; contact loss judges the cycles'
+    # own scatter, so it gets the unwidened minimum.
+    reported = _widened(corr, prep.findings)
     theta: Theta1Estimate | None = (
-        theta1_estimates(quarter_car, prep, band_hz, corr)
+        theta1_estimates(quarter_car, prep, band_hz, reported)
         if quarter_car is not None
         else Theta1Estimate(linear=None, nonlinear=None)
     )
@@ -182,7 +201,7 @@ def analyze_prepared(
     findings = [*prep.findings, *_curve_findings(prep, quarter_car, band_hz, corr, slope, theta)]
     quality = data_quality(findings)
     notices += warnings_of(findings)
-    phi_min: PhaseMinimum | None = corr
+    phi_min: PhaseMinimum | None = reported
     phi_min_m: PhaseMinimum | None = unc
     egea_out: EgeaResult | None = egea
     if quality.status == "unusable":

@@ -366,7 +366,9 @@ class AnalysisResult(_Model):
     simulated: bool
     phi_min_deg: float | None
     phi_min_uncertainty_deg: float | None = Field(
-        description="standard error of Phi_min from the per-cycle scatter around the minimum"
+        description="standard error of Phi_min from the per-cycle scatter around the minimum, "
+        "with what data-quality checks that cannot be settled add in quadrature (an "
+        "unconfirmed force lag)"
     )
     f_at_phi_min_hz: float | None
     phi_min_uncorrected_deg: float | None

@@ -26,6 +26,9 @@ class Finding:
     limit: Msg | str | float | None
     message: Msg  # the words for people (the catalogue's template and its parameters)
     severity: Severity = "doubtful"
+    # What a check that cannot be settled adds to Phi_min's uncertainty, deg (1 sigma,
+    # added in quadrature): the result then states how far Phi_min may really be off.
+    extra_phi_min_uncertainty_deg: float = 0.0
 
     @classmethod
     def ok(
@@ -42,9 +45,10 @@ class Finding:
         limit: Msg | str | float | None,
         message: Msg,
         severity: Severity = "doubtful",
+        extra_phi_min_uncertainty_deg: float = 0.0,
     ) -> Finding:
         """A failed check: said in the warnings; `severity` sets what it does to the status."""
-        return cls(code, False, value, limit, message, severity)
+        return cls(code, False, value, limit, message, severity, extra_phi_min_uncertainty_deg)
 
 
 def plain(x: float | None, digits: int = 2) -> float | None:

@@ -864,7 +864,7 @@ export interface components {
             phi_min_deg: number | null;
             /**
              * Phi Min Uncertainty Deg
-             * @description standard error of Phi_min from the per-cycle scatter around the minimum
+             * @description standard error of Phi_min from the per-cycle scatter around the minimum, with what data-quality checks that cannot be settled add in quadrature (an unconfirmed force lag)
              */
             phi_min_uncertainty_deg: number | null;
             /** F At Phi Min Hz */
