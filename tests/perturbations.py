@@ -124,21 +124,12 @@ def simulated(case: Case) -> tuple[Recording, Truth, QuarterCar]:
 
 
 ASTRA, AGILA = "opel-astra-van-rear", "opel-agila-rear"
-SMALL_LAG = (
-    "a 0.5 ms lag is estimated right (0.51-0.52 ms) but not beyond its uncertainty: 1 sigma "
-    "0.20-0.22 ms with the model's floor of 0.13 ms (a tyre 30 % stiffer than the model's "
-    "moves the estimate by up to 0.45 ms), so below max(0.3 ms, 3 sigma): not flagged, "
-    "Phi_min off by 1.65-1.72 deg"
-)
 CORPUS: list[Case] = [
+    # A 0.5 ms lag on the softer settings is estimated right (0.51-0.52 ms) but within 3
+    # sigma (a tyre 30 % stiffer than the model's moves the estimate by up to 0.45 ms): an
+    # unconfirmed lag, flagged for a check with a widened Phi_min uncertainty.
     *(
-        Case(
-            f"{v}-{s}-lag{ms}ms",
-            v,
-            s,
-            force_lag(ms * 1e-3),
-            known_limit=SMALL_LAG if ms == 0.5 and s < 0.5 else None,
-        )
+        Case(f"{v}-{s}-lag{ms}ms", v, s, force_lag(ms * 1e-3))
         for v, s in ((ASTRA, 0.3), (AGILA, 0.24), (AGILA, 0.63))
         for ms in (0.5, 1.0, 2.0, 3.0)
     ),

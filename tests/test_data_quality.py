@@ -16,6 +16,7 @@ from backend.diagnostics.grading import grade_phi_min
 from backend.diagnostics.phase import analyze_prepared
 from backend.diagnostics.pipeline import analyze_recording
 from backend.diagnostics.prepared import prepare
+from backend.diagnostics.quality.delay import DelayEstimate
 from backend.diagnostics.recording import RecordingError, read_recording
 from backend.diagnostics.result import AnalysisResult
 from models.calibration import truth_phase_minimum
@@ -144,12 +145,52 @@ def test_a_lag_with_a_model_is_corrected_and_said() -> None:
     ids=lambda c: c.name,
 )
 def test_a_car_unlike_its_model_raises_no_stand_fault(case: Case) -> None:
-    # Unsprung mass +25..50 %, tyre +-30 %: the stand is right, nothing to flag.
-    rec, _, _ = simulated(case)
+    # Unsprung mass +25..50 %, tyre +-30 %: the stand is right, no fault to claim. A tyre
+    # 30 % stiffer looks like a small lag (up to 0.45 ms): at most an unconfirmed one that
+    # names the tyre, never corrected, its Phi_min shift within the stated uncertainty.
+    rec, truth, _ = simulated(case)
     res = _analyse(case, rec)
-    assert _failed(res) == [], case.name
-    delay = next(c for c in res.data_quality.checks if c.code == "channel_delay")
+    failed = _failed(res)
+    assert failed in ([], ["channel_delay_suspected"]), case.name
+    delay = next(c for c in res.data_quality.checks if c.code.startswith("channel_delay"))
     assert delay.value is not None and abs(delay.value) <= 0.5  # the estimate, ms
+    if failed:
+        assert "k2x1.3" in case.name and "tyre differs" in delay.message
+        assert res.force_delay_s == 0.0 and res.data_quality.status == "doubtful"
+        error = abs(res.phi_min_deg - truth_phase_minimum(truth).phi_min_deg)
+        assert error <= 2.0 * (res.phi_min_uncertainty_deg or 0.0)
+
+
+@pytest.mark.parametrize("name", [f"{ASTRA}-0.3-lag0.5ms", f"{AGILA}-0.24-lag0.5ms"])
+def test_an_unconfirmed_lag_widens_the_uncertainty_and_is_not_corrected(name: str) -> None:
+    case = next(c for c in CORPUS if c.name == name)
+    rec, truth, _ = simulated(case)
+    lagged = case.perturb(rec)
+    true_phi = truth_phase_minimum(truth).phi_min_deg
+    res = _analyse(case, lagged)
+    check = next(c for c in res.data_quality.checks if c.code == "channel_delay_suspected")
+    assert check.value is not None and 0.3 < check.value < 0.7  # the estimate, ms
+    assert "may lag" in check.message and "too high" in check.message
+    assert "removed" not in check.message
+    assert res.force_delay_s == 0.0  # not corrected: it may be the tyre
+    assert res.data_quality.status == "doubtful" and res.grade is not None
+    error = abs(res.phi_min_deg - true_phi)
+    assert error > 1.0  # the lag is still in Phi_min ...
+    assert res.phi_min_uncertainty_deg is not None
+    assert error <= 2.0 * res.phi_min_uncertainty_deg  # ... and the result says how far
+    # The stand's self-test as the delay's source is trusted within 3 sigma.
+    v = load_vehicle(case.vehicle)
+    trusted = analyze_prepared(prepare(lagged, None, 0.0, (), v), v)
+    assert _failed(trusted) == [] and trusted.data_quality.status == "ok"
+    assert trusted.phi_min_uncertainty_deg is not None and trusted.phi_min_uncertainty_deg < 0.5
+
+
+def test_only_a_model_based_lag_within_3_sigma_beyond_0_3_ms_is_unconfirmed() -> None:
+    assert DelayEstimate(0.5e-3, 0.2e-3, "model").unconfirmed
+    assert DelayEstimate(-0.4e-3, 0.2e-3, "model").unconfirmed
+    assert not DelayEstimate(0.25e-3, 0.2e-3, "model").unconfirmed  # below 0.3 ms
+    assert not DelayEstimate(0.7e-3, 0.2e-3, "model").unconfirmed  # beyond 3 sigma: suspected
+    assert not DelayEstimate(0.5e-3, 0.2e-3, "template").unconfirmed
 
 
 @pytest.mark.parametrize(

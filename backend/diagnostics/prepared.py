@@ -163,7 +163,9 @@ def _check_stand(
     each removed or replaced when its estimate is good enough.
 
     The stand's self-test stays the first source: a lag or a plate mass that disagrees
-    with it is only reported (run the self-test again), never silently replaced.
+    with it is only reported (run the self-test again), never silently replaced; a lag
+    the estimate cannot confirm (within 3 sigma) leaves it standing, while against the
+    file's delay or none it is flagged for a check.
     """
     self_test = Msg("stand's self-test")
     if rec.meta.force_delay_s is not None:
@@ -188,7 +190,7 @@ def _check_stand(
     fix_delay = est is not None and est.correctable and source is not self_test
     plate_from_file = rec.meta.plate_mass_kg is not None
     fix_plate = stand is not None and plate_from_file and stand.plate.correctable
-    findings = [delay_finding(est, assumed, fix_delay, source)]
+    findings = [delay_finding(est, assumed, fix_delay, source, curves, source is self_test)]
     if stand is not None:
         plate_source = Msg("recording's plate_mass_kg") if plate_from_file else self_test
         findings.append(plate_mass_finding(stand.plate, fix_plate, plate_source))

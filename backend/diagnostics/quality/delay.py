@@ -5,6 +5,11 @@ damping (`stand_fit.estimate_stand`). Without a model only a lag that pushes Phi
 0-180 deg (a wheel that gives energy to the plate) is identifiable: at the top of the
 sweep the plate's inertia nearly cancels the tyre force in the measured force, so a lag
 there moves the corrected Phi far.
+
+With a model, a lag beyond 0.3 ms but within 3 sigma of its estimate is unconfirmed: a
+tyre stiffer than the model's moves the estimate as far (up to 0.45 ms on the corpus), so
+it is neither corrected nor said to agree; its effect on Phi_min widens the stated
+uncertainty instead.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ from numpy.typing import NDArray
 from backend.diagnostics.curves import SweepCurves
 from backend.diagnostics.quality.findings import Finding, Severity, plain
 from backend.i18n import Msg
+from models.phase import DEFAULT_BAND_HZ
 
 LOW_HZ = 4.0
 # Candidate lags of the passivity check (every COARSE_EVERY-th is tried).
@@ -45,6 +51,12 @@ class DelayEstimate:
     @property
     def suspected(self) -> bool:
         return abs(self.lag_s) > max(DELAY_FLAG_MIN_S, 3.0 * self.sigma_s)
+
+    @property
+    def unconfirmed(self) -> bool:
+        """A model-based lag beyond DELAY_FLAG_MIN_S yet within 3 sigma: a lag or a car unlike
+        its model (a stiffer tyre), which this estimate cannot tell apart."""
+        return self.basis == "model" and abs(self.lag_s) > DELAY_FLAG_MIN_S and not self.suspected
 
     @property
     def correctable(self) -> bool:
@@ -82,6 +94,23 @@ def _phi_with_lags(
     return _phi_rows(r_md[None, :] * np.exp(1j * w[None, :] * lags_s[:, None]) - inertia)
 
 
+def phi_min_shift_deg(
+    c: SweepCurves, lag_s: float, band_hz: tuple[float, float] = DEFAULT_BAND_HZ
+) -> float:
+    """How far Phi_min falls, deg, when `lag_s` is removed from the force: what an unconfirmed
+    lag may add to the measured Phi_min.
+
+    The smoothed minima in the band with the lag kept and removed: cheap (two rows of the
+    band's cycles), and close to the refined minimum's change, as both rows carry the same
+    smoothing.
+    """
+    sel = c.in_band(band_hz) & np.isfinite(c.ratio_md) & np.isfinite(c.ratio_dz)
+    if sel.sum() < SMOOTH_CYCLES:
+        return 0.0
+    phi = _smoothed_rows(_phi_with_lags(c, sel, np.array([0.0, lag_s])))
+    return float(phi[0].min() - phi[1].min())
+
+
 def estimate_from_passivity(c: SweepCurves) -> DelayEstimate | None:
     """Without a model: the smallest lag that brings Phi(f) back within 0-180 deg.
 
@@ -106,10 +135,23 @@ def estimate_from_passivity(c: SweepCurves) -> DelayEstimate | None:
 
 
 def delay_finding(
-    est: DelayEstimate | None, assumed_s: float, corrected: bool, source: Msg | str
+    est: DelayEstimate | None,
+    assumed_s: float,
+    corrected: bool,
+    source: Msg | str,
+    curves: SweepCurves,
+    from_self_test: bool,
 ) -> Finding:
-    """The channel-delay check as a finding: passed, suspected, or corrected."""
+    """The channel-delay check as a finding: passed, unconfirmed, suspected, or corrected.
+
+    An unconfirmed lag (`DelayEstimate.unconfirmed`) against a delay from the stand's
+    self-test passes: the self-test is trusted unless the recording disagrees beyond 3
+    sigma. Against the file's delay or none it is a doubtful finding, not corrected, that
+    adds the Phi_min shift it would make to Phi_min's uncertainty.
+    """
     limit = Msg("max(0.3 ms, 3 sigma of the estimate)")
+    if est is not None and est.unconfirmed and not from_self_test:
+        return _unconfirmed_finding(est, assumed_s, source, curves)
     if est is None or not est.suspected:
         value = None if est is None else plain(est.lag_s * 1e3, 2)
         return Finding.ok(
@@ -123,14 +165,7 @@ def delay_finding(
             ),
         )
     lag_ms, stated_ms = est.lag_s * 1e3, assumed_s * 1e3
-    about = Msg(
-        "about {total_ms:.1f} ms (+/- {sigma_ms:.1f} ms), not the {stated_ms:.2f} ms of the "
-        "{source}",
-        total_ms=stated_ms + lag_ms,
-        sigma_ms=est.sigma_s * 1e3,
-        stated_ms=stated_ms,
-        source=source,
-    )
+    about = _about(est, assumed_s, source)
     if est.basis == "passivity":
         message = Msg(
             "re-test: the force signal lags the plate by at least {lag_ms:.1f} ms more than "
@@ -161,3 +196,54 @@ def delay_finding(
         )
     severity: Severity = "unusable" if est.basis == "passivity" else "doubtful"
     return Finding.fail("channel_delay_suspected", plain(lag_ms, 2), limit, message, severity)
+
+
+def _about(est: DelayEstimate, assumed_s: float, source: Msg | str) -> Msg:
+    """The estimated total delay with its 1 sigma against the stated one, in words."""
+    stated_ms = assumed_s * 1e3
+    return Msg(
+        "about {total_ms:.1f} ms (+/- {sigma_ms:.1f} ms), not the {stated_ms:.2f} ms of the "
+        "{source}",
+        total_ms=stated_ms + est.lag_s * 1e3,
+        sigma_ms=est.sigma_s * 1e3,
+        stated_ms=stated_ms,
+        source=source,
+    )
+
+
+def _unconfirmed_finding(
+    est: DelayEstimate, assumed_s: float, source: Msg | str, curves: SweepCurves
+) -> Finding:
+    """A lag the model-based estimate sees but cannot confirm: check, with the Phi_min shift
+    it would make as the result's extra uncertainty."""
+    shift_deg = phi_min_shift_deg(curves, est.lag_s)
+    words: dict[str, object] = {
+        "about": _about(est, assumed_s, source),
+        "shift_deg": abs(shift_deg),
+    }
+    # The lag and a tyre unlike the model's look the same here: both are named, so the
+    # technician checks the one (tyre size, pressure) while the self-test settles the other.
+    if shift_deg >= 0:
+        message = Msg(
+            "check: the force signal may lag the plate by {about}, or the tyre differs from "
+            "the vehicle model's (size, pressure) - this recording cannot tell them apart; "
+            "if it is a lag, the phase angle is about {shift_deg:.1f} deg too high - run the "
+            "stand self-test and re-test",
+            **words,
+        )
+    else:
+        message = Msg(
+            "check: the force signal may lag the plate by {about}, or the tyre differs from "
+            "the vehicle model's (size, pressure) - this recording cannot tell them apart; "
+            "if it is a lag, the phase angle is about {shift_deg:.1f} deg too low - run the "
+            "stand self-test and re-test",
+            **words,
+        )
+    return Finding.fail(
+        "channel_delay_suspected",
+        plain(est.lag_s * 1e3, 2),
+        Msg("0.3 ms (a lag beyond 3 sigma of the estimate is confirmed)"),
+        message,
+        "doubtful",
+        extra_phi_min_uncertainty_deg=abs(shift_deg),
+    )
