@@ -72,8 +72,10 @@ messages: $(STAMP)
 		else $(BIN)/pybabel init -D $$domain -l $$lang -i $(LOCALE)/$$domain.pot -d $(LOCALE) \
 				--no-wrap; fi; \
 	done; done
-	@# Dates the tools stamp would make every run a change (and a merge conflict).
-	sed -i '/^"POT-Creation-Date: /d; /^"PO-Revision-Date: /d' $(LOCALE)/*/LC_MESSAGES/*.po
+	@# Dates the tools stamp would make every run a change (and a merge conflict); the
+	@# compiler stamps today's date into the .mo where the .po has none, so it gets a fixed one.
+	sed -i '/^"PO-Revision-Date: /d; s/^"POT-Creation-Date: .*/"POT-Creation-Date: 2026-01-01 00:00+0000\\n"/' \
+		$(LOCALE)/*/LC_MESSAGES/*.po
 	for domain in shocklab report; do $(BIN)/pybabel compile -D $$domain -d $(LOCALE); done
 
 bench: $(STAMP)

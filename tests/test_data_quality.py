@@ -185,10 +185,11 @@ def test_an_unconfirmed_lag_widens_the_uncertainty_and_is_not_corrected(name: st
     assert trusted.phi_min_uncertainty_deg is not None and trusted.phi_min_uncertainty_deg < 0.5
 
 
-def test_only_a_model_based_lag_within_3_sigma_beyond_0_3_ms_is_unconfirmed() -> None:
+def test_only_a_model_based_lag_between_2_and_3_sigma_beyond_0_3_ms_is_unconfirmed() -> None:
     assert DelayEstimate(0.5e-3, 0.2e-3, "model").unconfirmed
-    assert DelayEstimate(-0.4e-3, 0.2e-3, "model").unconfirmed
-    assert not DelayEstimate(0.25e-3, 0.2e-3, "model").unconfirmed  # below 0.3 ms
+    assert DelayEstimate(-0.45e-3, 0.2e-3, "model").unconfirmed
+    assert not DelayEstimate(0.35e-3, 0.2e-3, "model").unconfirmed  # below 2 sigma
+    assert not DelayEstimate(0.25e-3, 0.1e-3, "model").unconfirmed  # below 0.3 ms
     assert not DelayEstimate(0.7e-3, 0.2e-3, "model").unconfirmed  # beyond 3 sigma: suspected
     assert not DelayEstimate(0.5e-3, 0.2e-3, "template").unconfirmed
 

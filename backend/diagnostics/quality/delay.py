@@ -6,7 +6,7 @@ damping (`stand_fit.estimate_stand`). Without a model only a lag that pushes Phi
 sweep the plate's inertia nearly cancels the tyre force in the measured force, so a lag
 there moves the corrected Phi far.
 
-With a model, a lag beyond 0.3 ms but within 3 sigma of its estimate is unconfirmed: a
+With a model, a lag beyond max(0.3 ms, 2 sigma) but within 3 sigma is unconfirmed: a
 tyre stiffer than the model's moves the estimate as far (up to 0.45 ms on the corpus), so
 it is neither corrected nor said to agree; its effect on Phi_min widens the stated
 uncertainty instead.
@@ -31,6 +31,9 @@ LAG_GRID_S = np.arange(-4.0e-3, 4.0001e-3, 0.1e-3)
 COARSE_EVERY = 4
 DELAY_FLAG_MIN_S = 0.3e-3  # the issue's max(0.3 ms, 3 sigma)
 DELAY_CORRECT_MAX_SIGMA_S = 0.25e-3  # good enough to correct: 1 sigma at most 0.25 ms
+# Below 3 sigma a lag is unconfirmed from 2 sigma on: clean recordings of cars like their
+# model gave estimates up to 0.27 ms at 1 sigma 0.18-0.22 ms, 0.5 ms lags 0.51-0.52 ms.
+UNCONFIRMED_SIGMAS = 2.0
 PASSIVE_MARGIN_DEG = 3.0
 SMOOTH_CYCLES = 5
 
@@ -54,9 +57,10 @@ class DelayEstimate:
 
     @property
     def unconfirmed(self) -> bool:
-        """A model-based lag beyond DELAY_FLAG_MIN_S yet within 3 sigma: a lag or a car unlike
-        its model (a stiffer tyre), which this estimate cannot tell apart."""
-        return self.basis == "model" and abs(self.lag_s) > DELAY_FLAG_MIN_S and not self.suspected
+        """A model-based lag beyond max(DELAY_FLAG_MIN_S, 2 sigma) yet within 3 sigma: a lag
+        or a car unlike its model (a stiffer tyre), which this estimate cannot tell apart."""
+        beyond = abs(self.lag_s) > max(DELAY_FLAG_MIN_S, UNCONFIRMED_SIGMAS * self.sigma_s)
+        return self.basis == "model" and beyond and not self.suspected
 
     @property
     def correctable(self) -> bool:
@@ -242,7 +246,7 @@ def _unconfirmed_finding(
     return Finding.fail(
         "channel_delay_suspected",
         plain(est.lag_s * 1e3, 2),
-        Msg("0.3 ms (a lag beyond 3 sigma of the estimate is confirmed)"),
+        Msg("max(0.3 ms, 2 sigma of the estimate); beyond 3 sigma a lag is confirmed"),
         message,
         "doubtful",
         extra_phi_min_uncertainty_deg=abs(shift_deg),
