@@ -53,6 +53,13 @@ class Settings(BaseSettings):
     worker_threads: int = Field(
         1, ge=0, le=32, description="job worker threads inside `shocklab serve` (0: none)"
     )
+    worker_processes: int = Field(
+        0,
+        ge=0,
+        le=64,
+        description="job worker processes `shocklab serve` starts, each with `worker_threads` "
+        "threads (0: one per core)",
+    )
     worker_process: bool = Field(
         True,
         description="run the job worker of `shocklab serve` as a niced child process (no "

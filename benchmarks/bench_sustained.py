@@ -8,6 +8,7 @@ acknowledged/s, completed/s, the upload->completed latency from the job's own ti
 Usage: `python benchmarks/bench_sustained.py [sqlite|postgresql ...]`; SHOCKLAB_BENCH_SECONDS
 (default 60) and SHOCKLAB_BENCH_RATE (default 10) shorten or slow a trial run;
 SHOCKLAB_BENCH_WORKERS=2 runs two `shocklab worker` processes instead of serve's own;
+SHOCKLAB_BENCH_WORKER_THREADS sets the job threads of serve's own worker (default: serve's);
 SHOCKLAB_BENCH_CARS=with_model runs one kind of car.
 """
 
@@ -56,6 +57,7 @@ RATE_PER_S = float(os.environ.get("SHOCKLAB_BENCH_RATE", "10"))
 # 1: the worker `shocklab serve` hosts, as `make run` starts it. More: that many
 # `shocklab worker` processes (one thread each) beside a serve that hosts none.
 WORKERS = int(os.environ.get("SHOCKLAB_BENCH_WORKERS", "1"))
+HOSTED_THREADS = os.environ.get("SHOCKLAB_BENCH_WORKER_THREADS")
 STANDS = 8  # stand keys the uploads rotate over
 VEHICLES = 8
 CLIENT_THREADS = 16  # enough that a slow answer never delays the next upload's start
@@ -233,7 +235,8 @@ def bench_car(
     }
     if errors:
         metrics["first_error"] = errors[0][:200]
-    name = f"service.sustained[{server.backend},{car},workers={WORKERS}]"
+    threads = f",threads={HOSTED_THREADS}" if WORKERS == 1 and HOSTED_THREADS else ""
+    name = f"service.sustained[{server.backend},{car},workers={WORKERS}{threads}]"
     return AtLeast(name, "completed_per_s", COMPLETED_TARGET_PER_S, metrics)
 
 
@@ -342,7 +345,8 @@ def run(backends: Sequence[str] = BACKENDS) -> list[dict[str, Any]]:
     n = max(1, round(DURATION_S * RATE_PER_S))
     results: list[Result] = []
     for b, backend in enumerate(backends):
-        hosted = {} if WORKERS == 1 else {"SHOCKLAB_WORKER_THREADS": "0"}
+        threads = HOSTED_THREADS if WORKERS == 1 else "0"
+        hosted = {} if threads is None else {"SHOCKLAB_WORKER_THREADS": threads}
         with (
             serve(backend, hosted) as server,
             workers(server, 0 if WORKERS == 1 else WORKERS) as worker_pids,

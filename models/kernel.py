@@ -156,6 +156,14 @@ def integrate_many(
     return states, contact
 
 
+def use_threads(n: int) -> None:
+    """Run the calling thread's parallel kernels (several cars at once) on `n` threads.
+
+    numba's setting belongs to the calling thread: a job thread sets its own.
+    """
+    nb.set_num_threads(max(1, min(n, nb.config.NUMBA_NUM_THREADS)))
+
+
 @nb.njit(cache=True, error_model="numpy")
 def _rhs(p: NDArray, y: NDArray, z: float, zd: float) -> NDArray:
     a1, a2 = _accel(p, y[0], y[1], y[2], y[3], z, zd)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import os
 import threading
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -39,7 +40,7 @@ from backend.api.routers import (
 )
 from backend.api.static import mount_dashboard
 from backend.api.storage_health import StorageHealth
-from backend.jobs.process import WorkerProcess
+from backend.jobs.process import WorkerProcesses
 from backend.jobs.queue import BackgroundWorker, JobQueue
 from backend.services.sign_in import LoginThrottle
 from backend.services.warm_up import warm_up
@@ -101,12 +102,13 @@ def _warm_up(app: FastAPI) -> None:
         app.state.warm.set()
 
 
-def _worker(settings: Settings, queue: JobQueue) -> WorkerProcess | BackgroundWorker | None:
-    """The job worker the server hosts: a child process, threads, or none."""
+def _worker(settings: Settings, queue: JobQueue) -> WorkerProcesses | BackgroundWorker | None:
+    """The job worker the server hosts: child processes, threads, or none."""
     if not settings.worker_threads:
         return None
     if settings.worker_process:
-        return WorkerProcess(settings.as_environment(), settings.worker_threads)
+        processes = settings.worker_processes or os.cpu_count() or 1
+        return WorkerProcesses(settings.as_environment(), settings.worker_threads, processes)
     return BackgroundWorker(queue, settings.worker_threads)
 
 

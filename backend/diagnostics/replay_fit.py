@@ -63,6 +63,9 @@ MIN_SIGMA_LOG_MAG = 2e-4
 # integrates the whole run. 1.5 s is many times the slowest transient of the car
 # started at rest (the body's: about 0.3 s at theta1 0.3 and 1.2 Hz).
 SEARCH_WARMUP_S = 1.5
+# The coarse search's tolerance (xtol, ftol): 1e-3 instead of 1e-4 saved one evaluation
+# of 4-10 and moved no friction estimate by 0.01 N (Astra Van, Agila, 20-120 N).
+COARSE_SEARCH_TOL = 1e-3
 
 # Simulated curves: the full extraction's, or the phase curves alone (measured targets).
 Curves = SweepCurves | PhaseCurves
@@ -584,6 +587,8 @@ def fit_on_replay(
     full = list(models)
     if coarse:
         models = [m.coarse() for m in full]
+        # The full step finishes the search: it need not settle as finely.
+        tol = max(tol, COARSE_SEARCH_TOL)
     x_starts = [np.clip(np.asarray(s, float), lower, upper) for s in starts]
     r_starts = evaluate_on_replay(models, make_cars, x_starts)
     with_prior = [

@@ -32,6 +32,7 @@ from backend.storage.migrations import QUEUE_TABLE_PREFIX
 from backend.storage.models import Job
 from backend.storage.repositories import JobRepository, queued_jobs_before
 from backend.storage.types import utcnow
+from models import kernel
 
 log = logging.getLogger(__name__)
 
@@ -41,6 +42,7 @@ _QUEUE_KEY = "shocklab.job_queue"
 _PENDING_KEY = "shocklab.pending_jobs"
 # Seconds to let running jobs finish when the server stops.
 SHUTDOWN_TIMEOUT_S = 30.0
+JOB_KERNEL_THREADS = 1  # compiled-kernel threads of a running job
 # A process killed between a job's commit and its message leaves it queued with none: a
 # worker sends the message again for jobs queued this long that the queue does not hold
 # (a duplicate is harmless: the claim drops it), when it starts and then periodically.
@@ -137,6 +139,10 @@ class JobQueue:
 
     def _execute(self, workshop_id: int, job_id: int) -> None:
         _yield_to_requests()
+        # Jobs are the unit of parallelism (worker threads, processes, machines): a job's
+        # kernels on one thread use a core fully, where several jobs' kernel threads
+        # would compete for the same cores (2 cores: 9.3 completed/s against 7.8/s).
+        kernel.use_threads(JOB_KERNEL_THREADS)
         run_job(self.database, self.settings.model_library(workshop_id), workshop_id, job_id)
 
     def send_after_commit(self, session: Session, job: Job) -> None:

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import os
 import socket
+import time
 from typing import Any
 
 from backend.jobs.registry import JobContext, kind_function
@@ -15,6 +17,9 @@ from backend.storage.repositories import JobRepository, release_abandoned_jobs
 from models.vehicle import ModelLibrary
 
 log = logging.getLogger(__name__)
+
+# A job's progress is written at most this often (the first report at once).
+PROGRESS_MIN_INTERVAL_S = 0.5
 
 
 def _describe(exc: Exception) -> str:
@@ -84,7 +89,15 @@ def run_job(database: Database, models: ModelLibrary, workshop_id: int, job_id: 
         job = jobs.get(job_id)
         session.commit()
 
+    last_written = [-math.inf]
+
     def report(fraction: float, message: str | None) -> None:
+        # Every report is a write transaction (on SQLite the one writer lock the uploads
+        # also need): a fit reporting each iteration is written once per interval.
+        now = time.monotonic()
+        if now - last_written[0] < PROGRESS_MIN_INTERVAL_S:
+            return
+        last_written[0] = now
         with database.session() as s:
             text = None if message is None else message[:JOB_MESSAGE_LENGTH]
             JobRepository(s, workshop_id).report(job_id, fraction, text)

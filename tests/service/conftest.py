@@ -163,7 +163,8 @@ def make_settings(
             url = stack.enter_context(fresh_database(backend, data_dir, request))
             # The live rig stays off unless a test asks for it: servers run side by side.
             # No warm-up either: the tests' process has compiled the analysis already.
-            defaults = {"rig_port": 0, "warm_up": False}
+            # One worker process (not one per core): servers run side by side here.
+            defaults = {"rig_port": 0, "warm_up": False, "worker_processes": 1}
             return Settings(data_dir=data_dir, database_url=url, **{**defaults, **overrides})
 
         yield make

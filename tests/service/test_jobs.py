@@ -258,3 +258,43 @@ def test_a_message_that_fails_to_send_after_the_commit_is_sent_again_by_the_swee
     assert queue.huey.pending_count() == 1
     queue.close()
     database.dispose()
+
+
+@job_kind("test.chatty")
+def chatty(ctx: JobContext, payload: dict[str, Any]) -> dict[str, Any]:
+    """Report progress as often as an optimiser does, and the kernel threads it runs with."""
+    import numba
+
+    for i in range(payload["reports"]):
+        ctx.progress(i / payload["reports"], f"iteration {i}")
+    return {"kernel_threads": numba.get_num_threads()}
+
+
+def test_frequent_progress_is_written_once_per_interval_and_a_job_runs_on_one_kernel_thread(
+    make_settings: Callable[..., Settings],
+) -> None:
+    from sqlalchemy import event
+
+    database, queue, workshop_id = _queue_without_consumer(make_settings, "chatty")
+    with database.session() as session:
+        job_id = enqueue(session, workshop_id, "test.chatty", {"reports": 200}).id
+        session.commit()
+    updates: list[str] = []
+
+    def count(conn: Any, cursor: Any, statement: str, *args: Any) -> None:
+        if statement.lstrip().upper().startswith("UPDATE JOBS"):
+            updates.append(statement)
+
+    event.listen(database.engine, "before_cursor_execute", count)
+    # Through the queue's own entry point, as a consumer thread runs it.
+    queue._execute(workshop_id, job_id)
+    event.remove(database.engine, "before_cursor_execute", count)
+    with database.session() as session:
+        job = JobRepository(session, workshop_id).get(job_id)
+        assert job.status.value == "done" and job.progress == 1.0
+        assert job.result == {"kernel_threads": queue_module.JOB_KERNEL_THREADS}
+    # The claim, one progress write (the 200 reports took far less than the interval),
+    # the finish.
+    assert len(updates) <= 4, updates
+    queue.close()
+    database.dispose()

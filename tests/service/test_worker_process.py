@@ -13,7 +13,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from backend.jobs.process import WORKER_NICENESS, WorkerProcess
+from backend.jobs.process import WORKER_NICENESS, WorkerProcess, WorkerProcesses
 from backend.jobs.runner import MAX_ABANDONED_ATTEMPTS, release_abandoned
 from backend.settings import Settings
 from backend.storage.database import Database
@@ -55,9 +55,9 @@ def _children(pid: int) -> list[int]:
 
 
 def _worker(server: LiveServer) -> WorkerProcess:
-    worker = server.app.state.worker
-    assert isinstance(worker, WorkerProcess)
-    return worker
+    workers = server.app.state.worker
+    assert isinstance(workers, WorkerProcesses) and len(workers.members) == 1
+    return workers.members[0]
 
 
 def _friction_done(client: httpx.Client, tenant: Tenant, seed: int) -> None:
@@ -111,10 +111,10 @@ def test_a_killed_worker_is_restarted_and_stopped_with_the_server(
     assert _ended(second)
 
 
-def test_the_worker_ends_when_the_server_is_killed(
+def test_the_workers_one_per_core_end_when_the_server_is_killed(
     make_settings: Callable[..., Settings],
 ) -> None:
-    settings = make_settings()
+    settings = make_settings(worker_processes=0)  # the default: one per core
     env = {k: v for k, v in os.environ.items() if not k.startswith("SHOCKLAB_")}
     env |= settings.as_environment()
     port = free_port()
@@ -133,12 +133,15 @@ def test_the_worker_ends_when_the_server_is_killed(
                 return False
 
         wait_for(healthy, timeout=300)  # sized for a loaded machine: the imports take long
-        worker_pid = wait_for(lambda: _children(serve.pid), 30)[0]
-        wait_for(lambda: os.getpriority(os.PRIO_PROCESS, worker_pid) == _worker_niceness())
+        cores = os.cpu_count() or 1
+        worker_pids = wait_for(lambda: (c := _children(serve.pid)) and len(c) == cores and c, 30)
+        for pid in worker_pids:
+            wait_for(lambda pid=pid: os.getpriority(os.PRIO_PROCESS, pid) == _worker_niceness())
     finally:
-        serve.kill()  # SIGKILL: the server cannot stop its worker itself
+        serve.kill()  # SIGKILL: the server cannot stop its workers itself
         serve.wait()
-    wait_for(lambda: _ended(worker_pid), timeout=20)
+    for pid in worker_pids:
+        wait_for(lambda pid=pid: _ended(pid), timeout=20)
 
 
 def test_jobs_a_killed_worker_left_running_are_queued_again_or_failed_after_max_attempts(
