@@ -7,8 +7,8 @@ acknowledged/s, completed/s, the upload->completed latency from the job's own ti
 (created_at -> finished_at) and the backlog when the uploads stop.
 Usage: `python benchmarks/bench_sustained.py [sqlite|postgresql ...]`; SHOCKLAB_BENCH_SECONDS
 (default 60) and SHOCKLAB_BENCH_RATE (default 10) shorten or slow a trial run;
-SHOCKLAB_BENCH_WORKERS=2 runs two `shocklab worker` processes instead of serve's own;
-SHOCKLAB_BENCH_WORKER_THREADS sets the job threads of serve's own worker (default: serve's);
+SHOCKLAB_BENCH_WORKERS=N has serve start N worker processes (default: its own default, one
+per core, as `make run` starts it); SHOCKLAB_BENCH_WORKER_THREADS sets their job threads;
 SHOCKLAB_BENCH_CARS=with_model runs one kind of car.
 """
 
@@ -17,13 +17,11 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import os
-import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -47,17 +45,16 @@ from benchmarks.bench_service import (  # noqa: E402
     upload,
 )
 from benchmarks.common import Metric, Result, main_on_backends  # noqa: E402
-from tests.live_service import SHOCKLAB  # noqa: E402
 
 VEHICLE = "opel-astra-van-rear"  # the issue's baseline car: the dearer friction fit
 WHEEL = "RL"
 RUNDOWN_SLOPE_HZ_PER_S = 1.5
 DURATION_S = float(os.environ.get("SHOCKLAB_BENCH_SECONDS", "60"))
 RATE_PER_S = float(os.environ.get("SHOCKLAB_BENCH_RATE", "10"))
-# 1: the worker `shocklab serve` hosts, as `make run` starts it. More: that many
-# `shocklab worker` processes (one thread each) beside a serve that hosts none.
-WORKERS = int(os.environ.get("SHOCKLAB_BENCH_WORKERS", "1"))
-HOSTED_THREADS = os.environ.get("SHOCKLAB_BENCH_WORKER_THREADS")
+# The `shocklab worker` processes serve starts (None: its default, one per core) and
+# their job threads (None: serve's default, 1).
+WORKERS = os.environ.get("SHOCKLAB_BENCH_WORKERS")
+THREADS = os.environ.get("SHOCKLAB_BENCH_WORKER_THREADS")
 STANDS = 8  # stand keys the uploads rotate over
 VEHICLES = 8
 CLIENT_THREADS = 16  # enough that a slow answer never delays the next upload's start
@@ -235,8 +232,9 @@ def bench_car(
     }
     if errors:
         metrics["first_error"] = errors[0][:200]
-    threads = f",threads={HOSTED_THREADS}" if WORKERS == 1 and HOSTED_THREADS else ""
-    name = f"service.sustained[{server.backend},{car},workers={WORKERS}{threads}]"
+    workers = WORKERS or f"{os.cpu_count()} (one per core)"
+    threads = f",threads={THREADS}" if THREADS else ""
+    name = f"service.sustained[{server.backend},{car},workers={workers}{threads}]"
     return AtLeast(name, "completed_per_s", COMPLETED_TARGET_PER_S, metrics)
 
 
@@ -317,40 +315,20 @@ def storage_result(server: Server, uploaded_bytes: Sequence[int], empty_bytes: i
     return Result(name, "bytes_per_test", BYTES_PER_TEST_BUDGET, metrics)
 
 
-@contextmanager
-def workers(server: Server, n: int) -> Iterator[list[int]]:
-    """`n` `shocklab worker` processes on the server's database until the block ends; the
-    block gets their process ids."""
-    procs = [
-        subprocess.Popen(
-            [SHOCKLAB, "worker", "--threads", "1"],
-            cwd=ROOT,
-            env=server.env,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        )
-        for _ in range(n)
-    ]
-    try:
-        yield [p.pid for p in procs]
-    finally:
-        for proc in procs:
-            proc.terminate()
-        for proc in procs:
-            proc.wait()
-
-
 def run(backends: Sequence[str] = BACKENDS) -> list[dict[str, Any]]:
     """The sustained-load runs on each backend, both kinds of car, as result dicts."""
     n = max(1, round(DURATION_S * RATE_PER_S))
     results: list[Result] = []
     for b, backend in enumerate(backends):
-        threads = HOSTED_THREADS if WORKERS == 1 else "0"
-        hosted = {} if threads is None else {"SHOCKLAB_WORKER_THREADS": threads}
-        with (
-            serve(backend, hosted) as server,
-            workers(server, 0 if WORKERS == 1 else WORKERS) as worker_pids,
-        ):
+        hosted = {
+            k: v
+            for k, v in (
+                ("SHOCKLAB_WORKER_PROCESSES", WORKERS),
+                ("SHOCKLAB_WORKER_THREADS", THREADS),
+            )
+            if v is not None
+        }
+        with serve(backend, hosted) as server:
             provision(server, STANDS, 0)
             uploaded: list[int] = []
             empty_bytes = database_bytes(server)
@@ -360,8 +338,7 @@ def run(backends: Sequence[str] = BACKENDS) -> list[dict[str, Any]]:
                 with_model = car == "with_model"
                 items = recordings(n, 50_000 + 10_000 * (2 * b + c), with_model)
                 vins = add_vehicles(server, c * VEHICLES, VEHICLES, VEHICLE if with_model else None)
-                pids = [server.process.proc.pid, *worker_pids]
-                completed = bench_car(server, car, items, vins, pids)
+                completed = bench_car(server, car, items, vins, [server.process.proc.pid])
                 results += [completed, p95_result(completed)]
                 uploaded += [len(i.data) for i in items]
             results.append(storage_result(server, uploaded, empty_bytes))
