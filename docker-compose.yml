@@ -85,7 +85,7 @@ services:
     # A killed worker comes back under its own host name and queues again the jobs it was
     # running (sibling workers on the same host do that within seconds, see docs/jobs.md).
     restart: unless-stopped
-    # About 1 core each: one job at a time is CPU-bound numba/scipy.
+    # About 1 core each: one job at a time, its compiled kernels on one thread (numba/scipy).
     cpus: 1.0
 
 volumes:
