@@ -114,13 +114,12 @@ def test_the_coarse_search_model_follows_the_full_step_model_in_its_band() -> No
     # The output samples are the same, so the cycles are the same.
     np.testing.assert_array_equal(coarse.exc.output_times_s, model.exc.output_times_s)
     assert coarse.exc.still_steps * coarse.exc.step_s > model.exc.still_steps * model.exc.step_s
-    fine_ref = ReplayModel(prepare(measured))
     finer = replace(
         replay_excitation(measured, model.exc.step_s / 4), still_steps=0
     )  # an independent 4x finer run from the first sample
     for ats1 in (40.0, 150.0):
         car = QuarterCar.from_vehicle(v, 0.3, ats1_n=ats1, plate_mass_kg=model.plate_mass_kg)
-        (full,) = fine_ref.curves([car])
+        (full,) = model.curves([car])
         (search,) = coarse.curves([car])
         assert full is not None and search is not None
         stand = model._stand

@@ -222,36 +222,41 @@ _REPLAYS: dict[tuple[int, float | None], _Replay | None] = {}
 _REPLAYS_LOCK = threading.Lock()
 
 
-def _replay_of(
-    prep: PreparedRecording,
-    search_top_hz: float | None = None,
-    cycles: RundownProjector | None = None,
-) -> _Replay | None:
-    """The recording's shared replay, built on first use and kept while `prep` lives.
-
-    With `search_top_hz` the coarse search's replay (twice the step, started late on the
-    run-down `cycles` when given, see `SEARCH_WARMUP_S`); None for a recording sampled
-    at one integration step a sample.
-    """
+def _replay_of(prep: PreparedRecording) -> _Replay:
+    """The recording's shared replay, built on first use and kept while `prep` lives."""
     with _REPLAYS_LOCK:
-        key = (id(prep), search_top_hz)
+        replay = _REPLAYS.get((id(prep), None))
+        if replay is None:
+            replay = _Replay(replay_excitation(prep.recording), {}, {}, {})
+            _keep(prep, None, replay)
+        return replay
+
+
+def _search_replay_of(
+    prep: PreparedRecording, top_hz: float, cycles: RundownProjector | None
+) -> _Replay | None:
+    """The coarse search's replay of `prep`: twice the step, started late on the run-down
+    `cycles` when given (`SEARCH_WARMUP_S`), sharing the full-step replay's extraction
+    setup; None for a recording sampled at one integration step a sample."""
+    full = _replay_of(prep)
+    with _REPLAYS_LOCK:
+        key = (id(prep), top_hz)
         if key in _REPLAYS:
             return _REPLAYS[key]
-        replay: _Replay | None
-        if search_top_hz is None:
-            replay = _Replay(replay_excitation(prep.recording), {}, {}, {})
-        else:
-            full = _REPLAYS.get((id(prep), None))
-            assert full is not None  # a coarse model is made from a full-step one
-            exc = full.exc.coarsened()
-            replay = None
-            if exc is not None:
-                if cycles is not None:
-                    exc = _from_band(exc, cycles, search_top_hz)
-                replay = _Replay(exc, {}, {}, full.stands)
-        _REPLAYS[key] = replay
-        weakref.finalize(prep, _REPLAYS.pop, key, None)
+        exc = full.exc.coarsened()
+        replay = None
+        if exc is not None:
+            if cycles is not None:
+                exc = _from_band(exc, cycles, top_hz)
+            replay = _Replay(exc, {}, {}, full.stands)
+        _keep(prep, top_hz, replay)
         return replay
+
+
+def _keep(prep: PreparedRecording, top_hz: float | None, replay: _Replay | None) -> None:
+    """Keep a replay of `prep` (caller holds `_REPLAYS_LOCK`) until `prep` is dropped."""
+    _REPLAYS[(id(prep), top_hz)] = replay
+    weakref.finalize(prep, _REPLAYS.pop, (id(prep), top_hz), None)
 
 
 def _from_band(exc: Excitation, cycles: RundownProjector, top_hz: float) -> Excitation:
@@ -293,7 +298,6 @@ class ReplayModel:
         self.prep = prep
         self.band_hz = band_hz
         replay = _replay_of(prep) if replay is None else replay
-        assert replay is not None  # the full-step replay always exists
         self.exc = replay.exc
         self.plate_mass_kg = prep.signals.plate_mass_kg
         # The simulated stand reports like the measuring one: with an accelerometer
@@ -321,7 +325,7 @@ class ReplayModel:
         recording has one step a sample already."""
         if self._coarse is None:
             cycles = None if self._stand is None else self._stand.projector
-            replay = _replay_of(self.prep, self.band_hz[1], cycles)
+            replay = _search_replay_of(self.prep, self.band_hz[1], cycles)
             self._coarse = (
                 self
                 if replay is None
@@ -413,6 +417,18 @@ class Prior:
     def precision(self) -> NDArray[np.float64]:
         """The diagonal precision matrix 1 / sigma^2."""
         return np.diag(1.0 / self.sigma**2)
+
+
+def _with_prior(
+    r: NDArray[np.float64], x: NDArray[np.float64], prior: Prior | None
+) -> NDArray[np.float64]:
+    """The data's residuals at `x` with the prior's appended (the least-squares vector)."""
+    return r if prior is None else np.r_[r, prior.residuals(x)]
+
+
+def _jacobian_with_prior(J: NDArray[np.float64], prior: Prior | None) -> NDArray[np.float64]:
+    """The data's Jacobian with the prior's rows appended."""
+    return J if prior is None else np.vstack([J, np.diag(1.0 / prior.sigma)])
 
 
 @dataclass(frozen=True)
@@ -591,10 +607,7 @@ def fit_on_replay(
         tol = max(tol, COARSE_SEARCH_TOL)
     x_starts = [np.clip(np.asarray(s, float), lower, upper) for s in starts]
     r_starts = evaluate_on_replay(models, make_cars, x_starts)
-    with_prior = [
-        r if prior is None else np.r_[r, prior.residuals(x)]
-        for r, x in zip(r_starts, x_starts, strict=True)
-    ]
+    with_prior = [_with_prior(r, x, prior) for r, x in zip(r_starts, x_starts, strict=True)]
     x0 = x_starts[int(np.argmin([float(r @ r) for r in with_prior]))]
     iteration = [0]
     secant = _SecantJacobian(x_scale)
@@ -605,7 +618,7 @@ def fit_on_replay(
     def fun(x: NDArray) -> NDArray:
         secant.trials += 1
         r = data(x)
-        return r if prior is None else np.r_[r, prior.residuals(np.asarray(x, float))]
+        return _with_prior(r, np.asarray(x, float), prior)
 
     def data_jac(x: NDArray) -> NDArray:
         x = np.asarray(x, float)
@@ -622,7 +635,7 @@ def fit_on_replay(
         iteration[0] += 1
         if progress:
             progress(f"{label}: iteration {iteration[0]}, cost {0.5 * float(r0 @ r0):.1f}")
-        return J if prior is None else np.vstack([J, np.diag(1.0 / prior.sigma)])
+        return _jacobian_with_prior(J, prior)
 
     sol = least_squares(
         fun,
@@ -659,15 +672,10 @@ def _full_step(
     The coarse model's bias is small and smooth in the parameters, so its Jacobian
     serves; the step is kept only where it lowers the full-step cost.
     """
-    J = jacobian if prior is None else np.vstack([jacobian, np.diag(1.0 / prior.sigma)])
-
-    def with_prior(r: NDArray[np.float64], at: NDArray[np.float64]) -> NDArray[np.float64]:
-        return r if prior is None else np.r_[r, prior.residuals(at)]
-
     (r,) = evaluate_on_replay(models, make_cars, [x])
-    r = with_prior(r, x)
-    step = np.linalg.lstsq(J, -r, rcond=None)[0]
+    r = _with_prior(r, x, prior)
+    step = np.linalg.lstsq(_jacobian_with_prior(jacobian, prior), -r, rcond=None)[0]
     x_new = np.clip(x + step, lower, upper)
     (r_new,) = evaluate_on_replay(models, make_cars, [x_new])
-    r_new = with_prior(r_new, x_new)
+    r_new = _with_prior(r_new, x_new, prior)
     return x_new if float(r_new @ r_new) < float(r @ r) else x

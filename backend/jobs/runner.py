@@ -89,15 +89,16 @@ def run_job(database: Database, models: ModelLibrary, workshop_id: int, job_id: 
         job = jobs.get(job_id)
         session.commit()
 
-    last_written = [-math.inf]
+    last_written = -math.inf
 
     def report(fraction: float, message: str | None) -> None:
         # Every report is a write transaction (on SQLite the one writer lock the uploads
         # also need): a fit reporting each iteration is written once per interval.
+        nonlocal last_written
         now = time.monotonic()
-        if now - last_written[0] < PROGRESS_MIN_INTERVAL_S:
+        if now - last_written < PROGRESS_MIN_INTERVAL_S:
             return
-        last_written[0] = now
+        last_written = now
         with database.session() as s:
             text = None if message is None else message[:JOB_MESSAGE_LENGTH]
             JobRepository(s, workshop_id).report(job_id, fraction, text)
