@@ -311,6 +311,12 @@ class FundamentalProjector:
     start: int
     stop: int
 
+    @property
+    def cycle_samples(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Each cycle's first sample and the sample after its last (absolute indices)."""
+        first = self.start + self.offsets
+        return first, np.r_[first[1:], self.stop]
+
     def fundamentals(self, y: NDArray[np.float64]) -> NDArray[np.complex128]:
         """Complex fundamental amplitude per cycle of `y` (..., n_samples), in y's unit."""
         seg = np.asarray(y)[..., self.start : self.stop] * self.weights

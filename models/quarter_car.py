@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
+from functools import cached_property, lru_cache
 from typing import Literal
 
 import numpy as np
@@ -67,6 +68,15 @@ class QuarterCar:
             theta1=theta.theta1,
             theta1_source=theta.source,
         )
+
+    @cached_property
+    def _hash(self) -> int:
+        return hash(tuple(getattr(self, f.name) for f in fields(self)))
+
+    def __hash__(self) -> int:
+        # Cars key the replay fits' caches, each looked up many times; the generated hash
+        # would hash the whole vehicle model (nested pydantic models) at every lookup.
+        return self._hash
 
     def with_(self, **changes: object) -> QuarterCar:
         """A copy with some fields changed (theta1 follows the damper scale)."""
@@ -142,8 +152,8 @@ class QuarterCar:
     def static_state(self, zeta0_m: float = 0.0) -> NDArray[np.float64]:
         """Static equilibrium state (zeta1, zeta1', zeta2, zeta2') with the plate at zeta0_m."""
         p = self.kernel_params()
-        u2 = _solve_monotone(lambda u: kernel.tyre_spring_force(p, u) - self.static_load_n, 0.5)
-        u1 = _solve_monotone(lambda u: kernel.spring_force(p, u) - self.m1_kg * G, 2.0)
+        u2 = _deflection_m(p, _TYRE, self.static_load_n)
+        u1 = _deflection_m(p, _SPRING, self.m1_kg * G)
         zeta2 = zeta0_m + self.vehicle.nonlinear.r_m - u2
         zeta1 = zeta2 + self.vehicle.nonlinear.om0_m - u1
         return np.array([zeta1, 0.0, zeta2, 0.0])
@@ -174,7 +184,40 @@ def progressive_spring_static_deflection_m(qc: QuarterCar) -> float:
         nl.b2s1_n_per_m2,
     )
     p[kernel.P_C2S1], p[kernel.P_D2S1], p[kernel.P_U1GR] = nl.c2s1_n_per_m, nl.d2s1_n, nl.u1gr_m
-    return _solve_monotone(lambda u: kernel.spring_force(p, u) - qc.m1_kg * G, 2.0)
+    return _deflection_m(p, _SPRING, qc.m1_kg * G)
+
+
+# The kernel parameters the suspension spring's and the tyre's force laws read.
+_SPRING = (
+    kernel.P_M1,
+    kernel.P_G,
+    kernel.P_SPRING_PROGRESSIVE,
+    kernel.P_K1,
+    kernel.P_U1_STATIC,
+    kernel.P_A1S1,
+    kernel.P_A2S1,
+    kernel.P_B2S1,
+    kernel.P_C2S1,
+    kernel.P_D2S1,
+    kernel.P_U1GR,
+)
+_TYRE = (kernel.P_TYRE_NONLINEAR, kernel.P_K2, kernel.P_AS2, kernel.P_BS2, kernel.P_CS2)
+
+
+def _deflection_m(p: NDArray[np.float64], law: tuple[int, ...], force_n: float) -> float:
+    """Static deflection of the spring (`_SPRING`) or the tyre (`_TYRE`) of kernel
+    parameters `p` under `force_n`, m."""
+    return _cached_deflection_m(law, tuple(p[list(law)].tolist()), force_n)
+
+
+# Cached: a fit's cars differ in their damper and friction, rarely in spring or load.
+@lru_cache(maxsize=1024)
+def _cached_deflection_m(law: tuple[int, ...], values: tuple[float, ...], force_n: float) -> float:
+    p = np.zeros(kernel.N_PARAMS)
+    p[list(law)] = values
+    if law == _SPRING:
+        return _solve_monotone(lambda u: kernel.spring_force(p, u) - force_n, 2.0)
+    return _solve_monotone(lambda u: kernel.tyre_spring_force(p, u) - force_n, 0.5)
 
 
 def _solve_monotone(fn: Callable[[float], float], limit_m: float) -> float:

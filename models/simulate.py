@@ -40,6 +40,12 @@ NOISE_SIGMA_LATERAL_DISPLACEMENT_M = NOISE_SIGMA_DISPLACEMENT_M
 # start; the integration starts `STILL_MARGIN_S` earlier (the car rests before).
 STILL_FRACTION = 0.02
 STILL_MARGIN_S = 0.2
+# A run of interest only from some cycle of a sweep on starts this long before it, the car
+# at rest: the body's start transient (time constant about 0.4 s at theta1 0.3 and 1.2 Hz,
+# 1.3 s at theta1 0.1) must have died down by then. Against the whole run, Phi of the first
+# cycles was off by up to 0.32 of the measured per-cycle scatter at theta1 0.07-0.2 after
+# 1.5 s, and by at most 0.13 after 2.5 s (Astra Van, Agila).
+WINDOW_WARMUP_S = 2.5
 
 
 @dataclass(frozen=True)
@@ -76,6 +82,26 @@ class Excitation:
             return self
         start = first + int(turns[0] + 1) * self.every
         return dataclasses.replace(self, still_steps=start)
+
+    def windowed(self, first_sample: int, end_sample: int | None = None) -> Excitation:
+        """The excitation integrated for output samples `first_sample` up to `end_sample`
+        (exclusive; None: to the end) only: from `WINDOW_WARMUP_S` before the first, and
+        no further than the last (the integration is causal)."""
+        exc = self if end_sample is None else self.ended_at(end_sample * self.every)
+        start = first_sample - math.ceil(WINDOW_WARMUP_S * self.sample_rate_hz)
+        return exc.started_at(max(start, 0) * self.every)
+
+    def ended_at(self, step: int) -> Excitation:
+        """The excitation integrated up to `step` (rounded up to an output sample) only:
+        what comes after is of no interest to the caller (the integration is causal)."""
+        last = -(-step // self.every) * self.every
+        if last >= self.n_steps:
+            return self
+        m, sl = self.motion, slice(0, 2 * last + 1)
+        motion = PlateMotion(
+            m.t_s[sl], m.zeta_m[sl], m.zeta_dot_m_s[sl], m.zeta_ddot_m_s2[sl], m.f_hz[sl]
+        )
+        return dataclasses.replace(self, motion=motion)
 
     def coarsened(self) -> Excitation | None:
         """The same plate motion at twice the step: every other point of the half-step grid.
@@ -178,26 +204,47 @@ class Truth:
 
 def run(qc: QuarterCar, exc: Excitation) -> Truth:
     """Integrate the quarter car over a prepared excitation from static equilibrium."""
-    m, i0 = exc.motion, 2 * exc.still_steps
-    y0 = qc.static_state(float(m.zeta_m[i0]))
-    states, contact = kernel.integrate(
-        qc.kernel_params(), m.zeta_m[i0:], m.zeta_dot_m_s[i0:], exc.step_s, y0, exc.every
-    )
+    states, contact, y0 = _integrate(qc, exc)
     return _truth(qc, exc, *_at_rest_before(qc, exc, states, contact, y0), y0)
 
 
 def run_many(cars: list[QuarterCar], exc: Excitation) -> list[Truth]:
     """`run` for several cars on one excitation, in parallel on the machine's cores."""
+    states, contact, y0s = _integrate_many(cars, exc)
+    return [
+        _truth(qc, exc, *_at_rest_before(qc, exc, states[i], contact[i], y0s[i]), y0s[i])
+        for i, qc in enumerate(cars)
+    ]
+
+
+def contact_forces_n(cars: list[QuarterCar], exc: Excitation) -> list[NDArray[np.float64]]:
+    """Each car's contact force N (N) at the output samples it is integrated for, from
+    output sample `still_steps // every` on: what a fit's extraction needs of a run,
+    without the rest of `Truth`. Several cars run in parallel."""
+    if len(cars) == 1:
+        return [_integrate(cars[0], exc)[1]]
+    return list(_integrate_many(cars, exc)[1])
+
+
+def _integrate(qc: QuarterCar, exc: Excitation) -> tuple[NDArray, NDArray, NDArray]:
+    """States and contact force from step `still_steps` on, and the static state there."""
+    m, i0 = exc.motion, 2 * exc.still_steps
+    y0 = qc.static_state(float(m.zeta_m[i0]))
+    states, contact = kernel.integrate(
+        qc.kernel_params(), m.zeta_m[i0:], m.zeta_dot_m_s[i0:], exc.step_s, y0, exc.every
+    )
+    return states, contact, y0
+
+
+def _integrate_many(cars: list[QuarterCar], exc: Excitation) -> tuple[NDArray, NDArray, NDArray]:
+    """`_integrate` for several cars, in parallel: arrays with a leading axis per car."""
     m, i0 = exc.motion, 2 * exc.still_steps
     params = np.stack([qc.kernel_params() for qc in cars])
     y0s = np.stack([qc.static_state(float(m.zeta_m[i0])) for qc in cars])
     states, contact = kernel.integrate_many(
         params, m.zeta_m[i0:], m.zeta_dot_m_s[i0:], exc.step_s, y0s, exc.every
     )
-    return [
-        _truth(qc, exc, *_at_rest_before(qc, exc, states[i], contact[i], y0s[i]), y0s[i])
-        for i, qc in enumerate(cars)
-    ]
+    return states, contact, y0s
 
 
 def _at_rest_before(

@@ -113,7 +113,8 @@ def test_replay_excitation_is_built_once_and_jacobian_columns_run_in_parallel(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     calls = {"replay": 0, "batches": []}
-    real_replay, real_many = replay_fit_module.replay_excitation, replay_fit_module.run_many
+    real_replay = replay_fit_module.replay_excitation
+    real_many = replay_fit_module.contact_forces_n
 
     def counting_replay(rec):  # type: ignore[no-untyped-def]
         calls["replay"] += 1
@@ -124,7 +125,7 @@ def test_replay_excitation_is_built_once_and_jacobian_columns_run_in_parallel(
         return real_many(cars, exc)
 
     monkeypatch.setattr(replay_fit_module, "replay_excitation", counting_replay)
-    monkeypatch.setattr(replay_fit_module, "run_many", counting_many)
+    monkeypatch.setattr(replay_fit_module, "contact_forces_n", counting_many)
     prep, fast = simulated("opel-agila-rear", 10, 20.0)
     fr = separate_friction(prep, load_vehicle("opel-agila-rear"), fast)
     assert fr.status == "done"
@@ -139,7 +140,7 @@ def test_a_fit_that_cannot_run_reports_failed_instead_of_raising(
     def broken(cars, exc):  # type: ignore[no-untyped-def]
         raise RuntimeError("integrator exploded")
 
-    monkeypatch.setattr(replay_fit_module, "run_many", broken)
+    monkeypatch.setattr(replay_fit_module, "contact_forces_n", broken)
     prep, fast = simulated("opel-agila-rear", 10, 20.0)
     fr = separate_friction(prep, load_vehicle("opel-agila-rear"), fast)
     assert isinstance(fr, FrictionResult)

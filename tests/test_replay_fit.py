@@ -3,9 +3,9 @@
 References: the per-cycle fundamental of an independent least-squares fit (numpy's
 `lstsq` on the basis of the module docstring of models/harmonics.py), and the full
 extraction of a simulated stand recording (`to_recording` -> `stand_signals` ->
-`sweep_curves`), which the fast path replaces for model runs; and the run integrated
+`sweep_curves`), which the fast path replaces for model runs; the run integrated
 from the recording's first sample, which the replay replaces by a car at rest until
-the plate moves.
+the plate moves; and the whole run, of which a fit integrates only its band's cycles.
 """
 
 from __future__ import annotations
@@ -65,8 +65,11 @@ def test_fast_phase_curves_equal_the_full_extraction_of_the_simulated_recording(
     )
     model = ReplayModel(prepare(measured))
     car = QuarterCar.from_vehicle(v, 0.6, ats1_n=25.0, plate_mass_kg=model.plate_mass_kg)
-    (fast,) = model.curves([car])
-    full = sweep_curves(stand_signals(to_recording(car, run(car, model.exc), model.sensors)))
+    truth = run(car, replay_excitation(measured))
+    stand = model._stand
+    assert stand is not None
+    fast = stand.curves(car, truth.contact_force_n)
+    full = sweep_curves(stand_signals(to_recording(car, truth, model.sensors)))
     assert fast is not None
     np.testing.assert_array_equal(fast.f_hz, full.f_hz)
     np.testing.assert_allclose(fast.ratio_dz, full.ratio_dz, rtol=1e-9)
@@ -86,14 +89,16 @@ def test_the_replay_rests_until_the_plate_moves_and_the_curves_stay_those_of_the
         QuarterCar.from_vehicle(v, 1.0), SensorOptions(seed=9), test=test
     )
     model = ReplayModel(prepare(measured))
-    exc = model.exc
+    exc = replay_excitation(measured)
     # The rest is skipped up to the margin before the spin-up (which starts at rest_s).
     still_s = exc.still_steps * exc.step_s
     assert test.rest_s - 0.3 < still_s < test.rest_s
     assert exc.still_steps % exc.every == 0
     car = QuarterCar.from_vehicle(v, 0.5, ats1_n=60.0, plate_mass_kg=model.plate_mass_kg)
     from_zero = replace(exc, still_steps=0)
-    (fast,) = model.curves([car])
+    stand = model._stand
+    assert stand is not None
+    fast = stand.curves(car, run(car, exc).contact_force_n)
     full = sweep_curves(stand_signals(to_recording(car, run(car, from_zero), model.sensors)))
     assert fast is not None
     # Far below the measured scatter (0.02 deg at the least, MIN_SIGMA_PHI_DEG).
@@ -101,9 +106,50 @@ def test_the_replay_rests_until_the_plate_moves_and_the_curves_stay_those_of_the
     np.testing.assert_allclose(fast.ratio_dz, full.ratio_dz, rtol=1e-6)
 
 
+@pytest.mark.parametrize(
+    ("vehicle", "ats1_n", "span_hz"),
+    [("opel-astra-van-rear", 40.0, None), ("opel-agila-rear", 150.0, (2.5, 23.0))],
+)
+def test_a_fit_integrates_only_its_span_and_its_curves_there_are_the_whole_runs(
+    vehicle: str, ats1_n: float, span_hz: tuple[float, float] | None
+) -> None:
+    """From the warm-up before the span's first run-down cycle to the end of its last:
+    in the span Phi stays within 0.01 deg of the whole run's (the measured scatter is
+    0.02 deg at the least, MIN_SIGMA_PHI_DEG)."""
+    from models.simulate import WINDOW_WARMUP_S
+
+    v = load_vehicle(vehicle)
+    measured, _ = simulate_standard_test(
+        QuarterCar.from_vehicle(v, 0.5, ats1_n=ats1_n), SensorOptions(seed=6)
+    )
+    model = ReplayModel(prepare(measured), span_hz=span_hz)
+    whole = replay_excitation(measured)
+    car = QuarterCar.from_vehicle(v, 0.4, ats1_n=ats1_n, plate_mass_kg=model.plate_mass_kg)
+    (windowed,) = model.curves([car])
+    stand = model._stand
+    assert stand is not None and windowed is not None
+    ref = stand.curves(car, run(car, whole).contact_force_n)
+    assert ref is not None
+    lo, hi = model.span_hz
+    span = (ref.f_hz >= lo) & (ref.f_hz <= hi)
+    np.testing.assert_allclose(windowed.phi_deg[span], ref.phi_deg[span], rtol=0, atol=0.01)
+    # The window: warm-up before the first cycle at or below the top, none after the last.
+    first, end = stand.projector.projector.cycle_samples
+    inside = np.nonzero(span)[0]
+    exc = model.exc
+    start_s, end_s = exc.still_steps * exc.step_s, exc.n_steps * exc.step_s
+    t = whole.output_times_s
+    top = t[first[inside[0]]] - WINDOW_WARMUP_S
+    assert top <= start_s < top + 0.1
+    last = t[end[inside[-1]] - 1]
+    assert last <= end_s <= last + 1.5 / measured.sample_rate_hz
+    if span_hz is None:  # the fit band: the hold and the end of the run-down are skipped
+        assert end_s - start_s < 0.8 * (whole.n_steps - whole.still_steps) * whole.step_s
+
+
 def test_the_coarse_search_model_follows_the_full_step_model_in_its_band() -> None:
-    """Twice the step, started late: in the fit band its Phi stays within the time-step
-    bias measured against a 4x finer reference, and it integrates less of the run."""
+    """Twice the step: in the fit band its Phi stays within the time-step bias measured
+    against a 4x finer reference."""
     v = load_vehicle("opel-astra-van-rear")
     measured, _ = simulate_standard_test(
         QuarterCar.from_vehicle(v, 0.49, ats1_n=40.0), SensorOptions(seed=4)
@@ -113,7 +159,8 @@ def test_the_coarse_search_model_follows_the_full_step_model_in_its_band() -> No
     assert coarse.exc.step_s == 2 * model.exc.step_s
     # The output samples are the same, so the cycles are the same.
     np.testing.assert_array_equal(coarse.exc.output_times_s, model.exc.output_times_s)
-    assert coarse.exc.still_steps * coarse.exc.step_s > model.exc.still_steps * model.exc.step_s
+    # Over the same span of cycles.
+    assert coarse.exc.still_steps * coarse.exc.step_s == model.exc.still_steps * model.exc.step_s
     finer = replace(
         replay_excitation(measured, model.exc.step_s / 4), still_steps=0
     )  # an independent 4x finer run from the first sample

@@ -184,17 +184,23 @@ class RundownProjector:
         """F_dz/zeta fundamental per cycle of one signal or of rows (..., n_samples), N/m."""
         return self.projector.fundamentals(f_dz_n) / self.zeta_fundamental_m
 
-    def curves(self, f_dz_n: NDArray[np.float64], from_sample: int = 0) -> PhaseCurves:
+    def curves(
+        self, f_dz_n: NDArray[np.float64], from_sample: int = 0, to_sample: int | None = None
+    ) -> PhaseCurves:
         """The phase curves of one F_dz signal (N) on this plate motion.
 
-        A signal simulated only from sample `from_sample` on gives the cycles before it
-        the first simulated cycle's ratio, so that Phi unwraps from there.
+        A signal simulated only from sample `from_sample` on (up to `to_sample`) gives the
+        cycles before it the first simulated cycle's ratio, so that Phi unwraps from
+        there (and the cycles after it the last one's).
         """
         ratio = self.ratio_dz(f_dz_n)
+        first, end = self.projector.cycle_samples
         if from_sample > 0:
-            p = self.projector
-            k = min(int(np.searchsorted(p.start + p.offsets, from_sample)), ratio.size - 1)
+            k = min(int(np.searchsorted(first, from_sample)), ratio.size - 1)
             ratio[:k] = ratio[k]
+        if to_sample is not None:
+            k = max(int(np.searchsorted(end, to_sample, side="right")), 1)
+            ratio[k:] = ratio[k - 1]
         return PhaseCurves(self.f_hz, ratio, phase_angle_deg(self.f_hz, ratio))
 
 

@@ -9,8 +9,9 @@ friction amplitude Ats1 free, then reports how much Phi_min the fitted friction 
 Method
 ------
 - The model is driven by the recording's own plate motion (`replay_excitation`, built
-  once per call; the car rests until the plate moves), and its simulated stand
-  recording goes through the same extraction as the measurement (the plate-inertia
+  once per call), integrated over the run-down cycles of the fit band and of the band
+  Phi_min is read in only (from a warm-up before them, the car at rest), and its
+  simulated stand recording goes through the same extraction as the measurement (the plate-inertia
   correction and the per-cycle fit, as the fixed linear map the replayed plate
   motion's cycles make of it: replay_fit), so the systematic effects of the extraction
   (cycle edges, trend terms, the sweep's transient) appear in both and cancel.
@@ -266,7 +267,10 @@ def _separate(
     result: AnalysisResult,
     progress: ProgressFn | None,
 ) -> FrictionResult:
-    model = ReplayModel(prep)
+    # The model's runs cover the fit band and the band Phi_min is read in.
+    band = result.band_hz
+    span = (min(FIT_BAND_HZ[0], band[0]), max(FIT_BAND_HZ[1], band[1]))
+    model = ReplayModel(prep, span_hz=span)
     if model.target.f_hz.size < 20:
         return FrictionResult(
             status="failed",
@@ -361,7 +365,6 @@ def _separate(
             status="failed", message=Msg("the fitted model could not be simulated")
         )
     scale, ats1 = float(fit.x[0]), float(fit.x[1])
-    band = result.band_hz
     x_zero = fit.x.copy()
     x_zero[1] = 0.0
     (zero_curves,) = model.curves([make_car(x_zero)])

@@ -8,14 +8,13 @@ bounded least squares fits its parameters to the measured per-cycle curves.
 
 from __future__ import annotations
 
-import math
 import os
 import threading
 import weakref
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -35,6 +34,7 @@ from models.simulate import (
     Excitation,
     SensorOptions,
     Truth,
+    contact_forces_n,
     replay_excitation,
     run,
     run_many,
@@ -57,15 +57,17 @@ MIN_SIGMA_LOG_MAG = 2e-4
 # from there. Against a 0.125 ms reference on the Astra Van's replay, Phi per cycle at
 # 1 ms is off by at most 0.03-0.05 deg with 40 N friction and 0.2-0.4 deg with 300 N
 # (0.01-0.08 deg at 0.5 ms): a smooth bias that moves the fitted parameters slightly,
-# and which the step on the full-step model removes. The coarse search also integrates
-# only from `SEARCH_WARMUP_S` before the first run-down cycle of its band (the hold at
-# the top and the run-down above the band are of no interest to it); the full-step model
-# integrates the whole run. 1.5 s is many times the slowest transient of the car
-# started at rest (the body's: about 0.3 s at theta1 0.3 and 1.2 Hz).
-SEARCH_WARMUP_S = 1.5
+# and which the step on the full-step model removes.
+# A model fitted to the measured phase curves integrates, at either step, only the
+# run-down cycles of its span (the fit band, and what else its caller reads of the
+# curves): from `WINDOW_WARMUP_S` (models.simulate) before the first of them (the hold at
+# the top and the run-down above the span are of no interest to it) to the end of the last.
 # The coarse search's tolerance (xtol, ftol): 1e-3 instead of 1e-4 saved one evaluation
 # of 4-10 and moved no friction estimate by 0.01 N (Astra Van, Agila, 20-120 N).
 COARSE_SEARCH_TOL = 1e-3
+
+K = TypeVar("K")
+V = TypeVar("V")
 
 # Simulated curves: the full extraction's, or the phase curves alone (measured targets).
 Curves = SweepCurves | PhaseCurves
@@ -170,119 +172,113 @@ class _SimulatedStand:
         except AnalysisError:
             self.projector = None
 
-    def f_dz_n(self, qc: QuarterCar, contact_n: NDArray[np.float64]) -> NDArray[np.float64]:
-        """F_dz the simulated stand reports for a run's contact force, N.
-
-        Up to a constant (the static force's rounding in the metadata), which the
-        per-cycle fit's constant term absorbs.
-        """
-        m3 = qc.measured_plate_mass_kg
-        m3_meta = m3 if self.meta_plate_mass_kg is None else self.meta_plate_mass_kg
-        f_opm = contact_n + m3 * (self.zeta_ddot_m_s2 + G)
-        return f_opm - (qc.static_load_n + m3 * G) - m3_meta * self.acc_m_s2
-
     def curves(
         self, qc: QuarterCar, contact_n: NDArray[np.float64], from_sample: int = 0
     ) -> PhaseCurves | None:
-        """The run's phase curves (simulated from output sample `from_sample` on), None
-        where the full extraction finds none."""
+        """The phase curves of a run whose contact force `contact_n` (N) starts at output
+        sample `from_sample`, None where the full extraction finds none.
+
+        F_dz as the simulated stand reports it, up to a constant (the static force's
+        rounding in the metadata), which the per-cycle fit's constant term absorbs.
+        """
         m3 = qc.measured_plate_mass_kg
         m3_meta = m3 if self.meta_plate_mass_kg is None else self.meta_plate_mass_kg
         if self.projector is None or qc.static_load_n + (m3 - m3_meta) * G <= 0:
             return None
-        return self.projector.curves(self.f_dz_n(qc, contact_n), from_sample)
+        to_sample = from_sample + contact_n.size
+        sl = slice(from_sample, to_sample)
+        f_opm = contact_n + m3 * (self.zeta_ddot_m_s2[sl] + G)
+        f_dz_n = np.zeros(self.acc_m_s2.size)
+        f_dz_n[sl] = f_opm - (qc.static_load_n + m3 * G) - m3_meta * self.acc_m_s2[sl]
+        return self.projector.curves(f_dz_n, from_sample, to_sample)
 
 
 @dataclass(frozen=True)
 class _Replay:
-    """What every replay fit of one prepared recording shares: its replayed excitation and
-    the simulated curves per car (they do not depend on the fit's target): the full
-    extraction's, and the phase curves of the fast one, whose setup it keeps too.
-
-    The coarse replay (the excitation at twice the step) shares the setup of the fast
-    extraction with the full-step one: both report the same output samples.
+    """What every replay fit of one prepared recording over one span and at one step
+    shares: its replayed excitation and the simulated curves per car (they do not depend
+    on the fit's target): the full extraction's, and the phase curves of the fast one.
     """
 
     exc: Excitation
     curves: dict[QuarterCar, SweepCurves | None]
     phase: dict[QuarterCar, PhaseCurves | None]
-    stands: dict[SensorOptions, _SimulatedStand]
-
-    def stand(self, sensors: SensorOptions) -> _SimulatedStand:
-        """The fast extraction of runs on this replay as `sensors` report them."""
-        with _REPLAYS_LOCK:
-            if sensors not in self.stands:
-                self.stands[sensors] = _SimulatedStand(self.exc, sensors)
-            return self.stands[sensors]
 
 
-# By id of the PreparedRecording and the top of the band a coarse search fits (None: the
-# full-step replay), dropped with the recording.
-_REPLAYS: dict[tuple[int, float | None], _Replay | None] = {}
+# Key of a replay: id of the PreparedRecording, the span of run-down cycles it integrates
+# (None: the whole run) and whether it steps twice as far; dropped with the recording.
+_Key = tuple[int, tuple[float, float] | None, bool]
+_REPLAYS: dict[_Key, _Replay] = {}
+# The fast extraction of each recording's runs, per sensor set (by id of the recording).
+_STANDS: dict[tuple[int, SensorOptions], _SimulatedStand] = {}
 _REPLAYS_LOCK = threading.Lock()
 
 
 def _replay_of(prep: PreparedRecording) -> _Replay:
-    """The recording's shared replay, built on first use and kept while `prep` lives."""
+    """The recording's whole replay at the full step."""
+    return _kept(
+        prep,
+        _REPLAYS,
+        (id(prep), None, False),
+        lambda: _Replay(replay_excitation(prep.recording), {}, {}),
+    )
+
+
+def _stand_of(prep: PreparedRecording, sensors: SensorOptions) -> _SimulatedStand:
+    """The fast extraction of runs on `prep`'s replays as `sensors` report them: on the
+    whole run's output samples, which every replay of `prep` reports."""
+    whole = _replay_of(prep)
+    return _kept(prep, _STANDS, (id(prep), sensors), lambda: _SimulatedStand(whole.exc, sensors))
+
+
+def _windowed_replay_of(
+    prep: PreparedRecording,
+    exc: Excitation,
+    coarse: bool,
+    span_hz: tuple[float, float],
+    cycles: RundownProjector | None,
+) -> _Replay:
+    """`prep`'s replay `exc` (the whole one, or it at twice the step: `coarse`) over the
+    run-down `cycles` in `span_hz` (the whole run when `cycles` is None)."""
+    key = (id(prep), None if cycles is None else span_hz, coarse)
+    windowed = exc if cycles is None else _window(exc, cycles, span_hz)
+    return _kept(prep, _REPLAYS, key, lambda: _Replay(windowed, {}, {}))
+
+
+def _kept(prep: PreparedRecording, cache: dict[K, V], key: K, build: Callable[[], V]) -> V:
+    """`cache[key]`, built on first use and kept until `prep` is dropped."""
     with _REPLAYS_LOCK:
-        replay = _REPLAYS.get((id(prep), None))
-        if replay is None:
-            replay = _Replay(replay_excitation(prep.recording), {}, {}, {})
-            _keep(prep, None, replay)
-        return replay
+        value = cache.get(key)
+        if value is None:
+            value = build()
+            cache[key] = value
+            weakref.finalize(prep, cache.pop, key, None)
+        return value
 
 
-def _search_replay_of(
-    prep: PreparedRecording, top_hz: float, cycles: RundownProjector | None
-) -> _Replay | None:
-    """The coarse search's replay of `prep`: twice the step, started late on the run-down
-    `cycles` when given (`SEARCH_WARMUP_S`), sharing the full-step replay's extraction
-    setup; None for a recording sampled at one integration step a sample."""
-    full = _replay_of(prep)
-    with _REPLAYS_LOCK:
-        key = (id(prep), top_hz)
-        if key in _REPLAYS:
-            return _REPLAYS[key]
-        exc = full.exc.coarsened()
-        replay = None
-        if exc is not None:
-            if cycles is not None:
-                exc = _from_band(exc, cycles, top_hz)
-            replay = _Replay(exc, {}, {}, full.stands)
-        _keep(prep, top_hz, replay)
-        return replay
-
-
-def _keep(prep: PreparedRecording, top_hz: float | None, replay: _Replay | None) -> None:
-    """Keep a replay of `prep` (caller holds `_REPLAYS_LOCK`) until `prep` is dropped."""
-    _REPLAYS[(id(prep), top_hz)] = replay
-    weakref.finalize(prep, _REPLAYS.pop, (id(prep), top_hz), None)
-
-
-def _from_band(exc: Excitation, cycles: RundownProjector, top_hz: float) -> Excitation:
-    """`exc` integrated from `SEARCH_WARMUP_S` before the first run-down cycle at or
-    below `top_hz` on."""
-    p = cycles.projector
-    in_band = np.nonzero(p.f_hz <= top_hz)[0]
-    if in_band.size == 0:
+def _window(exc: Excitation, cycles: RundownProjector, span_hz: tuple[float, float]) -> Excitation:
+    """`exc` integrated over the run-down `cycles` in `span_hz` only."""
+    first, end = cycles.projector.cycle_samples
+    f = cycles.f_hz
+    inside = np.nonzero((f >= span_hz[0]) & (f <= span_hz[1]))[0]
+    if inside.size == 0:
         return exc
-    first_sample = p.start + int(p.offsets[in_band[0]])
-    sample = first_sample - math.ceil(SEARCH_WARMUP_S * exc.sample_rate_hz)
-    return exc.started_at(max(sample, 0) * exc.every)
+    return exc.windowed(int(first[inside[0]]), int(end[inside[-1]]))
 
 
 class ReplayModel:
     """A model of the measured wheel on the recording's own plate motion.
 
     The replayed excitation and the simulated curves per car are shared by every
-    replay model of one prepared recording (the identification's and the friction
-    fit's), so a car met again (a start point, a Jacobian column, the identified car
-    that the friction fit starts from) is not simulated twice; each model keeps its
-    own target's residuals.
+    replay model of one prepared recording over the same span, so a car met again (a
+    start point, a Jacobian column) is not simulated twice; each model keeps its own
+    target's residuals.
 
     A model fitted to the measured phase curves (the default target) compares them
-    with the fast extraction of the simulated phase curves (`_SimulatedStand`); a
-    model with another target gets the full extraction (`sweep_curves`) of each run.
+    with the fast extraction of the simulated phase curves (`_SimulatedStand`) and
+    integrates only the run-down cycles in `span_hz` (the fit band unless the caller
+    reads more of the curves; `Excitation.windowed`); a model with another target gets
+    the full extraction (`sweep_curves`) of each whole run.
 
     The cars' `plate_mass_kg` is the plate's true moving mass; the simulated stand
     corrects its force with the recording's plate mass, as the measuring stand did.
@@ -293,12 +289,12 @@ class ReplayModel:
         prep: PreparedRecording,
         band_hz: tuple[float, float] = FIT_BAND_HZ,
         target: Target | None = None,
+        span_hz: tuple[float, float] | None = None,
         replay: _Replay | None = None,
     ):
         self.prep = prep
         self.band_hz = band_hz
-        replay = _replay_of(prep) if replay is None else replay
-        self.exc = replay.exc
+        self.span_hz = band_hz if span_hz is None else span_hz
         self.plate_mass_kg = prep.signals.plate_mass_kg
         # The simulated stand reports like the measuring one: with an accelerometer
         # channel only if the recording had one (else zeta'' is derived in both).
@@ -311,25 +307,39 @@ class ReplayModel:
             measured_curves(prep.phase_curves, band_hz) if target is None else target
         )
         self.phase_only = isinstance(self.target, MeasuredCurves)
+        self._stand = _stand_of(prep, self.sensors) if self.phase_only else None
+        if replay is None:
+            whole = _replay_of(prep).exc
+            replay = _windowed_replay_of(prep, whole, False, self.span_hz, self._cycles)
+        self.exc = replay.exc
         self._simulated: dict[QuarterCar, Curves | None] = (
             replay.phase if self.phase_only else replay.curves  # type: ignore[assignment]
         )
-        self._stand = replay.stand(self.sensors) if self.phase_only else None
         self.n_evaluations = 0
         self._seen: dict[QuarterCar, tuple[Curves | None, NDArray[np.float64]]] = {}
         self._count_lock = threading.Lock()  # threads may simulate cars of one model
         self._coarse: ReplayModel | None = None
 
+    @property
+    def _cycles(self) -> RundownProjector | None:
+        """The run-down cycles the model's runs are windowed on (None: whole runs)."""
+        return None if self._stand is None else self._stand.projector
+
     def coarse(self) -> ReplayModel:
-        """This model at twice the integration step (same target): itself where the
-        recording has one step a sample already."""
+        """This model at twice the integration step (same target and span): itself where
+        the recording has one step a sample already."""
         if self._coarse is None:
-            cycles = None if self._stand is None else self._stand.projector
-            replay = _search_replay_of(self.prep, self.band_hz[1], cycles)
+            twice = _replay_of(self.prep).exc.coarsened()
             self._coarse = (
                 self
-                if replay is None
-                else ReplayModel(self.prep, self.band_hz, self.target, replay)
+                if twice is None
+                else ReplayModel(
+                    self.prep,
+                    self.band_hz,
+                    self.target,
+                    self.span_hz,
+                    _windowed_replay_of(self.prep, twice, True, self.span_hz, self._cycles),
+                )
             )
         return self._coarse
 
@@ -349,28 +359,33 @@ class ReplayModel:
         todo = self.pending(cars)
         if not todo:
             return
-        if parallel and len(todo) > 1:
-            truths: list[Truth] = run_many(todo, self.exc)
-        else:
-            truths = [run(qc, self.exc) for qc in todo]
+        curves = self._run(todo, parallel)
         with self._count_lock:
             self.n_evaluations += len(todo)
-        for qc, tr in zip(todo, truths, strict=True):
-            c = self._extract(qc, tr) if np.all(np.isfinite(tr.contact_force_n)) else None
+        for qc, c in zip(todo, curves, strict=True):
             self._simulated[qc] = c
             self._seen[qc] = (c, self.target.residuals(c))
 
-    def _extract(self, qc: QuarterCar, tr: Truth) -> Curves | None:
-        """The run's curves through the measurement's extraction (None: it finds none)."""
+    def _run(self, cars: list[QuarterCar], parallel: bool) -> list[Curves | None]:
+        """The cars' runs through the measurement's extraction (None: a run diverged, or
+        the extraction finds no curves in it); several in parallel if `parallel`."""
         if self._stand is not None:
-            return self._stand.curves(
-                qc, tr.contact_force_n, self.exc.still_steps // self.exc.every
+            stand, first = self._stand, self.exc.still_steps // self.exc.every
+            forces = (
+                contact_forces_n(cars, self.exc)
+                if parallel
+                else [f for qc in cars for f in contact_forces_n([qc], self.exc)]
             )
-        try:
-            # A simulated stand has no sensor faults: the curves without the checks.
-            return sweep_curves(stand_signals(to_recording(qc, tr, self.sensors)))
-        except AnalysisError:
-            return None
+            return [
+                stand.curves(qc, f, first) if np.all(np.isfinite(f)) else None
+                for qc, f in zip(cars, forces, strict=True)
+            ]
+        truths = (
+            run_many(cars, self.exc)
+            if parallel and len(cars) > 1
+            else [run(qc, self.exc) for qc in cars]
+        )
+        return [_full_extraction(qc, tr, self.sensors) for qc, tr in zip(cars, truths, strict=True)]
 
     def curves(self, cars: Sequence[QuarterCar]) -> list[Curves | None]:
         """Simulated per-cycle curves of each car through the measurement's extraction:
@@ -382,6 +397,18 @@ class ReplayModel:
         """The target's normalised residuals of each car's simulated curves."""
         self.simulate(cars)
         return [self._seen[qc][1] for qc in cars]
+
+
+def _full_extraction(qc: QuarterCar, tr: Truth, sensors: SensorOptions) -> SweepCurves | None:
+    """A run's curves through the measurement's full extraction (None: a diverged run, or
+    no curves)."""
+    if not np.all(np.isfinite(tr.contact_force_n)):
+        return None
+    try:
+        # A simulated stand has no sensor faults: the curves without the checks.
+        return sweep_curves(stand_signals(to_recording(qc, tr, sensors)))
+    except AnalysisError:
+        return None
 
 
 def simulate_models(models: Sequence[ReplayModel], cars: Sequence[Sequence[QuarterCar]]) -> None:

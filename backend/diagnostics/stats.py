@@ -36,14 +36,13 @@ def robust_scatter(x: NDArray[np.float64]) -> NDArray[np.float64]:
     r = x - savgol_filter(x, w, 3, mode="interp")
     a = np.abs(r) / math.sqrt(max(1.0 - _self_weight(w), 1e-3))
     half = SCATTER_WINDOW_CYCLES // 2
-    out = np.empty(n)
-    # Full windows at once (one vectorised median); the shortened ones at the ends singly.
-    full = 2 * half + 1
-    if n >= full:
-        out[half : n - half] = np.median(np.lib.stride_tricks.sliding_window_view(a, full), axis=1)
-    for i in (*range(min(half, n)), *range(max(half, n - half), n)):
-        out[i] = np.median(a[max(0, i - half) : i + half + 1])
-    return 1.4826 * out
+    # Every window's median at once: the shortened windows at the ends are padded with
+    # nan, which sorts last, and each takes the middle of its own count of values.
+    padded = np.pad(a, half, constant_values=np.nan)
+    windows = np.sort(np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1), axis=1)
+    i = np.arange(n)
+    count = np.minimum(i, half) + np.minimum(n - 1 - i, half) + 1
+    return 1.4826 * 0.5 * (windows[i, (count - 1) // 2] + windows[i, count // 2])
 
 
 def integrated_autocorrelation(r: NDArray[np.float64], max_lag: int = 50) -> float:
