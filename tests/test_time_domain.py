@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from backend.diagnostics.recording import read_recording
+from models import kernel
 from models.calibration import truth_phase_minimum
 from models.effects import ALL_EFFECTS, NO_EFFECTS, Effect
 from models.excitation import StandardTest
@@ -77,6 +78,25 @@ def test_starts_and_stays_in_static_equilibrium(vehicle: str, model: str) -> Non
     m3 = v.stand.plate_mass_kg
     assert rec.meta.static_force_n == pytest.approx((v.linear.m1_kg + v.linear.m2_kg + m3) * G)
     assert rec.plate_force_n[0] == pytest.approx(rec.meta.static_force_n, abs=1e-3)
+
+
+def test_cars_that_differ_in_damper_and_friction_only_rest_in_the_same_equilibrium() -> None:
+    """The static deflections are solved once per spring, tyre and load (cached) and are
+    those that carry the load: the spring carries m1 g, the tyre (m1 + m2) g."""
+    v = load_vehicle("opel-astra-van-rear")
+    base = QuarterCar.from_vehicle(v, 1.0)
+    for qc in (base.with_(damper_scale=0.3, ats1_n=120.0), base.with_(m1_kg=base.m1_kg + 40.0)):
+        y = qc.static_state(0.002)
+        p = qc.kernel_params()
+        # Deflections from the state: u1 = zeta2 - zeta1 + om0, u2 = zeta + r - zeta2.
+        u1 = y[2] - y[0] + v.nonlinear.om0_m
+        u2 = 0.002 + v.nonlinear.r_m - y[2]
+        assert kernel.spring_force(p, u1) == pytest.approx(qc.m1_kg * G, rel=1e-9)
+        assert kernel.tyre_spring_force(p, u2) == pytest.approx(qc.static_load_n, rel=1e-9)
+    # Equal cars are one key of the fits' caches, a changed one another.
+    twin = QuarterCar.from_vehicle(v, 1.0)
+    assert twin == base and hash(twin) == hash(base)
+    assert len({base, twin, base.with_(ats1_n=base.ats1_n + 1.0)}) == 2
 
 
 @pytest.mark.parametrize("vehicle", VEHICLES)
