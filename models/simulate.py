@@ -83,11 +83,11 @@ class Excitation:
         start = first + int(turns[0] + 1) * self.every
         return dataclasses.replace(self, still_steps=start)
 
-    def windowed(self, first_sample: int, end_sample: int | None = None) -> Excitation:
+    def windowed(self, first_sample: int, end_sample: int) -> Excitation:
         """The excitation integrated for output samples `first_sample` up to `end_sample`
-        (exclusive; None: to the end) only: from `WINDOW_WARMUP_S` before the first, and
-        no further than the last (the integration is causal)."""
-        exc = self if end_sample is None else self.ended_at(end_sample * self.every)
+        (exclusive) only: from `WINDOW_WARMUP_S` before the first, and no further than the
+        last (the integration is causal)."""
+        exc = self.ended_at(end_sample * self.every)
         start = first_sample - math.ceil(WINDOW_WARMUP_S * self.sample_rate_hz)
         return exc.started_at(max(start, 0) * self.every)
 
