@@ -6,6 +6,8 @@ table friction (40 N). Every timed run gets its own recording (a different noise
 so nothing recording-specific is cached between runs; in particular each identified
 model is new and its calibration curves are computed inside the timed run, as for a
 new car in the workshop. The vehicle's own calibration curves are cached (warm-up).
+The friction separation and the identification are also timed alone, on one kernel
+thread as a service job runs them (`JOB_KERNEL_THREADS`).
 """
 
 from __future__ import annotations
@@ -34,6 +36,8 @@ IDENTIFICATION_CPU_TARGET_MS = (790.0 - 261.0) / 5
 FAST_RUNS = 30
 FRICTION_RUNS = 5
 IDENTIFIED_RUNS = 5
+# The parts alone: more recordings, for a median the shared machine's swings move less.
+PARTS_RUNS = 15
 WARMUP = 1
 
 
@@ -117,13 +121,27 @@ def bench_identified(vehicle: VehicleModel) -> Result:
 
 def bench_parts(vehicle: VehicleModel) -> list[Result]:
     """The friction separation alone (vehicle model) and the identification alone, after
-    `prepare` and the fast part (not timed)."""
+    `prepare` and the fast part (not timed), on the kernel threads of a service job."""
+    import numba
+
+    from backend.jobs.queue import JOB_KERNEL_THREADS
+    from models import kernel
+
+    threads = numba.get_num_threads()
+    kernel.use_threads(JOB_KERNEL_THREADS)
+    try:
+        return _parts(vehicle, JOB_KERNEL_THREADS)
+    finally:
+        kernel.use_threads(threads)
+
+
+def _parts(vehicle: VehicleModel, kernel_threads: int) -> list[Result]:
     from backend.diagnostics.friction import separate_friction
     from backend.diagnostics.identification import identify_model
     from backend.diagnostics.phase import analyze_prepared
     from backend.diagnostics.prepared import prepare
 
-    recs = recordings(vehicle, FRICTION_RUNS + WARMUP, 400)
+    recs = recordings(vehicle, PARTS_RUNS + WARMUP, 400)
     with_model = [
         (p, analyze_prepared(p, vehicle)) for p in (prepare(r, vehicle=vehicle) for r in recs)
     ]
@@ -133,8 +151,9 @@ def bench_parts(vehicle: VehicleModel) -> list[Result]:
         list(range(len(recs))),
     )
     t_id, ident = _time_each(lambda i: identify_model(without[i]), list(range(len(recs))))
-    fr_metrics = {**t_fr, "runs": FRICTION_RUNS, "ats1_est_n": fr.estimate_n}
-    id_metrics = {**t_id, "runs": FRICTION_RUNS, "ats1_est_n": ident.parameters["ats1_n"]}
+    common = {"runs": PARTS_RUNS, "kernel_threads": kernel_threads}
+    fr_metrics = {**t_fr, **common, "ats1_est_n": fr.estimate_n}
+    id_metrics = {**t_id, **common, "ats1_est_n": ident.parameters["ats1_n"]}
     return [
         Result(
             "analysis.friction_separation_only", "cpu_median_ms", FRICTION_CPU_TARGET_MS, fr_metrics
