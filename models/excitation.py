@@ -53,6 +53,16 @@ class PlateMotion:
     zeta_ddot_m_s2: NDArray[np.float64]
     f_hz: NDArray[np.float64]  # instantaneous excitation frequency (nan when unknown)
 
+    def __getitem__(self, sl: slice) -> PlateMotion:
+        """The motion on part of its grid (every array sliced alike)."""
+        return PlateMotion(
+            self.t_s[sl],
+            self.zeta_m[sl],
+            self.zeta_dot_m_s[sl],
+            self.zeta_ddot_m_s2[sl],
+            self.f_hz[sl],
+        )
+
 
 def _motion_from_phase(
     t: NDArray, theta: NDArray, omega: NDArray, omega_dot: NDArray, amplitude_m: float

@@ -97,11 +97,7 @@ class Excitation:
         last = -(-step // self.every) * self.every
         if last >= self.n_steps:
             return self
-        m, sl = self.motion, slice(0, 2 * last + 1)
-        motion = PlateMotion(
-            m.t_s[sl], m.zeta_m[sl], m.zeta_dot_m_s[sl], m.zeta_ddot_m_s2[sl], m.f_hz[sl]
-        )
-        return dataclasses.replace(self, motion=motion)
+        return dataclasses.replace(self, motion=self.motion[: 2 * last + 1])
 
     def coarsened(self) -> Excitation | None:
         """The same plate motion at twice the step: every other point of the half-step grid.
@@ -111,12 +107,12 @@ class Excitation:
         """
         if self.every % 2:
             return None
-        m, sl = self.motion, slice(None, None, 2)
-        motion = PlateMotion(
-            m.t_s[sl], m.zeta_m[sl], m.zeta_dot_m_s[sl], m.zeta_ddot_m_s2[sl], m.f_hz[sl]
-        )
         return Excitation(
-            motion, 2.0 * self.step_s, self.every // 2, self.sample_rate_hz, self.still_steps // 2
+            self.motion[::2],
+            2.0 * self.step_s,
+            self.every // 2,
+            self.sample_rate_hz,
+            self.still_steps // 2,
         )
 
 

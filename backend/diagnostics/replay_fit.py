@@ -62,6 +62,7 @@ MIN_SIGMA_LOG_MAG = 2e-4
 # run-down cycles of its span (the fit band, and what else its caller reads of the
 # curves): from `WINDOW_WARMUP_S` (models.simulate) before the first of them (the hold at
 # the top and the run-down above the span are of no interest to it) to the end of the last.
+
 # The coarse search's tolerance (xtol, ftol): 1e-3 instead of 1e-4 saved one evaluation
 # of 4-10 and moved no friction estimate by 0.01 N (Astra Van, Agila, 20-120 N).
 COARSE_SEARCH_TOL = 1e-3
@@ -241,8 +242,12 @@ def _windowed_replay_of(
     """`prep`'s replay `exc` (the whole one, or it at twice the step: `coarse`) over the
     run-down `cycles` in `span_hz` (the whole run when `cycles` is None)."""
     key = (id(prep), None if cycles is None else span_hz, coarse)
-    windowed = exc if cycles is None else _window(exc, cycles, span_hz)
-    return _kept(prep, _REPLAYS, key, lambda: _Replay(windowed, {}, {}))
+    return _kept(
+        prep,
+        _REPLAYS,
+        key,
+        lambda: _Replay(exc if cycles is None else _window(exc, cycles, span_hz), {}, {}),
+    )
 
 
 def _kept(prep: PreparedRecording, cache: dict[K, V], key: K, build: Callable[[], V]) -> V:
@@ -374,7 +379,7 @@ class ReplayModel:
             forces = (
                 contact_forces_n(cars, self.exc)
                 if parallel
-                else [f for qc in cars for f in contact_forces_n([qc], self.exc)]
+                else [contact_forces_n([qc], self.exc)[0] for qc in cars]
             )
             return [
                 stand.curves(qc, f, first) if np.all(np.isfinite(f)) else None
@@ -624,8 +629,8 @@ def fit_on_replay(
         Gaussian priors on parameters (what a vehicle model says of them).
     coarse : bool
         Search on the models at twice the integration step, then take one Gauss-Newton
-        step on the full-step models (the note at the constants); the uncertainty comes from the
-        coarse models' finite-difference Jacobian at the search's end.
+        step on the full-step models (the note at the constants); the uncertainty comes
+        from the coarse models' finite-difference Jacobian at the search's end.
     """
     full = list(models)
     if coarse:
