@@ -2,6 +2,8 @@
 
 Per backend: sequential upload latency, throughput of 8 concurrent clients, then whether
 every acknowledged upload is in the database and how long the queued friction jobs take.
+The recordings go as the stand agent sends them (gzipped; SHOCKLAB_BENCH_PLAIN=1 sends
+the plain CSV, as `shocklab upload` sends a .csv file).
 Usage: `python benchmarks/bench_service.py [sqlite|postgresql ...]` (default: both).
 """
 
@@ -28,6 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # run as a script, not through run_all.py
     sys.path.insert(0, str(ROOT))
 
+from backend.agent.uploader import gzipped, media_type  # noqa: E402
 from benchmarks.common import Metric, Result, main_on_backends  # noqa: E402
 from tests.live_service import (  # noqa: E402
     START_TIMEOUT_S,
@@ -52,6 +55,9 @@ P99_TARGET_MS = 200.0
 THROUGHPUT_TARGET_PER_S = 20.0
 
 REQUEST_TIMEOUT_S = 60.0
+# Uploads are gzipped as the stand agent sends them; 1: plain CSV, as `shocklab upload`
+# sends a .csv file.
+PLAIN_UPLOADS = os.environ.get("SHOCKLAB_BENCH_PLAIN") == "1"
 DRAIN_TIMEOUT_S = 900.0
 POLL_INTERVAL_S = 0.25
 EMAIL = "bench@shocklab.example"
@@ -59,16 +65,20 @@ EMAIL = "bench@shocklab.example"
 
 @dataclass(frozen=True)
 class Item:
-    """One pre-generated recording to upload."""
+    """One pre-generated recording to upload, as the stand sends it."""
 
     seed: int
+    filename: str
     data: bytes
     sha256: str
 
-    @property
-    def filename(self) -> str:
-        """The upload's file name."""
-        return f"bench-{self.seed}.csv"
+    @classmethod
+    def of(cls, seed: int, csv: bytes) -> Item:
+        """The recording of `seed` gzipped as the stand agent sends it (on the stand PC,
+        before the clock runs), or the plain CSV with SHOCKLAB_BENCH_PLAIN=1."""
+        name = f"bench-{seed}.csv"
+        name, data = (name, csv) if PLAIN_UPLOADS else gzipped(name, csv)
+        return cls(seed, name, data, hashlib.sha256(data).hexdigest())
 
 
 @dataclass(frozen=True)
@@ -129,8 +139,7 @@ def recordings(n: int, first_seed: int = 1000) -> list[Item]:
     items = []
     for seed in range(first_seed, first_seed + n):
         rec, _ = simulate_standard_test(qc, SensorOptions(seed=seed, wheel=WHEEL), test=test)
-        data = to_csv(rec).encode()
-        items.append(Item(seed, data, hashlib.sha256(data).hexdigest()))
+        items.append(Item.of(seed, to_csv(rec).encode()))
     return items
 
 
@@ -206,7 +215,7 @@ def upload(client: httpx.Client, key: str, vin: str, item: Item) -> tuple[float,
         "/api/v1/measurements",
         headers={"X-API-Key": key},
         data={"vin": vin, "wheel": WHEEL},
-        files={"file": (item.filename, item.data, "text/csv")},
+        files={"file": (item.filename, item.data, media_type(item.data))},
     )
     body = r.json()
     elapsed = time.perf_counter() - t0

@@ -2,7 +2,8 @@
 
 Per backend (SQLite, PostgreSQL) and per kind of car (with its vehicle model; without one,
 so the job identifies a model too): stand clients upload distinct Astra Van recordings at
-RATE_PER_S for DURATION_S, open loop (a slow answer does not slow the next upload). Reported:
+RATE_PER_S for DURATION_S, open loop (a slow answer does not slow the next upload), gzipped
+as the stand agent sends them (SHOCKLAB_BENCH_PLAIN=1: the plain CSV). Reported:
 acknowledged/s, completed/s, the upload->completed latency from the job's own timestamps
 (created_at -> finished_at) and the backlog when the uploads stop.
 Usage: `python benchmarks/bench_sustained.py [sqlite|postgresql ...]`; SHOCKLAB_BENCH_SECONDS
@@ -15,7 +16,6 @@ SHOCKLAB_BENCH_CARS=with_model runs one kind of car.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import os
 import sys
 import threading
@@ -86,8 +86,7 @@ def recordings(n: int, first_seed: int, with_model: bool) -> list[Item]:
             # A measured-like file: no model named, so the job identifies one.
             extra = {k: v for k, v in rec.meta.extra.items() if k != "vehicle_model"}
             rec = dataclasses.replace(rec, meta=dataclasses.replace(rec.meta, extra=extra))
-        data = to_csv(rec).encode()
-        items.append(Item(seed, data, hashlib.sha256(data).hexdigest()))
+        items.append(Item.of(seed, to_csv(rec).encode()))
     return items
 
 
@@ -302,7 +301,7 @@ def storage_result(server: Server, uploaded_bytes: Sequence[int], empty_bytes: i
     grown = database_bytes(server) - empty_bytes
     metrics: dict[str, Metric] = {
         "tests": n,
-        "upload_csv_bytes": float(np.mean(uploaded_bytes)) if uploaded_bytes else None,
+        "upload_bytes": float(np.mean(uploaded_bytes)) if uploaded_bytes else None,
         "recording_gz_bytes": gz,
         "analysis_json_bytes": json_bytes,
         "bytes_per_test": grown / n if n else None,

@@ -19,7 +19,14 @@ from backend.agent.convert import (
 )
 from backend.agent.mapping import Mapping
 from backend.agent.spool import Export, Spool
-from backend.agent.uploader import Answer, backoff_s, idempotency_key, make_client, send
+from backend.agent.uploader import (
+    Answer,
+    backoff_s,
+    gzipped,
+    idempotency_key,
+    make_client,
+    send,
+)
 from backend.agent.watcher import FinishedRule, FolderWatcher
 from backend.diagnostics.recording import RecordingError
 
@@ -124,10 +131,12 @@ class Agent:
             self._file(export)
             return
         assert conv.vin is not None
+        # Compressed once, at take-in: every retry sends the same bytes.
+        recording_name, recording = gzipped(conv.filename, conv.data)
         export = self.spool.take_in(
             *args,
-            recording=conv.data,
-            recording_name=conv.filename,
+            recording=recording,
+            recording_name=recording_name,
             vin=conv.vin,
             idempotency_key=idempotency_key(conv.data, conv.vin, None),
         )

@@ -172,7 +172,7 @@ class Spool:
         return rows[0] if rows else None
 
     def recording(self, export_id: int) -> bytes:
-        """The converted recording of an export."""
+        """The converted recording of an export, as it is sent (gzip-compressed)."""
         row = self._db.execute("SELECT recording FROM exports WHERE id = ?", (export_id,))
         return bytes(row.fetchone()[0])
 

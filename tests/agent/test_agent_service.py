@@ -194,8 +194,16 @@ def _stop(proc: subprocess.Popen) -> None:
             proc.wait()
 
 
+def _sent(m: Measurement) -> bytes:
+    """The converted recording in what the service stored: the agent sent it gzipped."""
+    sent = gzip.decompress(m.recording_gz)
+    assert sent[:2] == b"\x1f\x8b", "the agent sends its recordings gzip-compressed"
+    assert m.filename.endswith(".gz") and m.content_type == "application/gzip"
+    return gzip.decompress(sent)
+
+
 def _assert_stored_in_order(stored: list[Measurement], expected: list[bytes]) -> None:
-    got = [gzip.decompress(m.recording_gz) for m in stored]
+    got = [_sent(m) for m in stored]
     assert len(got) == len(expected)
     for i, (g, e) in enumerate(zip(got, expected, strict=True)):
         assert g == e, f"measurement {i} is not the export converted"
@@ -220,7 +228,7 @@ def test_three_layouts_stored_as_converted_and_bad_exports_set_aside_with_reason
         refused, _ = header.export("RR", vin="WVWZZZ1JZXW00000I")
         for stand, counts in ((semicolon, (0, 1, 0)), (dan, (0, 1, 0)), (header, (0, 1, 2))):
             wait_for(lambda s=stand, c=counts: s.counts() == c, timeout=TIMEOUT_S, interval=0.3)
-    stored = {m.sha256: gzip.decompress(m.recording_gz) for m in service.stored()}
+    stored = {hashlib.sha256(c).hexdigest(): c for c in map(_sent, service.stored())}
     for stand in stands:
         name, data = good[stand.layout.name]
         converted = stand.converted(name, data)

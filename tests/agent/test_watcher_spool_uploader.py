@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gzip
 import os
 from datetime import UTC, datetime, timedelta
 from email.utils import format_datetime
@@ -11,7 +12,7 @@ import httpx
 import pytest
 
 from backend.agent.spool import Spool
-from backend.agent.uploader import backoff_s, judge, retry_after_s
+from backend.agent.uploader import backoff_s, gzipped, judge, retry_after_s
 from backend.agent.watcher import FinishedRule, FolderWatcher
 
 
@@ -106,3 +107,12 @@ def test_retry_after_and_backoff() -> None:
     assert retry_after_s("soon") is None and retry_after_s(None) is None
     assert [backoff_s(n, 1.0, 300.0, None) for n in (1, 2, 3, 9, 10)] == [1, 2, 4, 256, 300]
     assert backoff_s(3, 1.0, 300.0, 45.0) == 45.0
+
+
+def test_recordings_are_sent_gzipped_once_and_the_same_bytes_every_time() -> None:
+    csv = b"# format: stand-recording/1\n" + b"0.001,0.000001,2055.1\n" * 5000
+    name, sent = gzipped("rl.csv", csv)
+    assert name == "rl.csv.gz" and gzip.decompress(sent) == csv
+    assert len(sent) < len(csv) / 10
+    assert gzipped("rl.csv", csv) == (name, sent)  # a retry's key names the same bytes
+    assert gzipped(name, sent) == (name, sent)  # a gzipped export is sent as it is

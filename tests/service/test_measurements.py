@@ -190,12 +190,20 @@ def test_wheels_of_one_visit_form_one_session_with_axle_criteria(
     assert "SIMULATED TEST" in text
 
 
-def test_raw_recording_comes_back_byte_for_byte(client: httpx.Client, tenant: Tenant) -> None:
+def test_raw_recording_comes_back_byte_for_byte(
+    client: httpx.Client, server: LiveServer, tenant: Tenant
+) -> None:
     data = gzip.compress(recording_csv(seed=6))
     r = _upload(client, tenant.stand, data, random_vin(), name="rl.csv.gz")
     assert r.status_code == 201, r.text
     raw = client.get(f"/api/v1/measurements/{r.json()['id']}/recording", headers=tenant.stand)
     assert raw.status_code == 200 and raw.content == data
+    with server.database.session() as s:
+        stored = s.get(Measurement, r.json()["id"]).recording_gz
+    # Kept as it came, in gzip's stored blocks (a header, a trailer and 5 bytes a block):
+    # a compressed file is not compressed again.
+    assert gzip.decompress(stored) == data
+    assert len(stored) - len(data) < 64 + len(data) // 1000
 
 
 def test_stand_keys_read_only_what_their_stand_uploaded(
