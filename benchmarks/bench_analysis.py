@@ -51,20 +51,27 @@ def recordings(vehicle: VehicleModel, n: int, first_seed: int) -> list[Recording
     ]
 
 
-def _time_each(fn: Any, recs: list[Any], warmup: int = WARMUP) -> tuple[dict, Any]:
-    """Time `fn(rec)` once per recording after `warmup` untimed calls on the first ones.
+def _time_each(
+    fn: Any, recs: list[Any], warmup: int = WARMUP, setup: Any = None
+) -> tuple[dict, Any]:
+    """Time `fn(setup(rec))` once per recording after `warmup` untimed calls on the first
+    ones; `setup` (untimed) runs just before, as a job prepares its recording.
 
     Wall time and the process's CPU time (all threads): on a shared machine the CPU
     time is the cost that load does not inflate, and what a worker's capacity divides.
     """
     import time
 
+    def given(rec: Any) -> Any:
+        return rec if setup is None else setup(rec)
+
     for rec in recs[:warmup]:
-        fn(rec)
+        fn(given(rec))
     samples, cpu, last = [], [], None
     for rec in recs[warmup:]:
+        arg = given(rec)
         t0, c0 = time.perf_counter(), time.process_time()
-        last = fn(rec)
+        last = fn(arg)
         samples.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
     cpu_ms = stats_ms(cpu)
@@ -142,15 +149,18 @@ def _parts(vehicle: VehicleModel, kernel_threads: int) -> list[Result]:
     from backend.diagnostics.prepared import prepare
 
     recs = recordings(vehicle, PARTS_RUNS + WARMUP, 400)
-    with_model = [
-        (p, analyze_prepared(p, vehicle)) for p in (prepare(r, vehicle=vehicle) for r in recs)
-    ]
-    without = [prepare(r) for r in recs]
+
+    def with_model(r: Recording) -> tuple[Any, Any]:
+        p = prepare(r, vehicle=vehicle)
+        return p, analyze_prepared(p, vehicle)
+
+    # Each recording prepared just before its fit and dropped after it, as in a job: a
+    # fit on a recording prepared long before (all of them kept) costs 20-25 % more
+    # CPU (its arrays out of the caches, the heap grown by every replay kept).
     t_fr, fr = _time_each(
-        lambda i: separate_friction(with_model[i][0], vehicle, with_model[i][1]),
-        list(range(len(recs))),
+        lambda pf: separate_friction(pf[0], vehicle, pf[1]), recs, setup=with_model
     )
-    t_id, ident = _time_each(lambda i: identify_model(without[i]), list(range(len(recs))))
+    t_id, ident = _time_each(identify_model, recs, setup=prepare)
     common = {"runs": PARTS_RUNS, "kernel_threads": kernel_threads}
     fr_metrics = {**t_fr, **common, "ats1_est_n": fr.estimate_n}
     id_metrics = {**t_id, **common, "ats1_est_n": ident.parameters["ats1_n"]}
