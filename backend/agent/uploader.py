@@ -15,7 +15,7 @@ from typing import Any, Literal
 
 import httpx
 
-from backend.diagnostics.recording import GZIP_MAGIC
+from backend.diagnostics.recording import is_gzip
 
 MEASUREMENTS_PATH = "/api/v1/measurements"
 TIMEOUT_S = 60.0
@@ -39,7 +39,7 @@ def idempotency_key(data: bytes, vin: str, wheel: str | None) -> str:
 
 def gzipped(filename: str, data: bytes) -> tuple[str, bytes]:
     """The recording as it is sent: gzip-compressed (unless it is already), named `.gz`."""
-    if data[:2] == GZIP_MAGIC:
+    if is_gzip(data):
         return filename, data
     return f"{filename}.gz", gzip.compress(data, compresslevel=UPLOAD_GZIP_LEVEL, mtime=0)
 
@@ -84,7 +84,7 @@ def send(
 
 def media_type(data: bytes) -> str:
     """The media type a recording is sent as."""
-    return "application/gzip" if data[:2] == GZIP_MAGIC else "application/octet-stream"
+    return "application/gzip" if is_gzip(data) else "application/octet-stream"
 
 
 def judge(r: httpx.Response) -> Answer:

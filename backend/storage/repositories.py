@@ -17,7 +17,7 @@ from sqlalchemy import Select, delete, false, func, or_, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import InstrumentedAttribute, Session
 
-from backend.diagnostics.recording import GZIP_MAGIC
+from backend.diagnostics.recording import is_gzip
 from backend.i18n import Msg
 from backend.storage.credentials import (
     STAND_KEY_SHOWN,
@@ -58,9 +58,7 @@ def compress_recording(recording: bytes, level: int = 1) -> bytes:
     arrived gzipped (as the stand agent sends it) is wrapped in stored blocks instead:
     compressing it again saves no byte and cost 7-9 ms of the upload (0.1 ms wrapped).
     """
-    if recording[:2] == GZIP_MAGIC:
-        level = 0
-    return gzip.compress(recording, compresslevel=level, mtime=0)
+    return gzip.compress(recording, compresslevel=0 if is_gzip(recording) else level, mtime=0)
 
 
 def _flush(session: Session, code: str, message: str) -> None:

@@ -25,15 +25,15 @@ from backend.diagnostics.recording.errors import (
     RecordingIssue,
 )
 from backend.diagnostics.recording.reader import read_recording, read_recording_file
-from backend.diagnostics.recording.text import GZIP_MAGIC
+from backend.diagnostics.recording.text import is_gzip
 from backend.diagnostics.recording.validation import rest_end_index, static_reaction_n
 
 __all__ = [
     "ERROR_CODES",
-    "GZIP_MAGIC",
     "WARNING_CODES",
     "RecordingError",
     "RecordingIssue",
+    "is_gzip",
     "read_recording",
     "read_recording_file",
     "rest_end_index",

@@ -8,7 +8,7 @@ from backend.diagnostics.recording import limits
 from backend.diagnostics.recording.csv_document import parse_csv
 from backend.diagnostics.recording.errors import RecordingError, RecordingIssue
 from backend.diagnostics.recording.json_document import parse_json
-from backend.diagnostics.recording.text import BOM, GZIP_MAGIC, check_text, gunzip
+from backend.diagnostics.recording.text import BOM, check_text, gunzip, is_gzip
 from backend.diagnostics.recording.validation import validate_signals
 from backend.i18n import Msg
 from models.recording import Recording
@@ -53,7 +53,7 @@ def read_recording(
             ),
             found=f"{len(raw)} bytes",
         )
-    if raw[:2] == GZIP_MAGIC:
+    if is_gzip(raw):
         limit = limits.DEFAULT_MAX_DECOMPRESSED_BYTES if max_bytes is None else max_bytes
         raw = gunzip(raw, limit)
     if raw.startswith(BOM):

@@ -15,6 +15,11 @@ _CONTROL = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f]")
 _TEXT_BYTES = bytes(c for c in range(256) if c in (9, 10, 13) or 32 <= c != 127)
 
 
+def is_gzip(data: bytes) -> bool:
+    """Whether `data` are gzip-compressed (by gzip's magic bytes, not by a file name)."""
+    return data[:2] == GZIP_MAGIC
+
+
 def gunzip(data: bytes, limit: int) -> bytes:
     """Decompress all gzip members, stopping as soon as the output would exceed `limit`."""
     out: list[bytes] = []
@@ -45,7 +50,7 @@ def gunzip(data: bytes, limit: int) -> bytes:
         rest = d.unused_data
         if rest.strip(b"\x00") == b"":  # zero padding after the last member is legal
             break
-        if rest[:2] != GZIP_MAGIC:
+        if not is_gzip(rest):
             raise RecordingError(
                 "decompression_failed", Msg("unexpected bytes after the end of the gzip data")
             )
